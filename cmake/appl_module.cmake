@@ -1,0 +1,39 @@
+# Helpers that give every module the same shape:
+#   appl_add_module(<name> SOURCES ... DEPS ...)      -> library target appl_<name>
+#   appl_add_test(<exe> LABEL unit|integration|slow SOURCES ... DEPS ...)
+#
+# Precompiled headers: appl_core compiles include/appl/core/pch.h once and every other
+# target reuses it (same flags everywhere), which keeps a clean 2-core build short.
+
+function(appl_add_module name)
+  cmake_parse_arguments(M "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(appl_${name} STATIC ${M_SOURCES})
+  target_include_directories(appl_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(appl_${name} PUBLIC ${M_DEPS})
+  appl_use_pch(appl_${name})
+endfunction()
+
+function(appl_use_pch target)
+  if(NOT APPL_PCH)
+    return()
+  endif()
+  if(target STREQUAL "appl_core")
+    target_precompile_headers(appl_core PRIVATE ${PROJECT_SOURCE_DIR}/include/appl/core/pch.h)
+  else()
+    target_precompile_headers(${target} REUSE_FROM appl_core)
+  endif()
+endfunction()
+
+function(appl_add_test exe)
+  cmake_parse_arguments(T "" "LABEL" "SOURCES;DEPS" ${ARGN})
+  if(NOT APPL_BUILD_TESTS)
+    return()
+  endif()
+  add_executable(${exe} ${T_SOURCES})
+  target_link_libraries(${exe} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${exe} PRIVATE ${PROJECT_BINARY_DIR}/generated)
+  appl_use_pch(${exe})
+  gtest_discover_tests(${exe}
+    PROPERTIES LABELS ${T_LABEL}
+    DISCOVERY_TIMEOUT 60)
+endfunction()
