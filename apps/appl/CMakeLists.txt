@@ -1,1 +1,4 @@
-# (filled in below)
+file(GLOB APPL_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+add_executable(appl ${APPL_CLI_SOURCES})
+target_link_libraries(appl PRIVATE appl_tasks)
+appl_use_pch(appl)

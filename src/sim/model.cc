@@ -60,7 +60,14 @@ Model Model::FromXmlString(const std::string& xml, std::string_view name) {
   APPL_DEMAND(idx >= 0);
   std::memcpy(vfs->filedata[idx], xml.data(), xml.size());
   char error[1024] = {0};
-  mjModel* m = mj_loadXML(fname.c_str(), vfs.get(), error, sizeof(error));
+  // MuJoCo's XML loader keeps process-wide state (the "last loaded" document), so
+  // compilation is serialized; stepping compiled models in parallel is safe.
+  static std::mutex load_mutex;
+  mjModel* m = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(load_mutex);
+    m = mj_loadXML(fname.c_str(), vfs.get(), error, sizeof(error));
+  }
   mj_deleteVFS(vfs.get());
   APPL_CHECK(m != nullptr, "MJCF '", fname, "' does not compile: ", error);
   if (error[0] != '\0') LogWarn("MJCF '", fname, "': ", error);

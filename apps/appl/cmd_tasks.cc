@@ -1,0 +1,94 @@
+// appl tasks — the task list, or one task's factors, observation schema and metrics.
+#include <cstdio>
+
+#include "appl/core/strings.h"
+#include "appl/tasks/registry.h"
+#include "common.h"
+
+namespace appl::cli {
+namespace {
+
+std::string IntervalText(const tasks::Interval& iv) {
+  return "[" + FormatDouble(iv.lo) + ", " + FormatDouble(iv.hi) + "]";
+}
+
+nlohmann::json TaskJson(const tasks::Task& t) {
+  const auto& info = t.info();
+  nlohmann::json factors = nlohmann::json::array();
+  for (const auto& f : info.factors) {
+    factors.push_back({{"name", f.name}, {"unit", f.unit}, {"meaning", f.meaning},
+                       {"L", {f.low.lo, f.low.hi}}, {"H", {f.high.lo, f.high.hi}},
+                       {"E-L", {f.ext_low.lo, f.ext_low.hi}},
+                       {"E-H", {f.ext_high.lo, f.ext_high.hi}}});
+  }
+  nlohmann::json metrics = nlohmann::json::array();
+  for (const auto& m : info.metrics)
+    metrics.push_back({{"name", m.name}, {"unit", m.unit}, {"meaning", m.meaning}});
+  return {{"name", info.name},         {"native_id", info.native_id},
+          {"summary", info.summary},   {"success_rule", info.success_rule},
+          {"max_steps", info.max_steps}, {"factors", factors},
+          {"schema", info.schema.ToJson()}, {"metrics", metrics},
+          {"action", {{"dim", 4}, {"names", {"dx", "dy", "dz", "g"}},
+                      {"range", {-1, 1}}, {"control_hz", 80},
+                      {"meaning", "hand displacement of up to 1 cm per step per axis (world "
+                                  "frame, clipped to the workspace); g > 0 closes the "
+                                  "fingers, g < 0 opens them"}}}};
+}
+
+int Run(const Args& args) {
+  const bool json = args.Has("json");
+  if (!args.Has("task")) {
+    if (json) {
+      nlohmann::json all = nlohmann::json::array();
+      for (const auto* t : tasks::AllTasks()) all.push_back(TaskJson(*t));
+      std::printf("%s\n", all.dump(2).c_str());
+      return 0;
+    }
+    for (const auto* t : tasks::AllTasks()) {
+      std::printf("%s  D=%d  %s\n", Pad(t->name(), 17).c_str(), t->info().schema.dim(),
+                  t->info().summary.c_str());
+    }
+    return 0;
+  }
+  const tasks::Task& t = tasks::FindTask(args.Get("task"));
+  const auto& info = t.info();
+  if (json) {
+    std::printf("%s\n", TaskJson(t).dump(2).c_str());
+    return 0;
+  }
+  std::printf("%s (adapts %s)\n%s\nsuccess: %s\nepisode cap: %d control steps at 80 Hz\n\n",
+              info.name.c_str(), info.native_id.c_str(), info.summary.c_str(),
+              info.success_rule.c_str(), info.max_steps);
+  std::printf("factors:\n");
+  for (const auto& f : info.factors) {
+    std::printf("  %s (%s) L %s  H %s  E-L %s  E-H %s — %s\n", f.name.c_str(), f.unit.c_str(),
+                IntervalText(f.low).c_str(), IntervalText(f.high).c_str(),
+                IntervalText(f.ext_low).c_str(), IntervalText(f.ext_high).c_str(),
+                f.meaning.c_str());
+  }
+  std::printf("\nobservation schema '%s', D = %d:\n", info.schema.name().c_str(), info.schema.dim());
+  for (const auto& f : info.schema.fields()) {
+    std::printf("  %3d  %s %d  %-6s %-5s %s\n", info.schema.OffsetOf(f.name),
+                Pad(f.name, 24).c_str(), f.dim, std::string(FieldKindName(f.kind)).c_str(),
+                f.frame.c_str(), f.meaning.c_str());
+  }
+  std::printf("\nmetrics:\n");
+  for (const auto& m : info.metrics)
+    std::printf("  %s %-5s %s\n", Pad(m.name, 22).c_str(), m.unit.c_str(), m.meaning.c_str());
+  return 0;
+}
+
+}  // namespace
+
+Command MakeTasksCommand() {
+  Command c;
+  c.name = "tasks";
+  c.summary = "list the tasks, or show one task's factors, observation schema and metrics";
+  c.examples = {"appl tasks", "appl tasks --task door-open", "appl tasks --task assembly --json"};
+  c.flags = {{"task", "NAME", "show this task in detail", "", false},
+             {"json", "", "print JSON instead of text", "", false}};
+  c.run = Run;
+  return c;
+}
+
+}  // namespace appl::cli

@@ -1,0 +1,48 @@
+#include "common.h"
+
+#include <thread>
+
+#include "appl/core/error.h"
+#include "appl/core/strings.h"
+
+namespace appl::cli {
+
+std::string DefaultThreads() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return std::to_string(n == 0 ? 1 : n);
+}
+
+int ThreadsFlag(const Args& args) {
+  const int64_t n = args.GetInt("threads");
+  APPL_CHECK(n >= 1 && n <= 256, "--threads: expected an integer in [1, 256], got ", n);
+  return static_cast<int>(n);
+}
+
+std::vector<tasks::Layout> SelectLayouts(const tasks::Task& task, const Args& args) {
+  const std::string split = args.Get("split");
+  tasks::CheckSplitName(split);
+  std::vector<tasks::Layout> layouts = task.Layouts(split);
+  if (args.Has("cell")) {
+    std::vector<tasks::Cell> cells;
+    for (const auto& c : Split(args.Get("cell"), ',')) cells.push_back(tasks::ParseCell(c));
+    std::vector<tasks::Layout> kept;
+    for (const auto& l : layouts)
+      if (std::find(cells.begin(), cells.end(), l.cell) != cells.end()) kept.push_back(l);
+    APPL_CHECK(!kept.empty(), "--cell ", args.Get("cell"), ": split '", split,
+               "' has no layouts in these cells");
+    layouts = std::move(kept);
+  }
+  if (args.Has("limit")) {
+    const int64_t limit = args.GetInt("limit");
+    APPL_CHECK(limit >= 1, "--limit: expected a positive integer, got ", limit);
+    if (static_cast<size_t>(limit) < layouts.size()) layouts.resize(limit);
+  }
+  return layouts;
+}
+
+std::string Pad(std::string s, size_t width) {
+  if (s.size() < width) s.resize(width, ' ');
+  return s;
+}
+
+}  // namespace appl::cli
