@@ -1,5 +1,5 @@
 appl_add_module(core
-  SOURCES error.cc rng.cc atomic_file.cc hash.cc strings.cc log.cc schema.cc
+  SOURCES error.cc rng.cc atomic_file.cc hash.cc strings.cc log.cc schema.cc parallel.cc
   DEPS nlohmann_json::nlohmann_json Eigen3::Eigen mujoco::mujoco OpenSSL::Crypto Threads::Threads)
 
 appl_add_test(core_test LABEL unit

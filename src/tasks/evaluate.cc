@@ -1,11 +1,7 @@
 #include "appl/tasks/evaluate.h"
 
-#include <atomic>
-#include <exception>
-#include <mutex>
-#include <thread>
-
 #include "appl/core/log.h"
+#include "appl/core/parallel.h"
 #include "appl/tasks/env.h"
 
 namespace appl::tasks {
@@ -14,41 +10,21 @@ std::vector<LayoutOutcome> RunLayouts(const Task& task, const std::vector<Layout
                                       const ControllerFactory& make_controller, int threads,
                                       ProgressBar* progress) {
   std::vector<LayoutOutcome> out(layouts.size());
-  std::atomic<size_t> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto worker = [&] {
-    while (true) {
-      const size_t i = next.fetch_add(1);
-      if (i >= layouts.size()) return;
-      try {
-        Env env(task, layouts[i]);
-        auto controller = make_controller();
-        RunOptions opt;
-        opt.record = false;
-        const EpisodeRecord rec = RunEpisode(env, *controller, opt);
-        LayoutOutcome& o = out[i];
-        o.layout = layouts[i];
-        o.success = rec.success;
-        o.success_step = rec.success_step;
-        o.steps = rec.steps;
-        o.warnings = rec.warnings;
-        o.final_metrics = env.metrics();
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-        next = layouts.size();
-        return;
-      }
-      if (progress) progress->Tick();
-    }
-  };
-  const int n = std::max(1, std::min<int>(threads, static_cast<int>(layouts.size())));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  ParallelFor(static_cast<int>(layouts.size()), threads, [&](int i) {
+    Env env(task, layouts[i]);
+    auto controller = make_controller();
+    RunOptions opt;
+    opt.record = false;
+    const EpisodeRecord rec = RunEpisode(env, *controller, opt);
+    LayoutOutcome& o = out[i];
+    o.layout = layouts[i];
+    o.success = rec.success;
+    o.success_step = rec.success_step;
+    o.steps = rec.steps;
+    o.warnings = rec.warnings;
+    o.final_metrics = env.metrics();
+    if (progress) progress->Tick();
+  });
   return out;
 }
 

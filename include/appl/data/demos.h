@@ -1,0 +1,87 @@
+// Demonstration datasets: HDF5 files in the robomimic layout (readable by robomimic and
+// diffusion_policy as they are) with APPL's own attributes for exact replay.  The layout
+// is documented in docs/formats.md; in short:
+//
+//   /data                      attrs: total, env_args (JSON), appl_format, appl_version,
+//                                     task, schema (JSON), state_layout (JSON),
+//                                     metric_names (JSON), action_names (JSON), created_by
+//   /data/demo_<k>             attrs: num_samples, layout (JSON), split, cell, index, seed,
+//                                     factors (2), success_step, scene_sha256
+//     obs/<field>              (N, dim)  one dataset per schema field
+//     actions                  (N, 4)    native actions
+//     states                   (N, S)    simulator state before each action
+//     final_state              (S,)      state after the last action
+//     metrics                  (N, M)    task metrics after each action
+//     rewards                  (N,)      1 at the success step, else 0
+//     dones                    (N,)      1 at the last step, else 0
+//   /mask/D2, D5, D10, D20     robomimic filter keys naming the nested demo sets
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "appl/core/schema.h"
+#include "appl/data/hdf5.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/task.h"
+
+namespace appl::data {
+
+/// Format identifier and version written to /data attrs.
+inline constexpr const char* kDemoFormat = "appl-demos";
+inline constexpr int kDemoFormatVersion = 1;
+
+/// File-level description of a demonstration file.
+struct DemoFileInfo {
+  std::string path;
+  std::string task;
+  int version = 0;
+  ObservationSchema schema;
+  std::vector<std::string> metric_names;
+  int num_demos = 0;
+  int64_t total_samples = 0;
+  std::string created_by;
+  std::vector<std::string> masks;  ///< filter keys present under /mask
+};
+
+/// One stored episode, read back.
+struct DemoEpisode {
+  int index = 0;
+  tasks::Layout layout;
+  std::string scene_sha256;
+  int success_step = -1;
+  h5::Matrix obs;      ///< (N, D), assembled from obs/<field> in schema order
+  h5::Matrix actions;  ///< (N, 4)
+  h5::Matrix states;   ///< (N, S)
+  std::vector<double> final_state;
+  h5::Matrix metrics;  ///< (N, M)
+  int steps() const { return static_cast<int>(actions.rows); }
+};
+
+/// Writes successful episodes of `task` to `path` atomically (temp file + rename).
+/// Throws appl::Error — and leaves no file — when an episode is unsuccessful, lacks
+/// per-step rows, or does not belong to the task.
+void WriteDemos(const std::filesystem::path& path, const tasks::Task& task,
+                const std::vector<tasks::EpisodeRecord>& episodes, const std::string& created_by);
+
+/// A demonstration file opened for reading; validates the format on open.
+class DemoReader {
+ public:
+  /// Throws appl::Error naming the file and the problem: missing, not HDF5/truncated,
+  /// not an APPL demonstration file, unsupported version, unknown task, or a schema that
+  /// differs from this build's schema of the task.
+  explicit DemoReader(const std::filesystem::path& path);
+
+  const DemoFileInfo& info() const { return info_; }
+  const tasks::Task& task() const { return *task_; }
+  /// Reads episode `k` (0-based); throws appl::Error when out of range or unreadable.
+  DemoEpisode Read(int k) const;
+
+ private:
+  h5::File file_;
+  DemoFileInfo info_;
+  const tasks::Task* task_ = nullptr;
+};
+
+}  // namespace appl::data

@@ -1,0 +1,32 @@
+// Replaying stored demonstrations: re-simulate the stored actions from the stored initial
+// state and measure how far the re-simulation departs from the stored states.
+#pragma once
+
+#include <string>
+
+#include "appl/data/demos.h"
+
+namespace appl::data {
+
+struct ReplayResult {
+  int episode = 0;
+  int steps = 0;
+  bool scene_matches = true;      ///< the rebuilt scene's SHA-256 equals the stored one
+  double initial_state_dev = 0;   ///< |rebuilt initial state − stored states[0]|_inf
+  double max_state_dev = 0;       ///< max over steps of |state − stored state|_inf
+  double max_obs_dev = 0;         ///< max over steps of |observation − stored obs|_inf
+  int first_deviating_step = -1;  ///< first step whose state differs, or -1
+  int success_step = -1;          ///< first success in the re-simulation
+  int stored_success_step = -1;
+  /// Bit-exact: same scene, zero deviations, same success step.
+  bool exact() const {
+    return scene_matches && initial_state_dev == 0 && max_state_dev == 0 && max_obs_dev == 0 &&
+           success_step == stored_success_step;
+  }
+};
+
+/// Rebuilds the episode's scene from its layout, restores the stored initial state and
+/// applies the stored actions one by one.
+ReplayResult Replay(const tasks::Task& task, const DemoEpisode& episode);
+
+}  // namespace appl::data
