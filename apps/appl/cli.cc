@@ -156,6 +156,7 @@ std::string MarkdownReference() {
 const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
       MakeTasksCommand(),  MakeLayoutsCommand(), MakeExpertCommand(),
+      MakeDemosCommand(),  MakeReplayCommand(), MakeRenderCommand(), MakeInspectCommand(),
       MakeHelpCommand(),
   };
   return commands;

@@ -76,7 +76,8 @@ Command MakeExpertCommand() {
              {"split", "SPLIT", "demo, dev, test or fresh", "test", false},
              {"cell", "CELLS", "comma-separated cells to keep, e.g. LH,HL", "", false},
              {"limit", "N", "run only the first N layouts", "", false},
-             {"threads", "N", "worker threads", DefaultThreads(), false}};
+             {"layout", "JSON", "run one custom layout instead, e.g. '{\"cell\":\"LH\",\"factors\":[-0.02,0.02]}'", "", false},
+             {"threads", "N", "worker threads (auto: one per hardware thread)", DefaultThreads(), false}};
   c.run = Run;
   return c;
 }

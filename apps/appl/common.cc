@@ -7,18 +7,35 @@
 
 namespace appl::cli {
 
-std::string DefaultThreads() {
-  const unsigned n = std::thread::hardware_concurrency();
-  return std::to_string(n == 0 ? 1 : n);
-}
+std::string DefaultThreads() { return "auto"; }
 
 int ThreadsFlag(const Args& args) {
+  if (args.Get("threads") == "auto") {
+    const unsigned hw = std::thread::hardware_concurrency();
+    return hw == 0 ? 1 : static_cast<int>(std::min(hw, 256u));
+  }
   const int64_t n = args.GetInt("threads");
   APPL_CHECK(n >= 1 && n <= 256, "--threads: expected an integer in [1, 256], got ", n);
   return static_cast<int>(n);
 }
 
 std::vector<tasks::Layout> SelectLayouts(const tasks::Task& task, const Args& args) {
+  if (args.Has("layout")) {
+    const std::string text = args.Get("layout");
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+      throw Error("--layout: not valid JSON (" + std::string(e.what()) + "): " + text);
+    }
+    if (j.is_object() && !j.contains("task")) j["task"] = task.name();
+    if (j.is_object() && !j.contains("split")) j["split"] = "custom";
+    tasks::Layout l = tasks::Layout::FromJson(j);
+    APPL_CHECK(l.task == task.name(), "--layout: layout is for task '", l.task, "', not '",
+               task.name(), "'");
+    tasks::ValidateLayout(task.info().factors, l);
+    return {l};
+  }
   const std::string split = args.Get("split");
   tasks::CheckSplitName(split);
   std::vector<tasks::Layout> layouts = task.Layouts(split);

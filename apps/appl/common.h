@@ -10,12 +10,13 @@
 
 namespace appl::cli {
 
-/// Default worker-thread count: the number of hardware threads.
+/// Default of every --threads flag: "auto" (the number of hardware threads).
 std::string DefaultThreads();
-/// --threads, checked to be in [1, 256].
+/// --threads: "auto" or an integer in [1, 256].
 int ThreadsFlag(const Args& args);
 
-/// The layouts of --split, filtered by --cell (comma-separated) and truncated by --limit.
+/// The layouts of --split, filtered by --cell (comma-separated) and truncated by --limit;
+/// or the single custom layout given by --layout '{"cell": "LH", "factors": [a, b]}'.
 std::vector<tasks::Layout> SelectLayouts(const tasks::Task& task, const Args& args);
 
 /// Pads `s` to `width` characters (left-aligned).

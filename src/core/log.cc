@@ -50,9 +50,11 @@ void ProgressBar::Tick(int64_t n) {
       Draw(false);
     }
   } else {
+    // Logs and CI output: a line per 10% of progress, at most one every 5 seconds.
     const int decile = static_cast<int>(10 * done_ / total_);
-    if (decile != last_decile_ && decile < 10) {
+    if (decile != last_decile_ && decile < 10 && now - last_draw_ > std::chrono::seconds(5)) {
       last_decile_ = decile;
+      last_draw_ = now;
       Draw(false);
     }
   }

@@ -101,7 +101,7 @@ Renderer::~Renderer() {
   }
 }
 
-Image Renderer::Render(const mjData* d, const std::string& camera) {
+Image Renderer::Render(const mjData* d, const std::string& camera, const std::string& label) {
   Impl& s = *impl_;
   eglMakeCurrent(s.display, EGL_NO_SURFACE, EGL_NO_SURFACE, s.context);
   const int cam = mj_name2id(m_, mjOBJ_CAMERA, camera.c_str());
@@ -121,6 +121,9 @@ Image Renderer::Render(const mjData* d, const std::string& camera) {
   mjv_updateScene(m_, s.scratch, &s.option, nullptr, &s.camera, mjCAT_ALL, &s.scene);
   mjrRect viewport = {0, 0, width_, height_};
   mjr_render(viewport, &s.scene, &s.con);
+  if (!label.empty()) {
+    mjr_overlay(mjFONT_NORMAL, mjGRID_TOPLEFT, viewport, label.c_str(), nullptr, &s.con);
+  }
   Image img;
   img.width = width_;
   img.height = height_;

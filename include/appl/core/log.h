@@ -34,7 +34,8 @@ void LogDebug(Args&&... args) {
 }
 
 /// A progress bar on stderr for long loops.  On a terminal it redraws one line
-/// ("label [#####-----] 12/20  3.4/s  eta 5s"); otherwise it prints a line at every 10%.
+/// ("label [#####-----] 12/20  3.4/s  eta 5s"); otherwise (logs, CI) it prints at most one
+/// line per 10% of progress and per 5 seconds, and always a final line.
 /// Silent when the log level is above kInfo.  Thread-safe Tick().
 class ProgressBar {
  public:

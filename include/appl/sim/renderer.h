@@ -23,8 +23,9 @@ class Renderer {
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  /// Renders the current state of `d` from camera `camera` (a name in the model).
-  Image Render(const mjData* d, const std::string& camera);
+  /// Renders the current state of `d` from camera `camera` (a name in the model).  A
+  /// non-empty `label` is drawn in the top-left corner.
+  Image Render(const mjData* d, const std::string& camera, const std::string& label = "");
 
   int width() const { return width_; }
   int height() const { return height_; }

@@ -1,0 +1,164 @@
+// End-to-end tests of the `appl` CLI: results, error messages for bad input, and that a
+// failed command leaves no output behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "appl/test_config.h"
+
+namespace {
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = -1;
+  std::string out;
+  std::string err;
+};
+
+fs::path Scratch() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("appl_cli_test_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+Result Cli(const std::string& args) {
+  const fs::path out = Scratch() / "stdout.txt", err = Scratch() / "stderr.txt";
+  const std::string cmd = std::string(APPL_CLI_PATH) + " " + args + " >" + out.string() + " 2>" +
+                          err.string();
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  return r;
+}
+
+int Lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+// A one-line error on stderr, non-zero exit, containing `what`.
+void ExpectError(const Result& r, const std::string& what, int code = 1) {
+  EXPECT_EQ(r.code, code) << r.err;
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(what), std::string::npos) << "stderr: " << r.err << "\nwanted: " << what;
+}
+
+TEST(CliTest, HelpAndDocsReferenceAgree) {
+  const Result r = Cli("help --markdown");
+  ASSERT_EQ(r.code, 0);
+  EXPECT_EQ(r.out, Slurp(fs::path(APPL_SOURCE_DIR) / "docs" / "cli.md"))
+      << "docs/cli.md is stale: regenerate with `appl help --markdown > docs/cli.md`";
+  const Result h = Cli("demos --help");
+  EXPECT_EQ(h.code, 0);
+  EXPECT_NE(h.out.find("usage: appl demos --task NAME --out FILE"), std::string::npos) << h.out;
+}
+
+TEST(CliTest, LayoutsPrintsTheSplit) {
+  const Result r = Cli("layouts --task pick-place-wall --split dev");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Lines(r.out), 51);  // header + 50 layouts
+  EXPECT_NE(r.out.find("dev/ELH/35"), std::string::npos);
+}
+
+TEST(CliTest, ExpertReportsOneLinePerSplitGroup) {
+  const Result r = Cli("expert --task pick-place-wall --split dev --cell LL,LH,EHH --limit 6 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("iid   100.0%"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("c     100.0%"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("failed states: none"), std::string::npos) << r.out;
+}
+
+TEST(CliTest, BadNamesAndFlags) {
+  ExpectError(Cli("expert --task pick-place"), "task 'pick-place' is unknown (known: pick-place-wall");
+  ExpectError(Cli("expert --task pick-place-wall --split train"), "split 'train' is unknown");
+  ExpectError(Cli("expert --task pick-place-wall --cell XY"), "cell 'XY' is unknown");
+  ExpectError(Cli("expert --task pick-place-wall --frobnicate 1"), "unknown flag --frobnicate", 2);
+  ExpectError(Cli("demos --task pick-place-wall"), "--out FILE is required", 2);
+  ExpectError(Cli("demos --task pick-place-wall --n zero --out x.h5"),
+              "--n: expected an integer, got 'zero'");
+  ExpectError(Cli("nosuchcommand"), "unknown command 'nosuchcommand'", 2);
+}
+
+TEST(CliTest, FactorOutsideItsIntervalIsRejected) {
+  ExpectError(Cli("expert --task pick-place-wall --layout '{\"cell\":\"LH\",\"factors\":[-0.02,0.5]}'"),
+              "factor goal_x = 0.5 m is outside cell LH's interval [0.015, 0.03]");
+  const Result ok =
+      Cli("expert --task pick-place-wall --quiet --layout '{\"cell\":\"LH\",\"factors\":[-0.02,0.02]}'");
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("c     100.0%  (1/1)"), std::string::npos) << ok.out;
+}
+
+TEST(CliTest, DemosReplayInspectRenderRoundTrip) {
+  const fs::path h5 = Scratch() / "ppw.h5";
+  Result r = Cli("demos --task pick-place-wall --n 2 --out " + h5.string() + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = Cli("replay --demos " + h5.string() + " --quiet");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("max state deviation 0, 0 not exact"), std::string::npos) << r.out;
+  r = Cli("inspect --demos " + h5.string());
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("demos     2"), std::string::npos) << r.out;
+  const fs::path dir = Scratch() / "render";
+  r = Cli("render --demos " + h5.string() + " --episode 1 --frames 3 --width 160 --height 120 --out " +
+          dir.string() + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "filmstrip.png"));
+  EXPECT_TRUE(fs::exists(dir / "render.json"));
+  EXPECT_TRUE(fs::exists(dir / "frames" / "front_0000.png"));
+  // a second render into the same directory replaces it
+  r = Cli("render --demos " + h5.string() + " --episode 0 --frames 2 --width 160 --height 120 --out " +
+          dir.string() + " --quiet");
+  EXPECT_EQ(r.code, 0) << r.err;
+  // but a directory that is not a render is never overwritten
+  const fs::path user_dir = Scratch() / "precious";
+  fs::create_directories(user_dir);
+  ExpectError(Cli("render --demos " + h5.string() + " --out " + user_dir.string()),
+              "is not an appl render directory");
+}
+
+TEST(CliTest, BadDemonstrationFilesLeaveNoOutput) {
+  ExpectError(Cli("replay --demos " + (Scratch() / "missing.h5").string()), "does not exist");
+  const fs::path text = Scratch() / "text.h5";
+  std::ofstream(text) << "not hdf5";
+  ExpectError(Cli("inspect --demos " + text.string()), "is not an HDF5 file");
+  // truncated: half of a valid file
+  const fs::path h5 = Scratch() / "full.h5";
+  ASSERT_EQ(Cli("demos --task pick-place-wall --n 2 --out " + h5.string() + " --quiet").code, 0);
+  const fs::path cut = Scratch() / "cut.h5";
+  fs::copy_file(h5, cut, fs::copy_options::overwrite_existing);
+  fs::resize_file(cut, fs::file_size(h5) / 2);
+  const fs::path dir = Scratch() / "render_of_cut";
+  const Result r = Cli("render --demos " + cut.string() + " --out " + dir.string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_FALSE(fs::exists(dir));
+  for (const auto& e : fs::directory_iterator(Scratch()))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+TEST(CliTest, DemosRefusesBadCountWithoutWriting) {
+  const fs::path h5 = Scratch() / "never.h5";
+  ExpectError(Cli("demos --task pick-place-wall --n 21 --out " + h5.string()),
+              "--n: expected an integer in [1, 20]");
+  EXPECT_FALSE(fs::exists(h5));
+}
+
+}  // namespace
