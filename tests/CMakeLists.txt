@@ -4,3 +4,10 @@ target_link_libraries(cli_test PRIVATE GTest::gtest GTest::gtest_main)
 target_include_directories(cli_test PRIVATE ${PROJECT_BINARY_DIR}/generated)
 add_dependencies(cli_test appl)
 gtest_discover_tests(cli_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+
+# The demonstration format as robomimic and diffusion_policy read it (h5py, Debian's
+# python3-h5py).  Records two demonstrations and checks them.
+add_test(NAME RobomimicLayout.PythonReaderAcceptsDemos
+  COMMAND ${CMAKE_COMMAND} -E env APPL=$<TARGET_FILE:appl>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/python/check_demos.sh ${CMAKE_CURRENT_BINARY_DIR}/robomimic)
+set_tests_properties(RobomimicLayout.PythonReaderAcceptsDemos PROPERTIES LABELS integration)

@@ -37,6 +37,10 @@ nlohmann::json TaskJson(const tasks::Task& t) {
 
 int Run(const Args& args) {
   const bool json = args.Has("json");
+  if (args.Has("names")) {
+    for (const auto& n : tasks::TaskNames()) std::printf("%s\n", n.c_str());
+    return 0;
+  }
   if (!args.Has("task")) {
     if (json) {
       nlohmann::json all = nlohmann::json::array();
@@ -86,7 +90,8 @@ Command MakeTasksCommand() {
   c.summary = "list the tasks, or show one task's factors, observation schema and metrics";
   c.examples = {"appl tasks", "appl tasks --task door-open", "appl tasks --task assembly --json"};
   c.flags = {{"task", "NAME", "show this task in detail", "", false},
-             {"json", "", "print JSON instead of text", "", false}};
+             {"json", "", "print JSON instead of text", "", false},
+             {"names", "", "print only the task names, one per line", "", false}};
   c.run = Run;
   return c;
 }
