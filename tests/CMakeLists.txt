@@ -11,3 +11,10 @@ add_test(NAME RobomimicLayout.PythonReaderAcceptsDemos
   COMMAND ${CMAKE_COMMAND} -E env APPL=$<TARGET_FILE:appl>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/python/check_demos.sh ${CMAKE_CURRENT_BINARY_DIR}/robomimic)
 set_tests_properties(RobomimicLayout.PythonReaderAcceptsDemos PROPERTIES LABELS integration)
+
+# Expert success on all fresh and test states of every task (the foundation issue's
+# acceptance bar).  A few minutes on 2 cores.
+add_executable(expert_quality_test expert_quality_test.cc)
+target_link_libraries(expert_quality_test PRIVATE appl_tasks GTest::gtest GTest::gtest_main)
+appl_use_pch(expert_quality_test)
+gtest_discover_tests(expert_quality_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
