@@ -17,6 +17,8 @@ struct Case {
   double threshold;
 };
 
+void PrintTo(const Case& c, std::ostream* os) { *os << c.task << " " << c.split; }
+
 class ExpertQualityTest : public ::testing::TestWithParam<Case> {};
 
 TEST_P(ExpertQualityTest, EveryGroupMeetsItsThreshold) {

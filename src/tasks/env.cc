@@ -57,9 +57,16 @@ void Env::Reset() {
   instance_->ResetEpisode(d);
   ObserveCurrent(prev_block_.data());  // previous block = current block at reset
   AssembleObservation();
+  EvaluateRestored();
+}
+
+void Env::EvaluateRestored() {
+  // The predicate on the state as it is now; episode memory (hold counters) then starts
+  // from zero again, so it only counts steps taken after this point.
+  mjData* d = data_->get();
   std::fill(metrics_.begin(), metrics_.end(), 0.0);
-  instance_->Evaluate(d, metrics_.data());
-  instance_->ResetEpisode(d);  // Evaluate may have touched hold counters
+  success_ = instance_->Evaluate(d, metrics_.data());
+  instance_->ResetEpisode(d);
 }
 
 void Env::Step(const Action& action) {
@@ -119,8 +126,7 @@ void Env::SetState(const std::vector<double>& state) {
   instance_->ResetEpisode(d);
   ObserveCurrent(prev_block_.data());
   AssembleObservation();
-  instance_->Evaluate(d, metrics_.data());
-  instance_->ResetEpisode(d);
+  EvaluateRestored();
 }
 
 int Env::warning_count() const { return sim::TotalWarnings(d()); }

@@ -9,6 +9,9 @@ namespace appl::tasks {
 const std::vector<const Task*>& AllTasks() {
   static const std::vector<const Task*> tasks = {
       &single::PickPlaceWall(),
+      &single::Assembly(),
+      &single::PegInsertSide(),
+      &single::StickPush(),
   };
   return tasks;
 }

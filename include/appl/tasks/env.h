@@ -49,7 +49,8 @@ class Env {
 
   /// Exact simulator state (see sim/state.h) and its restoration.  SetState restores
   /// the simulator only: the episode bookkeeping (step count, hold counters) and the
-  /// observation's previous-step block are re-initialized as at a reset.
+  /// observation's previous-step block are re-initialized as at a reset.  Metrics and
+  /// success() then describe the restored state (a hold rule counts from zero again).
   std::vector<double> GetState() const;
   void SetState(const std::vector<double>& state);
 
@@ -69,6 +70,7 @@ class Env {
 
  private:
   void RefreshDerived();   // positions + contacts of the current state
+  void EvaluateRestored();  // metrics and success of a reset or restored state
   void ObserveCurrent(double* block18) const;
   void AssembleObservation();
 

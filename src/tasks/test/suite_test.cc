@@ -4,11 +4,15 @@
 #include <map>
 
 #include "appl/core/rng.h"
+#include "appl/sim/image.h"
+#include "appl/sim/renderer.h"
 #include "appl/sim/state.h"
 #include "appl/tasks/env.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/evaluate.h"
 #include "appl/tasks/registry.h"
+#include "appl/tasks/scene.h"
+#include "appl/tasks/testing.h"
 #include "appl/testing/expect_throws.h"
 
 namespace appl::tasks {
@@ -103,6 +107,32 @@ TEST_P(SuiteTest, LayoutOfAnotherTaskOrOutsideItsCellIsRejected) {
   APPL_EXPECT_THROWS_MESSAGE(Env(task(), wrong), Error, "belongs to task 'no-such-task'");
   l.factors[0] = task().info().factors[0].ext_high.hi + 1.0;
   APPL_EXPECT_THROWS_MESSAGE(Env(task(), l), Error, "is outside cell LL's interval");
+}
+
+TEST_P(SuiteTest, RenderingIsNonBlankAndShowsObjectMotion) {
+  Env env(task(), task().Layouts("dev")[0]);
+  sim::Renderer renderer(env.m(), 160, 120);
+  std::vector<sim::Image> before;
+  for (const auto& cam : kCameraNames) {
+    before.push_back(renderer.Render(env.d(), cam));
+    EXPECT_GT(sim::PixelStdDev(before.back()), 5.0) << cam;
+  }
+  // Move the task's first movable object (the first joint that is not the gripper's).
+  std::string joint;
+  for (int j = 0; j < env.m()->njnt && joint.empty(); ++j) {
+    const std::string name = mj_id2name(env.m(), mjOBJ_JOINT, j);
+    if (name.rfind("hand_", 0) != 0 && name.rfind("finger_", 0) != 0) joint = name;
+  }
+  ASSERT_FALSE(joint.empty());
+  const int adr = env.model().JointQposAdr(joint);
+  std::vector<double> q(env.d()->qpos + adr,
+                        env.d()->qpos + adr + (env.m()->jnt_type[env.model().JointId(joint)] == mjJNT_FREE ? 7 : 1));
+  q[0] += env.m()->jnt_type[env.model().JointId(joint)] == mjJNT_HINGE ? -0.6 : 0.06;
+  testing::SetJointQpos(env, joint, q);
+  double changed = 0;
+  for (size_t c = 0; c < kCameraNames.size(); ++c)
+    changed = std::max(changed, sim::MeanAbsDiff(before[c], renderer.Render(env.d(), kCameraNames[c])));
+  EXPECT_GT(changed, 0.2) << "moving joint " << joint << " did not change any camera's image";
 }
 
 std::vector<std::string> Names() { return TaskNames(); }
