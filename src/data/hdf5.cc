@@ -84,44 +84,34 @@ std::vector<std::string> Group::Children() const {
   return names;
 }
 
-void Group::WriteMatrix(const std::string& name, const double* data, int64_t rows,
-                        int64_t cols) const {
-  hsize_t dims[2] = {static_cast<hsize_t>(rows), static_cast<hsize_t>(cols)};
-  Handle space{H5Screate_simple(2, dims, nullptr), H5Sclose};
-  Handle ds{H5Dcreate2(id_, name.c_str(), H5T_IEEE_F64LE, space.id, H5P_DEFAULT, H5P_DEFAULT,
+namespace {
+// Creates dataset `name` in `group` with the given shape and writes `data` (may be null
+// when the shape is empty).
+void WriteDataset(hid_t group, const std::string& name, const std::string& where, int rank,
+                  const hsize_t* dims, hid_t file_type, hid_t mem_type, const void* data) {
+  Handle space{H5Screate_simple(rank, dims, nullptr), H5Sclose};
+  Handle ds{H5Dcreate2(group, name.c_str(), file_type, space.id, H5P_DEFAULT, H5P_DEFAULT,
                        H5P_DEFAULT),
             H5Dclose};
-  APPL_CHECK(ds.id >= 0, "HDF5 ", Where(name), ": cannot create dataset");
-  if (rows * cols > 0) {
-    APPL_CHECK(H5Dwrite(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0,
-               "HDF5 ", Where(name), ": write failed (disk full?)");
+  APPL_CHECK(ds.id >= 0, "HDF5 ", where, ": cannot create dataset");
+  hsize_t n = 1;
+  for (int i = 0; i < rank; ++i) n *= dims[i];
+  if (n > 0) {
+    APPL_CHECK(H5Dwrite(ds.id, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) >= 0, "HDF5 ",
+               where, ": write failed (disk full?)");
   }
+}
+}  // namespace
+
+void Group::WriteMatrix(const std::string& name, const double* data, int64_t rows,
+                        int64_t cols) const {
+  const hsize_t dims[2] = {static_cast<hsize_t>(rows), static_cast<hsize_t>(cols)};
+  WriteDataset(id_, name, Where(name), 2, dims, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, data);
 }
 
 void Group::WriteVector(const std::string& name, const std::vector<double>& v) const {
-  hsize_t dims[1] = {v.size()};
-  Handle space{H5Screate_simple(1, dims, nullptr), H5Sclose};
-  Handle ds{H5Dcreate2(id_, name.c_str(), H5T_IEEE_F64LE, space.id, H5P_DEFAULT, H5P_DEFAULT,
-                       H5P_DEFAULT),
-            H5Dclose};
-  APPL_CHECK(ds.id >= 0, "HDF5 ", Where(name), ": cannot create dataset");
-  if (!v.empty()) {
-    APPL_CHECK(H5Dwrite(ds.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) >= 0,
-               "HDF5 ", Where(name), ": write failed (disk full?)");
-  }
-}
-
-void Group::WriteInts(const std::string& name, const std::vector<int64_t>& v) const {
-  hsize_t dims[1] = {v.size()};
-  Handle space{H5Screate_simple(1, dims, nullptr), H5Sclose};
-  Handle ds{H5Dcreate2(id_, name.c_str(), H5T_STD_I64LE, space.id, H5P_DEFAULT, H5P_DEFAULT,
-                       H5P_DEFAULT),
-            H5Dclose};
-  APPL_CHECK(ds.id >= 0, "HDF5 ", Where(name), ": cannot create dataset");
-  if (!v.empty()) {
-    APPL_CHECK(H5Dwrite(ds.id, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) >= 0,
-               "HDF5 ", Where(name), ": write failed (disk full?)");
-  }
+  const hsize_t dims[1] = {v.size()};
+  WriteDataset(id_, name, Where(name), 1, dims, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v.data());
 }
 
 void Group::WriteFixedStrings(const std::string& name, const std::vector<std::string>& v) const {

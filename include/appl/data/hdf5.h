@@ -1,5 +1,5 @@
-// Thin RAII wrappers over the HDF5 C API: files, groups, 1-D/2-D double and integer
-// datasets, and scalar/array/string attributes.  Every failure becomes an appl::Error
+// Thin RAII wrappers over the HDF5 C API: files, groups, 1-D/2-D double datasets,
+// fixed-length string datasets, and scalar/array/string attributes.  Every failure becomes an appl::Error
 // naming the file and the object path; HDF5's own error printing is silenced.
 #pragma once
 
@@ -39,7 +39,6 @@ class Group {
 
   void WriteMatrix(const std::string& name, const double* data, int64_t rows, int64_t cols) const;
   void WriteVector(const std::string& name, const std::vector<double>& v) const;
-  void WriteInts(const std::string& name, const std::vector<int64_t>& v) const;
   /// 1-D dataset of fixed-length byte strings (robomimic's filter-key masks).
   void WriteFixedStrings(const std::string& name, const std::vector<std::string>& v) const;
 
