@@ -110,6 +110,14 @@ std::vector<double> Env::Field(std::string_view name) const {
   return std::vector<double>(obs_.begin() + off, obs_.begin() + off + dim);
 }
 
+Eigen::Vector3d Env::FieldVec3(std::string_view name) const {
+  const auto& schema = task_.info().schema;
+  const int off = schema.OffsetOf(name);
+  APPL_CHECK(schema.Field(name).dim == 3, "observation field '", name, "' has dim ",
+             schema.Field(name).dim, "; expected 3");
+  return {obs_[off], obs_[off + 1], obs_[off + 2]};
+}
+
 double Env::Metric(const std::string& name) const {
   return metrics_[task_.info().MetricIndex(name)];
 }

@@ -34,6 +34,9 @@ class Env {
   const std::vector<double>& observation() const { return obs_; }
   /// Value of one observation field (copied).
   std::vector<double> Field(std::string_view name) const;
+  /// A 3-dimensional field (a point or vector) as an Eigen vector; throws appl::Error when
+  /// the field is unknown or not 3-dimensional.
+  Eigen::Vector3d FieldVec3(std::string_view name) const;
   /// Current metric values, in TaskInfo::metrics order.
   const std::vector<double>& metrics() const { return metrics_; }
   double Metric(const std::string& name) const;

@@ -96,9 +96,9 @@ class Expert : public Controller {
 
   Action Act(const Env& env) override {
     const Eigen::Vector3d hand = env.gripper().Tcp(env.d());
-    const Eigen::Vector3d grasp = Vec3(env.Field("wrench_pos"));
-    const Eigen::Vector3d ring = Vec3(env.Field("ring_pos"));
-    const Eigen::Vector3d goal = Vec3(env.Field("goal_pos"));
+    const Eigen::Vector3d grasp = env.FieldVec3("wrench_pos");
+    const Eigen::Vector3d ring = env.FieldVec3("ring_pos");
+    const Eigen::Vector3d goal = env.FieldVec3("goal_pos");
     constexpr double kGain = 10.0;
     constexpr double kGrip = 0.6;
     // Ring centre height while carried: its bottom face 3 cm above the peg top.
@@ -156,7 +156,6 @@ class Expert : public Controller {
 
  private:
   enum class Phase { kAbove, kDescend, kGrip, kLift, kOver, kInsert };
-  static Eigen::Vector3d Vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
   void Enter(Phase p) {
     phase_ = p;
     steps_in_phase_ = 0;
@@ -167,9 +166,9 @@ class Expert : public Controller {
   int settled_ = 0;
 };
 
-class AssemblyTask : public SingleSkillTask {
+class AssemblyTask : public SingleSkillTaskOf<Instance, Expert> {
  public:
-  AssemblyTask() : SingleSkillTask(MakeInfo()) {}
+  AssemblyTask() : SingleSkillTaskOf(MakeInfo()) {}
 
   std::string BuildScene(const Layout& layout) const override {
     SceneBuilder s("appl-assembly");
@@ -214,11 +213,6 @@ class AssemblyTask : public SingleSkillTask {
     return s.ToString();
   }
 
-  std::unique_ptr<TaskInstance> Bind(const sim::Model& model,
-                                     const Layout& layout) const override {
-    return std::make_unique<Instance>(model, layout);
-  }
-  std::unique_ptr<Controller> MakeExpert() const override { return std::make_unique<Expert>(); }
 
  private:
   static TaskInfo MakeInfo() {
@@ -239,7 +233,7 @@ class AssemblyTask : public SingleSkillTask {
     info.schema = SingleSkillSchema(
         info.name,
         {"wrench", "the wrench, located at the grasp point on its handle"},
-        {"empty", "unused second-object slot (this task has one object), always zero"},
+        EmptySlot(),
         "top centre of the peg",
         {{"ring_pos", 3, FieldKind::kPoint, "world", "m", "centre of the wrench's ring"}});
     info.metrics = {

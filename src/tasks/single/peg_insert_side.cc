@@ -97,9 +97,9 @@ class Expert : public Controller {
 
   Action Act(const Env& env) override {
     const Eigen::Vector3d hand = env.gripper().Tcp(env.d());
-    const Eigen::Vector3d grasp = Vec(env.Field("peg_pos"));
-    const Eigen::Vector3d head = Vec(env.Field("peg_head_pos"));
-    const Eigen::Vector3d target = Vec(env.Field("goal_pos"));
+    const Eigen::Vector3d grasp = env.FieldVec3("peg_pos");
+    const Eigen::Vector3d head = env.FieldVec3("peg_head_pos");
+    const Eigen::Vector3d target = env.FieldVec3("goal_pos");
     const double speed = (hand - prev_hand_).norm();  // metres per control step
     prev_hand_ = hand;
     constexpr double kGain = 25.0;
@@ -140,7 +140,6 @@ class Expert : public Controller {
   }
 
  private:
-  static Eigen::Vector3d Vec(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
 
   enum class Phase { kAbove, kDescend, kGrip, kAlign, kInsert };
   Phase phase_ = Phase::kAbove;
@@ -149,9 +148,9 @@ class Expert : public Controller {
   Eigen::Vector3d prev_hand_ = Eigen::Vector3d::Zero();
 };
 
-class PegInsertSideTask : public SingleSkillTask {
+class PegInsertSideTask : public SingleSkillTaskOf<Instance, Expert> {
  public:
-  PegInsertSideTask() : SingleSkillTask(MakeInfo()) {}
+  PegInsertSideTask() : SingleSkillTaskOf(MakeInfo()) {}
 
   std::string BuildScene(const Layout& layout) const override {
     SceneBuilder s("appl-peg-insert-side");
@@ -199,11 +198,6 @@ class PegInsertSideTask : public SingleSkillTask {
     return s.ToString();
   }
 
-  std::unique_ptr<TaskInstance> Bind(const sim::Model& model,
-                                     const Layout& layout) const override {
-    return std::make_unique<Instance>(model, layout);
-  }
-  std::unique_ptr<Controller> MakeExpert() const override { return std::make_unique<Expert>(); }
 
  private:
   static TaskInfo MakeInfo() {
@@ -225,7 +219,7 @@ class PegInsertSideTask : public SingleSkillTask {
         info.name,
         {"peg", "the peg (box 0.24 x 0.03 x 0.03 m, 0.2 kg, orientation fixed), located by "
                 "its grasp point (+0.03 x, +0.01 z from its centre)"},
-        {"empty", "unused second-object slot (this task has one moving object), always zero"},
+        EmptySlot(),
         "target point for the peg head, on the tunnel axis 7 cm inside the mouth",
         {{"peg_head_pos", 3, FieldKind::kPoint, "world", "m",
           "the peg head (0.1 m from the centre toward the end that goes in)"}});

@@ -68,10 +68,8 @@ class Expert : public Controller {
 
   Action Act(const Env& env) override {
     const Eigen::Vector3d hand = env.gripper().Tcp(env.d());
-    const auto puck_v = env.Field("puck_pos");
-    const Eigen::Vector3d puck(puck_v[0], puck_v[1], puck_v[2]);
-    const auto goal_v = env.Field("goal_pos");
-    const Eigen::Vector3d goal(goal_v[0], goal_v[1], goal_v[2]);
+    const Eigen::Vector3d puck = env.FieldVec3("puck_pos");
+    const Eigen::Vector3d goal = env.FieldVec3("goal_pos");
     constexpr double kGain = 10.0;
     switch (phase_) {
       case Phase::kAbove: {
@@ -112,9 +110,9 @@ class Expert : public Controller {
   int grip_steps_ = 0;
 };
 
-class PickPlaceWallTask : public SingleSkillTask {
+class PickPlaceWallTask : public SingleSkillTaskOf<Instance, Expert> {
  public:
-  PickPlaceWallTask() : SingleSkillTask(MakeInfo()) {}
+  PickPlaceWallTask() : SingleSkillTaskOf(MakeInfo()) {}
 
   std::string BuildScene(const Layout& layout) const override {
     SceneBuilder s("appl-pick-place-wall");
@@ -131,11 +129,6 @@ class PickPlaceWallTask : public SingleSkillTask {
     return s.ToString();
   }
 
-  std::unique_ptr<TaskInstance> Bind(const sim::Model& model,
-                                     const Layout& layout) const override {
-    return std::make_unique<Instance>(model, layout);
-  }
-  std::unique_ptr<Controller> MakeExpert() const override { return std::make_unique<Expert>(); }
 
  private:
   static TaskInfo MakeInfo() {
@@ -152,7 +145,7 @@ class PickPlaceWallTask : public SingleSkillTask {
                                {-0.030, -0.015}, {0.015, 0.030}, {-0.050, -0.040}, {0.040, 0.050}}};
     info.schema = SingleSkillSchema(
         info.name, {"puck", "the puck (cylinder r 0.02, height 0.04, 0.75 kg)"},
-        {"empty", "unused second-object slot (this task has one object), always zero"},
+        EmptySlot(),
         "goal point for the puck centre",
         {{"wall_pos", 3, FieldKind::kPoint, "world", "m", "centre of the wall box"},
          {"wall_half_size", 3, FieldKind::kVector, "world", "m", "half extents of the wall box"}});

@@ -32,6 +32,24 @@ class SingleSkillTask : public Task {
   TaskInfo info_;
 };
 
+/// A task whose per-scene binding is `InstanceT(model, layout)` and whose expert is a
+/// default-constructed `ExpertT`.
+template <typename InstanceT, typename ExpertT>
+class SingleSkillTaskOf : public SingleSkillTask {
+ public:
+  using SingleSkillTask::SingleSkillTask;
+  std::unique_ptr<TaskInstance> Bind(const sim::Model& model,
+                                     const Layout& layout) const override {
+    return std::make_unique<InstanceT>(model, layout);
+  }
+  std::unique_ptr<Controller> MakeExpert() const override { return std::make_unique<ExpertT>(); }
+};
+
+/// The second-object slot of a task with a single moving object (all zeros).
+inline ObjectSlot EmptySlot() {
+  return {"empty", "unused second-object slot (this task has one moving object), always zero"};
+}
+
 /// The standard metric list ends with "success".
 inline MetricSpec SuccessMetric() {
   return {"success", "bool", "1 when the task's success predicate holds after this step"};

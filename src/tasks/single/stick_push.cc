@@ -172,9 +172,9 @@ class Expert : public Controller {
   int stick_ = -1, thermos_ = -1;
 };
 
-class StickPushTask : public SingleSkillTask {
+class StickPushTask : public SingleSkillTaskOf<Instance, Expert> {
  public:
-  StickPushTask() : SingleSkillTask(MakeInfo()) {}
+  StickPushTask() : SingleSkillTaskOf(MakeInfo()) {}
 
   std::string BuildScene(const Layout& layout) const override {
     SceneBuilder s("appl-stick-push");
@@ -219,11 +219,6 @@ class StickPushTask : public SingleSkillTask {
     return s.ToString();
   }
 
-  std::unique_ptr<TaskInstance> Bind(const sim::Model& model,
-                                     const Layout& layout) const override {
-    return std::make_unique<Instance>(model, layout);
-  }
-  std::unique_ptr<Controller> MakeExpert() const override { return std::make_unique<Expert>(); }
 
  private:
   static TaskInfo MakeInfo() {
