@@ -10,6 +10,7 @@ const std::vector<const Task*>& AllTasks() {
   static const std::vector<const Task*> tasks = {
       &single::PickPlaceWall(),
       &single::Assembly(),
+      &single::DrawerOpen(),
       &single::PegInsertSide(),
       &single::StickPush(),
   };
