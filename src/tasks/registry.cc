@@ -11,6 +11,7 @@ const std::vector<const Task*>& AllTasks() {
       &single::PickPlaceWall(),
       &single::Assembly(),
       &single::DrawerOpen(),
+      &single::DoorOpen(),
       &single::PegInsertSide(),
       &single::StickPush(),
   };
