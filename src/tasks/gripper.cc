@@ -37,10 +37,18 @@ void AddGripper(sim::XmlElement& worldbody, sim::XmlElement& equality,
     f.Set("name", "finger_" + tag).Set("pos", {0, left ? G::kPadOpenY : -G::kPadOpenY, 0});
     f.Add("joint").Set("name", "finger_" + tag + "_joint").Set("type", "slide")
         .Set("axis", {0, left ? -1.0 : 1.0, 0}).Set("limited", "true")
-        .Set("range", {0, G::kFingerTravel}).Set("damping", 100.0).Set("armature", 0.01);
+        .Set("range", {0, G::kFingerTravel}).Set("damping", 100.0).Set("armature", 0.01)
+        // A stiff limit: with the default softness the squeeze drives a closed finger
+        // ~7 mm past its range and the pads collide.
+        .Set("solreflimit", {0.005, 1.0}).Set("solimplimit", {0.95, 0.99, 0.001});
     f.Add("geom").Set("name", "pad_" + tag).Set("type", "box").Set("size", {0.012, 0.006, 0.022})
         .Set("pos", {0, 0, -0.037}).Set("mass", 0.05).Set("material", "pad")
-        .Set("condim", 4).Set("friction", {1.5, 0.02, 0.0002});
+        .Set("condim", 4).Set("friction", {1.5, 0.02, 0.0002})
+        // Stiff contacts that take precedence over the touched geom's (priority): with
+        // MuJoCo's default softness the 25 N squeeze sinks a pad millimetres into what it
+        // holds (the aperture then under-reads the object's width and light objects creep
+        // in the grasp), and a hard pull can drive a pad through a thin handle.
+        .Set("priority", 2).Set("solref", {0.01, 1.0}).Set("solimp", {0.95, 0.99, 0.001});
     // A thin link up to the palm, visual only.
     f.Add("geom").Set("type", "box").Set("size", {0.006, 0.004, 0.008}).Set("pos", {0, 0, -0.012})
         .Set("material", "gripper_dark").Set("contype", 0).Set("conaffinity", 0).Set("mass", 0.0);
@@ -79,8 +87,12 @@ void GripperBinding::Reset(const mjModel* m, mjData* d) const {
 void GripperBinding::Apply(const mjModel* m, mjData* d, const Action& action) const {
   for (int i = 0; i < 3; ++i) {
     const double a = std::clamp(action[i], -1.0, 1.0);
+    const double hand = d->xpos[3 * hand_body_ + i];
     double& p = d->mocap_pos[3 * mocap_ + i];
     p = std::clamp(p + a * G::kStepScale, G::kLow[i], G::kHigh[i]);
+    // A blocked hand must not wind the target up without bound (the coupling would then
+    // push with hundreds of newtons); free motion trails by at most ~2.6 cm per axis.
+    p = std::clamp(p, hand - G::kMaxLead, hand + G::kMaxLead);
   }
   const double g = std::clamp(action[3], -1.0, 1.0);
   d->ctrl[act_l_] = g;

@@ -21,7 +21,7 @@ ObservationSchema SingleSkillSchema(const std::string& task, const ObjectSlot& o
       {"hand_pos", 3, FieldKind::kPoint, "world", "m",
        "tool centre point between the finger pads"},
       {"gripper_aperture", 1, FieldKind::kScalar, "", "1",
-       "finger pad distance / 0.1 m, clipped to [0, 1]: 1 open, about 0.24 closed on nothing"},
+       "finger pad distance / 0.1 m, clipped to [0, 1]: 1 open, about 0.23 closed on nothing"},
       {obj1.name + "_pos", 3, FieldKind::kPoint, "world", "m", obj1.meaning + ": position"},
       {obj1.name + "_quat", 4, FieldKind::kQuat, "world", "1",
        obj1.meaning + ": orientation (w, x, y, z)"},

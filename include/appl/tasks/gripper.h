@@ -3,7 +3,8 @@
 // The hand is a free-floating body on three world-axis slide joints (so its orientation
 // is fixed by construction), pulled by a soft `connect` constraint toward a mocap target.
 // Each control step adds min(|a|, 1) cm per axis to the mocap target, clipped to the hand
-// workspace; the hand trails the target like Meta-World's welded Sawyer hand.  Two finger
+// workspace and to within kMaxLead of the hand; the hand trails the target like
+// Meta-World's welded Sawyer hand.  Two finger
 // slides close along world y.  Gravity on the hand and fingers is cancelled through
 // qfrc_applied (MuJoCo 2.2.2 has no gravcomp).  See docs/gripper.md for what this
 // simplifies relative to an arm.
@@ -27,6 +28,8 @@ struct GripperSpec {
   /// Workspace of the mocap target (the hand body), world frame.
   static inline const Eigen::Vector3d kLow{-0.5, 0.40, 0.05};
   static inline const Eigen::Vector3d kHigh{0.5, 1.0, 0.5};
+  /// Largest per-axis distance the mocap target may lead the hand body by.
+  static constexpr double kMaxLead = 0.05;
   /// Initial hand body position.
   static inline const Eigen::Vector3d kHome{0.0, 0.6, 0.2};
   /// Tool centre point (between the finger pads) below the hand body origin.
@@ -56,7 +59,7 @@ class GripperBinding {
 
   /// Tool centre point, world frame (the observation's hand_pos).
   Eigen::Vector3d Tcp(const mjData* d) const;
-  /// Pad distance / 0.1 clipped to [0, 1]: 1 open, ~0.24 closed on nothing.
+  /// Pad-centre distance / 0.1 clipped to [0, 1]: 1 open, 0.23 closed on nothing.
   double Aperture(const mjData* d) const;
   /// Mocap target position, world frame.
   Eigen::Vector3d Target(const mjData* d) const;

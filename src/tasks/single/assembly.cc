@@ -194,11 +194,9 @@ class AssemblyTask : public SingleSkillTaskOf<Instance, Expert> {
     wrench.Add("geom").Set("name", "wrench_bar").Set("type", "box").Set("size", kBarHalf)
         .Set("pos", {0.5 * (ring_outer + handle_inner), 0.0, 0.0}).Set("mass", kBarMass)
         .Set("friction", {0.6, 0.01, 0.0002}).Set("material", "metal");
-    // A stiffer contact on the handle (time constant 8 ms, mixed with the pads' 20 ms)
-    // keeps the 25 N squeeze from sinking the pads millimetres deep into the light wrench.
     wrench.Add("geom").Set("name", "wrench_handle").Set("type", "box").Set("size", kHandleHalf)
         .Set("pos", {kHandleOffsetX, 0.0, kHandleRise}).Set("mass", kHandleMass)
-        .Set("friction", {1.0, 0.02, 0.0002}).Set("solref", {0.008, 1.0}).Set("material", "blue");
+        .Set("friction", {1.0, 0.02, 0.0002}).Set("material", "blue");
     wrench.Add("site").Set("name", "wrench_grasp").Set("pos", {kGraspX, 0.0, kHandleRise})
         .Set("size", {0.004}).Set("rgba", {1, 1, 0, 0});
     wrench.Add("site").Set("name", "ring_center").Set("pos", {0, 0, 0}).Set("size", {0.004})

@@ -163,11 +163,8 @@ class PegInsertSideTask : public SingleSkillTaskOf<Instance, Expert> {
           .Set("axis", axis[0] == 'x' ? "1 0 0" : axis[0] == 'y' ? "0 1 0" : "0 0 1")
           .Set("damping", 0.05);
     }
-    // Stiffer contacts than the defaults (and winning the mix through solmix): with the
-    // defaults the 25 N squeeze sinks each pad up to ~8 mm into this light peg.
     peg.Add("geom").Set("name", "peg_geom").Set("type", "box").Set("size", kPegHalf)
-        .Set("mass", kPegMass).Set("friction", {1.0, 0.01, 0.0002}).Set("solmix", 1000.0)
-        .Set("solref", {0.01, 1.0}).Set("solimp", {0.95, 0.99, 0.001}).Set("material", "green");
+        .Set("mass", kPegMass).Set("friction", {1.0, 0.01, 0.0002}).Set("material", "green");
     // A red band marks the head end.
     peg.Add("geom").Set("name", "peg_tip").Set("type", "box")
         .Set("size", {0.02, kPegHalf.y() + 0.0005, kPegHalf.z() + 0.0005})

@@ -183,13 +183,10 @@ class StickPushTask : public SingleSkillTaskOf<Instance, Expert> {
     auto& stick = wb.Add("body");
     stick.Set("name", "stick").Set("pos", {layout.factors[0], kStickY, kStickZ0});
     stick.Add("freejoint").Set("name", "stick_free");
-    // The stick's contact parameters govern all its contacts (priority 1): a stiffer
-    // contact than the default, so that the 25 N pads do not sink about 1 cm into this
-    // 20 g body and friction does not let it creep out of the grasp while it pushes.
-    // Pad-stick friction 1.5 as for the pads themselves.
+    // The pads' stiff, high-priority contacts (gripper.cc) keep the 25 N squeeze from
+    // sinking into this 20 g body, so it does not creep out of the grasp while pushing.
     stick.Add("geom").Set("name", "stick_geom").Set("type", "box").Set("size", kStickHalf)
         .Set("mass", kStickMass).Set("condim", 4).Set("friction", {1.5, 0.02, 0.0002})
-        .Set("priority", 1).Set("solref", {0.01, 1.0}).Set("solimp", {0.95, 0.99, 0.001})
         .Set("material", "blue");
 
     auto& thermos = wb.Add("body");

@@ -78,7 +78,8 @@ TEST(PegInsertSideTest, SuccessWhenHeadAtTargetInsideTunnel) {
   testing::Hold(env, 20);
   EXPECT_TRUE(env.success());
   EXPECT_NEAR(env.Metric("peg_height"), 0.115, 1e-3);
-  EXPECT_NEAR(env.Metric("peg_head_target_err"), 2 * 0.015, 1e-3);
+  // the head sits on the axis in x and y, so the error is twice its drop below the axis
+  EXPECT_NEAR(env.Metric("peg_head_target_err"), 2 * (0.13 - env.Metric("peg_height")), 1e-6);
 }
 
 TEST(PegInsertSideTest, ErrorWeighsYAndZTwice) {
