@@ -26,7 +26,7 @@ SceneBuilder::SceneBuilder(const std::string& model_name) : root_("mujoco") {
   auto& visual = root_.Add("visual");
   visual.Add("global").Set("offwidth", 1280).Set("offheight", 960);
   visual.Add("quality").Set("shadowsize", 4096);
-  visual.Add("headlight").Set("ambient", {0.35, 0.35, 0.35}).Set("diffuse", {0.4, 0.4, 0.4})
+  visual.Add("headlight").Set("ambient", {0.3, 0.3, 0.3}).Set("diffuse", {0.25, 0.25, 0.25})
       .Set("specular", {0.1, 0.1, 0.1});
 
   asset_ = &root_.Add("asset");
@@ -56,7 +56,7 @@ SceneBuilder::SceneBuilder(const std::string& model_name) : root_("mujoco") {
 
   worldbody_ = &root_.Add("worldbody");
   worldbody_->Add("light").Set("name", "key").Set("directional", "true")
-      .Set("pos", {0.4, -0.2, 1.5}).Set("dir", {-0.25, 0.45, -1}).Set("diffuse", {0.6, 0.6, 0.6})
+      .Set("pos", {0.4, -0.2, 1.5}).Set("dir", {-0.25, 0.45, -1}).Set("diffuse", {0.55, 0.55, 0.55})
       .Set("castshadow", "true");
   worldbody_->Add("geom").Set("name", "floor").Set("type", "plane").Set("size", {3, 3, 0.1})
       .Set("pos", {0, 0.6, -0.75}).Set("rgba", {0.35, 0.36, 0.38, 1}).Set("contype", 0)
@@ -78,10 +78,11 @@ SceneBuilder::SceneBuilder(const std::string& model_name) : root_("mujoco") {
     worldbody_->Add("camera").Set("name", name).Set("pos", eye)
         .Set("xyaxes", LookAtXyAxes(eye, target)).Set("fovy", fovy);
   };
-  camera("front", {0.0, -0.05, 0.55}, {0.0, 0.68, 0.05}, 50);
-  camera("top", {0.0, 0.68, 1.25}, {0.0, 0.68, 0.0}, 50);
-  camera("side", {0.95, 0.68, 0.35}, {0.0, 0.68, 0.08}, 45);
-  camera("corner", {0.65, 0.05, 0.6}, {-0.02, 0.7, 0.05}, 50);
+  // The robot's side is -y: "front" looks over the gripper's shoulder at the work area.
+  camera("front", {0.0, 0.12, 0.62}, {0.0, 0.74, 0.06}, 48);
+  camera("top", {0.0, 0.7, 1.1}, {0.0, 0.7, 0.0}, 50);
+  camera("side", {0.8, 0.7, 0.32}, {0.0, 0.72, 0.1}, 45);
+  camera("corner", {0.55, 0.22, 0.55}, {-0.02, 0.74, 0.06}, 48);
 
   equality_ = &root_.Add("equality");
   actuator_ = &root_.Add("actuator");
