@@ -46,11 +46,8 @@ constexpr double kHandleHalfZ = 0.012;
 const Eigen::Vector2d kHandleLocal{kStubX, -(kStubLength + kBarHalfY)};
 
 // ---- success ----------------------------------------------------------------------------
+// HoldAndValidityRule (single_skill.h) on p = -hinge angle / kDoorRange.
 constexpr double kGoalProgress = 0.8;
-constexpr double kSuccessLo = 0.75;
-constexpr double kValidLo = -0.01;
-constexpr double kValidHi = 1.01;
-constexpr int kHoldSteps = 3;
 
 double YawOf(const Layout& l) { return DegToRad(l.factors[1]); }
 Eigen::Vector3d HingeOf(const Layout& l) { return {kHingeX0 + l.factors[0], kHingeY, 0.0}; }
@@ -84,22 +81,14 @@ class Instance : public TaskInstance {
     Put(out + 10, BodyQuat(d, safe_));
   }
   Eigen::Vector3d Goal() const override { return goal_; }
-  void Extras(const mjData* d, double* out) const override {
-    out[0] = std::cos(yaw_);
-    out[1] = std::sin(yaw_);
-  }
-  void ResetEpisode(const mjData* d) override {
-    hold_ = 0;
-    valid_ = true;
-  }
+  void Extras(const mjData* d, double* out) const override { PutYaw(out, yaw_); }
+  void ResetEpisode(const mjData* d) override { rule_.Reset(); }
   bool Evaluate(const mjData* d, double* metrics) override {
     const double p = -d->qpos[hinge_adr_] / kDoorRange;
-    valid_ = valid_ && p >= kValidLo && p <= kValidHi;
-    hold_ = (p >= kSuccessLo && p <= kValidHi) ? hold_ + 1 : 0;
-    const bool success = valid_ && hold_ >= kHoldSteps;
+    const bool success = rule_.Update(p);
     metrics[0] = p;
-    metrics[1] = hold_;
-    metrics[2] = valid_ ? 1.0 : 0.0;
+    metrics[1] = rule_.hold_steps();
+    metrics[2] = rule_.valid() ? 1.0 : 0.0;
     metrics[3] = (SitePos(d, handle_) - goal_).norm();
     metrics[4] = success ? 1.0 : 0.0;
     return success;
@@ -109,8 +98,7 @@ class Instance : public TaskInstance {
   int door_, safe_, handle_, hinge_adr_;
   double yaw_;
   Eigen::Vector3d goal_;
-  int hold_ = 0;
-  bool valid_ = true;
+  HoldAndValidityRule rule_;
 };
 
 // ---- expert -------------------------------------------------------------------------------

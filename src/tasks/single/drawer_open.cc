@@ -40,11 +40,7 @@ constexpr double kPostX = 0.05;
 constexpr double kRailGap = 0.001;  // rail face behind the closed drawer's back
 constexpr double kStopTimeConst = 0.005;  // stiff end stops (joint limit, rail)
 
-// ---- success ---------------------------------------------------------------------------
-constexpr double kOpenLo = 0.75;
-constexpr double kValidLo = -0.01;
-constexpr double kValidHi = 1.01;
-constexpr int kHoldSteps = 3;
+// Success: HoldAndValidityRule (single_skill.h) on p = slide position / kTravel.
 
 struct Pose {
   Eigen::Vector3d origin;
@@ -76,22 +72,14 @@ class Instance : public TaskInstance {
     Put(out + 10, BodyQuat(d, cabinet_));
   }
   Eigen::Vector3d Goal() const override { return goal_; }
-  void Extras(const mjData* d, double* out) const override {
-    out[0] = std::cos(yaw_);
-    out[1] = std::sin(yaw_);
-  }
-  void ResetEpisode(const mjData* d) override {
-    hold_ = 0;
-    valid_ = true;
-  }
+  void Extras(const mjData* d, double* out) const override { PutYaw(out, yaw_); }
+  void ResetEpisode(const mjData* d) override { rule_.Reset(); }
   bool Evaluate(const mjData* d, double* metrics) override {
     const double p = d->qpos[slide_adr_] / kTravel;
-    if (p < kValidLo || p > kValidHi) valid_ = false;
-    hold_ = (p >= kOpenLo && p <= kValidHi) ? hold_ + 1 : 0;
-    const bool success = valid_ && hold_ >= kHoldSteps;
+    const bool success = rule_.Update(p);
     metrics[0] = p;
-    metrics[1] = hold_;
-    metrics[2] = valid_ ? 1.0 : 0.0;
+    metrics[1] = rule_.hold_steps();
+    metrics[2] = rule_.valid() ? 1.0 : 0.0;
     metrics[3] = (SitePos(d, handle_) - goal_).norm();
     metrics[4] = success ? 1.0 : 0.0;
     return success;
@@ -101,8 +89,7 @@ class Instance : public TaskInstance {
   int cabinet_, drawer_, handle_, slide_adr_;
   double yaw_;
   Eigen::Vector3d goal_;
-  int hold_ = 0;
-  bool valid_ = true;
+  HoldAndValidityRule rule_;
 };
 
 // Scripted expert, gripper open throughout.  The +y finger pad is lowered into the gap

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include <Eigen/Core>
@@ -48,6 +49,41 @@ class SingleSkillTaskOf : public SingleSkillTask {
 /// The second-object slot of a task with a single moving object (all zeros).
 inline ObjectSlot EmptySlot() {
   return {"empty", "unused second-object slot (this task has one moving object), always zero"};
+}
+
+/// The success rule of the articulated tasks (drawer-open, door-open), on the normalized
+/// joint travel p (0 closed, 1 open): p in [0.75, 1.01] for three consecutive control
+/// steps, and p in [-0.01, 1.01] after every step of the episode so far (once violated,
+/// the episode can no longer succeed).
+class HoldAndValidityRule {
+ public:
+  static constexpr double kOpenLo = 0.75;
+  static constexpr double kValidLo = -0.01;
+  static constexpr double kValidHi = 1.01;
+  static constexpr int kHoldSteps = 3;
+
+  void Reset() {
+    hold_ = 0;
+    valid_ = true;
+  }
+  /// Records the travel after one control step; returns whether the rule holds now.
+  bool Update(double p) {
+    valid_ = valid_ && p >= kValidLo && p <= kValidHi;
+    hold_ = (p >= kOpenLo && p <= kValidHi) ? hold_ + 1 : 0;
+    return valid_ && hold_ >= kHoldSteps;
+  }
+  int hold_steps() const { return hold_; }
+  bool valid() const { return valid_; }
+
+ private:
+  int hold_ = 0;
+  bool valid_ = true;
+};
+
+/// Writes a heading as (cos yaw, sin yaw) (a FieldKind::kYaw field).
+inline void PutYaw(double* out, double yaw) {
+  out[0] = std::cos(yaw);
+  out[1] = std::sin(yaw);
 }
 
 /// The standard metric list ends with "success".
