@@ -41,13 +41,6 @@ constexpr double kSuccessDist = 0.12;
 
 Eigen::Vector3d TargetOf(const Layout& l) { return {kTargetX, l.factors[1], kThermosPos.z()}; }
 
-struct StickReadings {
-  Eigen::Vector3d pos;
-  double lift = 0;
-  bool contact = false;
-  bool grasp_ok = false;
-};
-
 class Instance : public TaskInstance {
  public:
   Instance(const sim::Model& model, const Layout& layout)
