@@ -44,6 +44,7 @@ add_subdirectory(src/core)
 add_subdirectory(src/sim)
 add_subdirectory(src/tasks)
 add_subdirectory(src/data)
+add_subdirectory(src/policy)
 add_subdirectory(apps/appl)
 
 if(APPL_BUILD_TESTS)

@@ -6,11 +6,16 @@
 # target reuses it (same flags everywhere), which keeps a clean 2-core build short.
 
 function(appl_add_module name)
-  cmake_parse_arguments(M "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(M "" "PCH" "SOURCES;DEPS" ${ARGN})
   add_library(appl_${name} STATIC ${M_SOURCES})
   target_include_directories(appl_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
   target_link_libraries(appl_${name} PUBLIC ${M_DEPS})
-  appl_use_pch(appl_${name})
+  if(M_PCH AND APPL_PCH)
+    # a module with heavy headers of its own precompiles them separately
+    target_precompile_headers(appl_${name} PRIVATE ${M_PCH})
+  else()
+    appl_use_pch(appl_${name})
+  endif()
 endfunction()
 
 function(appl_use_pch target)
@@ -25,14 +30,18 @@ function(appl_use_pch target)
 endfunction()
 
 function(appl_add_test exe)
-  cmake_parse_arguments(T "" "LABEL" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(T "" "LABEL;PCH_FROM" "SOURCES;DEPS" ${ARGN})
   if(NOT APPL_BUILD_TESTS)
     return()
   endif()
   add_executable(${exe} ${T_SOURCES})
   target_link_libraries(${exe} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
   target_include_directories(${exe} PRIVATE ${PROJECT_BINARY_DIR}/generated)
-  appl_use_pch(${exe})
+  if(T_PCH_FROM AND APPL_PCH)
+    target_precompile_headers(${exe} REUSE_FROM ${T_PCH_FROM})
+  else()
+    appl_use_pch(${exe})
+  endif()
   gtest_discover_tests(${exe}
     PROPERTIES LABELS ${T_LABEL}
     DISCOVERY_TIMEOUT 60)

@@ -1,5 +1,8 @@
 #include "appl/core/rng.h"
 
+#include <cmath>
+#include <cstring>
+
 #include "appl/core/error.h"
 
 namespace appl {
@@ -63,6 +66,35 @@ uint64_t Rng::UniformInt(uint64_t n) {
     x = NextU64();
   } while (x >= limit);
   return x % n;
+}
+
+double Rng::Normal() {
+  if (has_spare_) {
+    has_spare_ = false;
+    return spare_;
+  }
+  double u, v, q;
+  do {
+    u = 2.0 * Uniform() - 1.0;
+    v = 2.0 * Uniform() - 1.0;
+    q = u * u + v * v;
+  } while (q >= 1.0 || q == 0.0);
+  const double f = std::sqrt(-2.0 * std::log(q) / q);
+  spare_ = v * f;
+  has_spare_ = true;
+  return u * f;
+}
+
+std::array<uint64_t, 6> Rng::State() const {
+  uint64_t spare_bits;
+  std::memcpy(&spare_bits, &spare_, sizeof(spare_bits));
+  return {s_[0], s_[1], s_[2], s_[3], spare_bits, has_spare_ ? 1u : 0u};
+}
+
+void Rng::SetState(const std::array<uint64_t, 6>& state) {
+  for (int i = 0; i < 4; ++i) s_[i] = state[i];
+  std::memcpy(&spare_, &state[4], sizeof(spare_));
+  has_spare_ = state[5] != 0;
 }
 
 }  // namespace appl

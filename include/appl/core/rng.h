@@ -4,6 +4,7 @@
 // platform and build.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string_view>
 
@@ -29,9 +30,19 @@ class Rng {
   double Uniform(double lo, double hi);
   /// Uniform integer in [0, n); n > 0.
   uint64_t UniformInt(uint64_t n);
+  /// Standard normal draw (Marsaglia's polar method; the spare value is kept, and is part
+  /// of the state).
+  double Normal();
+
+  /// The complete generator state, for checkpoints: 4 words of xoshiro state, then the
+  /// spare normal's bits and a flag word.
+  std::array<uint64_t, 6> State() const;
+  void SetState(const std::array<uint64_t, 6>& state);
 
  private:
   uint64_t s_[4];
+  double spare_ = 0.0;
+  bool has_spare_ = false;
 };
 
 }  // namespace appl

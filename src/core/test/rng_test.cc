@@ -44,6 +44,25 @@ TEST(RngTest, UniformIntCoversAllValues) {
   EXPECT_EQ(seen.size(), 7u);
 }
 
+TEST(RngTest, NormalHasUnitMomentsAndStateRestores) {
+  Rng r(11);
+  double sum = 0, sq = 0;
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    const double x = r.Normal();
+    sum += x;
+    sq += x * x;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.01);
+  EXPECT_NEAR(sq / n, 1.0, 0.01);
+  r.Normal();  // leaves a spare normal pending
+  const auto state = r.State();
+  Rng copy(999);
+  copy.SetState(state);
+  for (int i = 0; i < 100; ++i) ASSERT_EQ(r.Normal(), copy.Normal());
+  EXPECT_EQ(r.NextU64(), copy.NextU64());
+}
+
 TEST(RngTest, DerivedSeedsDiffer) {
   std::set<uint64_t> seeds;
   for (uint64_t a = 0; a < 50; ++a)

@@ -1,0 +1,65 @@
+// Training data of a diffusion policy: episodes of observations and native actions, and
+// the windows drawn from them (an observation history of To steps and H future actions,
+// with the episode's edge values repeated before the start and after the end).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "appl/core/schema.h"
+
+namespace appl::policy {
+
+/// One demonstration: `length` rows of observations (dim D) and actions (dim A).
+struct Episode {
+  int length = 0;
+  std::vector<float> obs;      ///< length × D
+  std::vector<float> actions;  ///< length × A
+};
+
+/// What a policy is trained on, with the provenance recorded in its manifest.
+struct TrainingSet {
+  std::string task;
+  ObservationSchema schema;
+  int obs_dim = 0;
+  int action_dim = 0;
+  std::vector<Episode> episodes;
+  std::string source;             ///< e.g. the demonstration file path
+  std::vector<int> demo_indices;  ///< which episodes of the source were used
+  std::string data_sha256;        ///< hash of the observation and action bytes used
+
+  int64_t total_steps() const;
+};
+
+/// Reads the first `n_demos` episodes of a demonstration file (the nested set D_n).
+/// Throws appl::Error when the file holds fewer.
+TrainingSet LoadTrainingSet(const std::filesystem::path& demos, int n_demos);
+
+/// Computes data_sha256 from the episodes (called by LoadTrainingSet; tests building a
+/// TrainingSet by hand call it too).
+void HashTrainingSet(TrainingSet& set);
+
+/// The windows of a training set.  Window w covers steps [s, s + H) of one episode with
+/// s in [-(To-1), L - H + (Ta-1)]; indices outside [0, L) repeat the edge step.  Longer
+/// episodes therefore contribute more windows.
+class WindowSampler {
+ public:
+  WindowSampler(const TrainingSet& set, int n_obs_steps, int horizon, int n_action_steps);
+
+  size_t size() const { return windows_.size(); }
+  /// Writes window `w`: To×D observations (oldest first) and H×A actions.
+  void Fill(size_t w, float* obs, float* actions) const;
+
+ private:
+  struct Window {
+    int episode;
+    int start;
+  };
+  const TrainingSet& set_;
+  int n_obs_, horizon_;
+  std::vector<Window> windows_;
+};
+
+}  // namespace appl::policy

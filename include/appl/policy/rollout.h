@@ -1,0 +1,35 @@
+// Batched rollouts: one policy drives many environments of a task at once.  Every control
+// step, the environments whose action queue is empty are batched into one network call;
+// finished episodes (first success or the step cap) drop out.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "appl/policy/policy.h"
+#include "appl/tasks/evaluate.h"
+#include "appl/tasks/task.h"
+
+namespace appl {
+class ProgressBar;
+}
+
+namespace appl::policy {
+
+struct RolloutOptions {
+  uint64_t seed = 0;    ///< seeds the sampling noise (one stream for the whole rollout)
+  int max_batch = 256;  ///< at most this many environments per network call
+};
+
+/// Runs one episode per layout.  The observation history starts as n_obs_steps copies of
+/// the first observation.  Throws appl::Error when the policy was trained for another task
+/// or schema, or predicts actions of another dimension.
+std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::Task& task,
+                                                 const std::vector<tasks::Layout>& layouts,
+                                                 const RolloutOptions& options = {},
+                                                 ProgressBar* progress = nullptr);
+
+/// Checks that `policy` can act in `task` (same schema, 4-D native actions).
+void CheckCompatible(const Policy& policy, const tasks::Task& task);
+
+}  // namespace appl::policy

@@ -1,0 +1,104 @@
+// The conditional 1-D temporal U-Net of Diffusion Policy (Chi et al. 2023), reimplemented
+// in LibTorch from the architecture description in the design notes.  Input and output
+// are (B, T, C) action trajectories; the condition is a diffusion-step embedding
+// concatenated with a global condition vector (the encoded observation history) and
+// enters every residual block through FiLM (per-channel scale and bias).
+//
+// Sampling fast path: FiLM's linear layer acts on Mish(cat(step_embedding, global)), and
+// Mish is element-wise, so W·Mish(cat(s, g)) = W_s·Mish(s) + W_g·Mish(g).  A chunk computes
+// the global part once (PrepareCondition) and each denoising step adds only the step part,
+// which is the same for the whole batch (Denoise).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <vector>
+
+#include "appl/policy/recipe.h"
+
+namespace appl::policy {
+
+/// Sinusoidal embedding of diffusion timesteps: cat(sin(t·f), cos(t·f)),
+/// f_i = exp(-i·ln(10000)/(half-1)).  (B,) -> (B, dim).
+torch::Tensor SinusoidalEmbedding(const torch::Tensor& t, int dim);
+
+/// Conv1d(padding k/2) -> GroupNorm -> Mish.
+class Conv1dBlockImpl : public torch::nn::Module {
+ public:
+  Conv1dBlockImpl(int in, int out, int kernel, int groups);
+  torch::Tensor forward(const torch::Tensor& x);
+
+ private:
+  torch::nn::Conv1d conv_{nullptr};
+  torch::nn::GroupNorm norm_{nullptr};
+};
+TORCH_MODULE(Conv1dBlock);
+
+/// Two Conv1dBlocks with FiLM between them and a residual (1x1 conv when widths differ).
+class ResidualBlockImpl : public torch::nn::Module {
+ public:
+  ResidualBlockImpl(int in, int out, int cond_dim, int kernel, int groups, bool predict_scale);
+  /// `film` is the FiLM vector (B, film_dim()) = Linear(Mish(cond)).
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& film);
+  /// Linear(Mish(cond)) for a full condition (B, cond_dim).
+  torch::Tensor Film(const torch::Tensor& cond);
+  /// The two parts of Film: the step part from Mish(step embedding) (first `step_dim`
+  /// input columns) without bias, and the global part from Mish(global) with bias.
+  torch::Tensor FilmStepPart(const torch::Tensor& mish_step, int step_dim);
+  torch::Tensor FilmGlobalPart(const torch::Tensor& mish_global, int step_dim);
+  int film_dim() const { return film_dim_; }
+
+ private:
+  Conv1dBlock block0_{nullptr}, block1_{nullptr};
+  torch::nn::Linear cond_encoder_{nullptr};
+  torch::nn::Conv1d residual_{nullptr};
+  int out_;
+  int film_dim_;
+  bool predict_scale_;
+};
+TORCH_MODULE(ResidualBlock);
+
+/// Global parts of every block's FiLM vector for one chunk (see PrepareCondition).
+struct PreparedCondition {
+  std::vector<torch::Tensor> global_film;  ///< per residual block, (B, film_dim)
+};
+
+class ConditionalUnet1DImpl : public torch::nn::Module {
+ public:
+  /// input_dim: channels of the trajectory; global_cond_dim: width of the global condition.
+  ConditionalUnet1DImpl(int input_dim, int global_cond_dim, const NetworkConfig& config);
+
+  /// Training / reference path.  sample (B, T, input_dim), timesteps (B,) (any numeric
+  /// dtype), global_cond (B, global_cond_dim) -> (B, T, input_dim).
+  torch::Tensor forward(const torch::Tensor& sample, const torch::Tensor& timesteps,
+                        const torch::Tensor& global_cond);
+
+  /// Sampling path: prepare once per chunk, then denoise at scalar timestep `t` for the
+  /// whole batch.  Equal to forward() up to float rounding.
+  PreparedCondition PrepareCondition(const torch::Tensor& global_cond);
+  torch::Tensor Denoise(const torch::Tensor& sample, int64_t t, const PreparedCondition& cond);
+
+  int input_dim() const { return input_dim_; }
+  int global_cond_dim() const { return global_cond_dim_; }
+  /// Total number of parameters.
+  int64_t ParameterCount() const;
+  /// Multiply-accumulate operations of one forward pass for one sample of horizon T
+  /// (convolutions, FiLM and step-encoder linears; norms and activations excluded).
+  int64_t MacsPerSample(int horizon) const;
+
+ private:
+  torch::Tensor Run(torch::Tensor x, const std::vector<torch::Tensor>& films);
+  std::vector<ResidualBlock> AllBlocks() const;
+
+  int input_dim_, global_cond_dim_;
+  NetworkConfig config_;
+  torch::nn::Linear step_fc1_{nullptr}, step_fc2_{nullptr};
+  std::vector<ResidualBlock> down_a_, down_b_, mid_, up_a_, up_b_;
+  std::vector<torch::nn::Conv1d> downsample_;           // one per level but the last
+  std::vector<torch::nn::ConvTranspose1d> upsample_;    // one per up level
+  Conv1dBlock final_block_{nullptr};
+  torch::nn::Conv1d final_conv_{nullptr};
+};
+TORCH_MODULE(ConditionalUnet1D);
+
+}  // namespace appl::policy

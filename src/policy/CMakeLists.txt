@@ -1,0 +1,13 @@
+find_package(Torch REQUIRED)
+# LibTorch's headers are heavy: this module precompiles them in its own header, apart
+# from the shared one of the other modules.
+appl_add_module(policy
+  SOURCES recipe.cc normalizer.cc dataset.cc unet.cc scheduler.cc network.cc package.cc serialize.cc
+          trainer.cc policy.cc rollout.cc
+  DEPS appl_data ${TORCH_LIBRARIES}
+  PCH ${PROJECT_SOURCE_DIR}/include/appl/policy/pch.h)
+
+appl_add_test(policy_test LABEL unit PCH_FROM appl_policy
+  SOURCES test/recipe_test.cc test/normalizer_test.cc test/unet_test.cc test/scheduler_test.cc
+          test/dataset_test.cc test/trainer_test.cc
+  DEPS appl_policy)

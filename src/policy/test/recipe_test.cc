@@ -1,0 +1,67 @@
+#include "appl/policy/recipe.h"
+
+#include <gtest/gtest.h>
+
+#include "appl/testing/expect_throws.h"
+
+namespace appl::policy {
+namespace {
+
+TEST(RecipeTest, PresetsMatchTheSeedTables) {
+  const Recipe e1 = Recipe::Preset("exp1");
+  EXPECT_EQ(e1.n_obs_steps, 2);
+  EXPECT_EQ(e1.horizon, 16);
+  EXPECT_EQ(e1.n_action_steps, 4);
+  EXPECT_EQ(e1.network.down_dims, (std::vector<int>{64, 128, 256}));
+  EXPECT_EQ(e1.network.step_embed_dim, 128);
+  EXPECT_EQ(e1.updates, 20000);
+  EXPECT_EQ(e1.batch_size, 128);
+  EXPECT_DOUBLE_EQ(e1.ema_decay, 0.995);
+  EXPECT_EQ(e1.sampler, "ddim");
+  EXPECT_EQ(e1.sampling_steps, 16);
+  EXPECT_EQ(e1.train_seed, 0u);
+  EXPECT_EQ(e1.loader_seed, 100u);
+  EXPECT_EQ(e1.diffusion_seed, 200u);
+  const Recipe e2 = Recipe::Preset("exp2");
+  EXPECT_EQ(e2.n_action_steps, 8);
+  EXPECT_EQ(e2.lr_schedule, "cosine");
+  EXPECT_EQ(e2.warmup_updates, 500);
+  EXPECT_DOUBLE_EQ(e2.ema_decay, 0.999);
+  EXPECT_EQ(e2.sampler, "ddpm");
+  EXPECT_EQ(e2.sampling_steps, 100);
+  EXPECT_EQ(e2.updates, 60000);
+  EXPECT_EQ(Recipe::Preset("exp2-skill").updates, 20000);
+  APPL_EXPECT_THROWS_MESSAGE(Recipe::Preset("fast"), Error,
+                             "recipe 'fast' is unknown (known: exp1, exp2, exp2-skill, quick)");
+}
+
+TEST(RecipeTest, JsonRoundTripAndOverrides) {
+  Recipe r = Recipe::Preset("quick");
+  r.Override("updates=123");
+  r.Override("network.down_dims=[16,32]");
+  r.Override("sampling_steps=100");
+  r.Override("sampler=ddpm");
+  EXPECT_EQ(r.updates, 123);
+  EXPECT_EQ(r.network.down_dims, (std::vector<int>{16, 32}));
+  EXPECT_EQ(r.sampler, "ddpm");
+  const Recipe back = Recipe::FromJson(r.ToJson());
+  EXPECT_EQ(back.ToJson(), r.ToJson());
+}
+
+TEST(RecipeTest, InvalidValuesNameTheFieldAndRule) {
+  Recipe r = Recipe::Preset("exp1");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("horizon=10"), Error,
+                             "recipe.horizon = 10 is not divisible by 2^(levels-1) = 4");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("learning_rate=1"), Error, "unknown field 'learning_rate'");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("network.n_groups=7"), Error,
+                             "must be a positive multiple of network.n_groups = 7");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("updates"), Error, "expected key=value");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("sampler=euler"), Error,
+                             "recipe.sampler = 'euler': expected 'ddim' or 'ddpm'");
+  APPL_EXPECT_THROWS_MESSAGE(Recipe::FromJson({{"horizon", "long"}}), Error,
+                             "recipe.horizon: value \"long\" has the wrong type");
+  EXPECT_EQ(r.horizon, 16);  // a failed override leaves the recipe unchanged
+}
+
+}  // namespace
+}  // namespace appl::policy

@@ -1,0 +1,359 @@
+#include "appl/policy/trainer.h"
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "appl/core/atomic_file.h"
+#include "appl/core/error.h"
+#include "appl/core/hash.h"
+#include "appl/core/log.h"
+#include "appl/core/rng.h"
+#include "appl/core/strings.h"
+#include "appl/policy/network.h"
+#include "appl/policy/normalizer.h"
+#include "appl/policy/package.h"
+#include "appl/policy/scheduler.h"
+#include "appl/policy/serialize.h"
+
+namespace appl::policy {
+namespace fs = std::filesystem;
+
+int ConfigureTorch(int threads) {
+  const int n = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+  at::set_num_threads(n);
+  at::globalContext().setDeterministicAlgorithms(true, /*warn_only=*/false);
+  return at::get_num_threads();
+}
+
+namespace {
+
+// Learning rate at update `step` (0-based): constant, or cosine decay to 0 after a linear
+// warm-up (the schedule of the seed's Table 8).
+double LearningRate(const Recipe& r, int step) {
+  if (r.lr_schedule == "constant") return r.lr;
+  if (step < r.warmup_updates) return r.lr * step / std::max(1, r.warmup_updates);
+  const double progress = static_cast<double>(step - r.warmup_updates) /
+                          std::max(1, r.updates - r.warmup_updates);
+  return r.lr * 0.5 * (1.0 + std::cos(M_PI * progress));
+}
+
+// EMA decay for update `step` (0-based): fixed, or the reference's power schedule
+// 1 - (1 + k/inv_gamma)^-power clamped to [0, max], with k = step - 1 (0 for the first two).
+double EmaDecay(const Recipe& r, int step) {
+  if (r.ema == "fixed") return r.ema_decay;
+  const int k = std::max(0, step - 1);
+  if (k <= 0) return 0.0;
+  const double v = 1.0 - std::pow(1.0 + k / r.ema_inv_gamma, -r.ema_power);
+  return std::clamp(v, 0.0, r.ema_max_decay);
+}
+
+nlohmann::json RunDescription(const TrainingSet& data, const Recipe& recipe) {
+  return {{"task", data.task},         {"data_sha256", data.data_sha256},
+          {"obs_dim", data.obs_dim},   {"action_dim", data.action_dim},
+          {"recipe", recipe.ToJson()}, {"network_kind", "state-history"}};
+}
+
+torch::Tensor RngTensor(const Rng& rng) {
+  const auto s = rng.State();
+  auto t = torch::empty({6}, torch::kInt64);
+  std::memcpy(t.data_ptr<int64_t>(), s.data(), sizeof(uint64_t) * 6);
+  return t;
+}
+
+void RestoreRng(Rng& rng, const torch::Tensor& t) {
+  APPL_CHECK(t.numel() == 6 && t.scalar_type() == torch::kInt64, "checkpoint: RNG state has ",
+             t.numel(), " values; expected 6");
+  std::array<uint64_t, 6> s;
+  std::memcpy(s.data(), t.data_ptr<int64_t>(), sizeof(uint64_t) * 6);
+  rng.SetState(s);
+}
+
+// Everything needed to continue a run bit-exactly.
+struct Checkpoint {
+  static void Save(const fs::path& path, PolicyNetworkImpl& net, const std::vector<torch::Tensor>& ema,
+                   torch::optim::Optimizer& opt, const Rng& loader, const Rng& noise, int update) {
+    torch::serialize::OutputArchive archive;
+    torch::serialize::OutputArchive model;
+    net.save(model);
+    archive.write("model", model);
+    for (size_t i = 0; i < ema.size(); ++i) archive.write("ema/" + std::to_string(i), ema[i]);
+    torch::serialize::OutputArchive optim;
+    opt.save(optim);
+    archive.write("optimizer", optim);
+    archive.write("loader_rng", RngTensor(loader));
+    archive.write("noise_rng", RngTensor(noise));
+    archive.write("update", torch::tensor(static_cast<int64_t>(update)));
+    AtomicOutput out(path);
+    archive.save_to(out.temp_path().string());
+    out.Commit();
+  }
+
+  static int Load(const fs::path& path, PolicyNetworkImpl& net, std::vector<torch::Tensor>& ema,
+                  torch::optim::Optimizer& opt, Rng& loader, Rng& noise) {
+    torch::serialize::InputArchive archive;
+    try {
+      archive.load_from(path.string());
+    } catch (const c10::Error& e) {
+      throw Error("checkpoint '" + path.string() + "' is corrupt or not a checkpoint: " +
+                  e.what_without_backtrace());
+    }
+    try {
+      torch::serialize::InputArchive model;
+      archive.read("model", model);
+      LoadChecked(net, model, "checkpoint '" + path.string() + "'");
+      torch::NoGradGuard no_grad;
+      for (size_t i = 0; i < ema.size(); ++i) {
+        torch::Tensor t;
+        archive.read("ema/" + std::to_string(i), t);
+        APPL_CHECK(t.sizes() == ema[i].sizes(), "checkpoint '", path.string(), "': EMA tensor ", i,
+                   " has shape ", t.sizes(), "; this network needs ", ema[i].sizes());
+        ema[i].copy_(t);
+      }
+      torch::serialize::InputArchive optim;
+      archive.read("optimizer", optim);
+      opt.load(optim);
+      torch::Tensor l, n, u;
+      archive.read("loader_rng", l);
+      archive.read("noise_rng", n);
+      archive.read("update", u);
+      RestoreRng(loader, l);
+      RestoreRng(noise, n);
+      return static_cast<int>(u.item<int64_t>());
+    } catch (const c10::Error& e) {
+      throw Error("checkpoint '" + path.string() + "' does not match this network and recipe: " +
+                  e.what_without_backtrace());
+    }
+  }
+};
+
+std::string FirstDifference(const nlohmann::json& a, const nlohmann::json& b, const std::string& path = "") {
+  if (a.is_object() && b.is_object()) {
+    for (const auto& [k, v] : a.items()) {
+      if (!b.contains(k)) return path + k + " (missing)";
+      const std::string d = FirstDifference(v, b.at(k), path + k + ".");
+      if (!d.empty()) return d;
+    }
+    return "";
+  }
+  if (a != b) return path.substr(0, path.size() - 1) + ": " + a.dump() + " vs " + b.dump();
+  return "";
+}
+
+}  // namespace
+
+TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOptions& options) {
+  const auto t_start = std::chrono::steady_clock::now();
+  recipe.Validate();
+  APPL_CHECK(!data.episodes.empty() && data.total_steps() > 0,
+             "training set is empty: no demonstration steps to learn from");
+  APPL_CHECK(data.obs_dim == data.schema.dim(), "training set: observation dimension ",
+             data.obs_dim, " differs from its schema's ", data.schema.dim());
+  APPL_CHECK(data.action_dim > 0, "training set: action dimension is ", data.action_dim);
+  const fs::path dir = options.out_dir;
+  APPL_CHECK(!dir.empty(), "--out: an output directory is required");
+  const fs::path ckpt_path = dir / "checkpoints" / "latest.pt";
+  const nlohmann::json run = RunDescription(data, recipe);
+
+  // What is already in the directory decides between a fresh start and a resume.
+  std::error_code ec;
+  if (fs::exists(dir / "manifest.json", ec)) {
+    APPL_CHECK(options.force, "'", dir.string(),
+               "' already holds a trained policy; use --force to train it again");
+    for (const char* f : {"manifest.json", "weights.pt", "normalizer.json", "train_log.csv", "run.json"})
+      fs::remove(dir / f, ec);
+    fs::remove_all(dir / "checkpoints", ec);
+  }
+  bool resume = false;
+  if (fs::exists(ckpt_path, ec)) {
+    nlohmann::json old;
+    try {
+      old = nlohmann::json::parse(ReadFile(dir / "run.json"));
+    } catch (const std::exception& e) {
+      throw Error("'" + dir.string() + "' holds a checkpoint but no readable run.json: " + e.what());
+    }
+    const std::string diff = FirstDifference(run, old);
+    APPL_CHECK(diff.empty(), "'", dir.string(), "' holds a checkpoint of a different run (",
+               diff, "); choose another --out or use --force");
+    resume = true;
+  } else {
+    fs::create_directories(dir / "checkpoints", ec);
+    APPL_CHECK(!ec, "cannot create '", (dir / "checkpoints").string(), "': ", ec.message());
+    WriteFileAtomic(dir / "run.json", run.dump(2) + "\n");
+  }
+
+  const int threads = ConfigureTorch(options.threads);
+  const int to = recipe.n_obs_steps, h = recipe.horizon, d = data.obs_dim, a = data.action_dim;
+  WindowSampler windows(data, to, h, recipe.n_action_steps);
+
+  // Normalizers from all training rows.
+  std::vector<float> all_obs, all_act;
+  for (const auto& e : data.episodes) {
+    all_obs.insert(all_obs.end(), e.obs.begin(), e.obs.end());
+    all_act.insert(all_act.end(), e.actions.begin(), e.actions.end());
+  }
+  const Normalizer obs_norm = Normalizer::Fit(recipe.normalizer, all_obs, d);
+  const Normalizer act_norm = Normalizer::Fit(recipe.normalizer, all_act, a);
+
+  torch::manual_seed(recipe.train_seed);
+  StateHistoryNetwork net(d, a, to, recipe.network);
+  std::vector<torch::Tensor> params = net->parameters();
+  std::vector<torch::Tensor> ema;
+  for (const auto& p : params) ema.push_back(p.detach().clone());
+  torch::optim::AdamW optimizer(
+      params, torch::optim::AdamWOptions(recipe.lr)
+                  .betas({recipe.beta1, recipe.beta2})
+                  .weight_decay(recipe.weight_decay)
+                  .eps(recipe.adam_eps));
+  Rng loader(recipe.loader_seed), noise(recipe.diffusion_seed);
+  const NoiseSchedule schedule(recipe.train_diffusion_steps, recipe.beta_schedule);
+  const torch::Tensor mask = net->LossMask().view({1, 1, -1});
+
+  int start = 0;
+  if (resume) {
+    start = Checkpoint::Load(ckpt_path, *net, ema, optimizer, loader, noise);
+    APPL_CHECK(start >= 0 && start <= recipe.updates, "checkpoint '", ckpt_path.string(),
+               "' is at update ", start, ", beyond recipe.updates = ", recipe.updates);
+    LogInfo("resuming '", dir.string(), "' from update ", start);
+  }
+
+  // The log keeps the rows up to the resumed update (a killed run may have logged more).
+  {
+    std::string kept = "update,loss,lr,updates_per_s\n";
+    if (start > 0 && fs::exists(dir / "train_log.csv", ec)) {
+      std::istringstream rows(ReadFile(dir / "train_log.csv"));
+      std::string row;
+      std::getline(rows, row);  // header
+      while (std::getline(rows, row)) {
+        if (!row.empty() && std::stoll(row.substr(0, row.find(','))) <= start) kept += row + "\n";
+      }
+    }
+    WriteFileAtomic(dir / "train_log.csv", kept);
+  }
+  std::ofstream log(dir / "train_log.csv", std::ios::app);
+  std::optional<ProgressBar> bar;
+  if (options.progress) {
+    bar.emplace("train " + data.task, recipe.updates);
+    bar->Tick(start);
+  }
+
+  net->train();
+  std::vector<float> obs_buf(static_cast<size_t>(recipe.batch_size) * to * d);
+  std::vector<float> act_buf(static_cast<size_t>(recipe.batch_size) * h * a);
+  double loss_sum = 0, last_mean = 0;
+  int loss_count = 0, last_ckpt = start;
+  auto interval_start = std::chrono::steady_clock::now();
+  int step = start;
+  for (; step < recipe.updates; ++step) {
+    if (options.stop_after >= 0 && step - start >= options.stop_after) break;
+    // Batch: windows drawn uniformly with replacement.
+    for (int b = 0; b < recipe.batch_size; ++b) {
+      const size_t w = loader.UniformInt(windows.size());
+      windows.Fill(w, &obs_buf[static_cast<size_t>(b) * to * d], &act_buf[static_cast<size_t>(b) * h * a]);
+    }
+    obs_norm.Normalize(obs_buf.data(), static_cast<size_t>(recipe.batch_size) * to);
+    act_norm.Normalize(act_buf.data(), static_cast<size_t>(recipe.batch_size) * h);
+    TrainBatch batch;
+    batch.obs = torch::from_blob(obs_buf.data(), {recipe.batch_size, to, d}, torch::kFloat32);
+    batch.trajectory = torch::from_blob(act_buf.data(), {recipe.batch_size, h, a}, torch::kFloat32);
+    auto t = torch::empty({recipe.batch_size}, torch::kInt64);
+    for (int b = 0; b < recipe.batch_size; ++b)
+      t.data_ptr<int64_t>()[b] = static_cast<int64_t>(noise.UniformInt(recipe.train_diffusion_steps));
+    auto eps = NormalTensor({recipe.batch_size, h, a}, noise);
+
+    for (auto& group : optimizer.param_groups())
+      static_cast<torch::optim::AdamWOptions&>(group.options()).lr(LearningRate(recipe, step));
+    optimizer.zero_grad();
+    auto noisy = schedule.AddNoise(batch.trajectory, eps, t);
+    auto cond = net->Encode(batch.obs);
+    auto pred = net->unet()->forward(noisy, t, cond);
+    auto loss = ((pred - eps).pow(2) * mask).mean();
+    if (auto aux = net->AuxiliaryLoss(batch, cond); aux.defined()) loss = loss + aux;
+    const double loss_value = loss.item<double>();
+    if (!std::isfinite(loss_value)) {
+      throw Error(internal::Concat("update ", step, ": the loss is ", loss_value,
+                                   "; training stopped. The last good checkpoint (update ",
+                                   last_ckpt, ") is kept in ", ckpt_path.string(),
+                                   " — lower recipe.lr or check the data"));
+    }
+    loss.backward();
+    if (recipe.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, recipe.grad_clip);
+    optimizer.step();
+    {
+      torch::NoGradGuard no_grad;
+      const double decay = EmaDecay(recipe, step);
+      for (size_t i = 0; i < params.size(); ++i) ema[i].mul_(decay).add_(params[i].detach(), 1.0 - decay);
+    }
+    loss_sum += loss_value;
+    ++loss_count;
+    const int done = step + 1;
+    if (done % recipe.log_every == 0 || done == recipe.updates) {
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - interval_start).count();
+      last_mean = loss_sum / loss_count;
+      log << done << "," << last_mean << "," << LearningRate(recipe, step) << ","
+          << (secs > 0 ? loss_count / secs : 0.0) << "\n";
+      log.flush();
+      if (bar) bar->SetStatus("loss " + FormatFixed(last_mean, 4));
+      loss_sum = 0;
+      loss_count = 0;
+      interval_start = std::chrono::steady_clock::now();
+    }
+    if (done % recipe.checkpoint_every == 0 || done == recipe.updates) {
+      Checkpoint::Save(ckpt_path, *net, ema, optimizer, loader, noise, done);
+      last_ckpt = done;
+    }
+    if (bar) bar->Tick();
+  }
+  TrainSummary summary;
+  summary.updates = step;
+  summary.resumed_from = start;
+  summary.final_loss = last_mean;
+  if (step < recipe.updates) {  // stopped as if killed: only the periodic checkpoints remain
+    summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    return summary;
+  }
+  if (bar) bar->Finish();
+
+  // Export: the final EMA weights in a fresh network, then the normalizers, then the
+  // manifest (written last: its presence marks a complete package).
+  {
+    torch::NoGradGuard no_grad;
+    for (size_t i = 0; i < params.size(); ++i) params[i].copy_(ema[i]);
+  }
+  {
+    torch::serialize::OutputArchive archive;
+    net->save(archive);
+    AtomicOutput out(dir / "weights.pt");
+    archive.save_to(out.temp_path().string());
+    out.Commit();
+  }
+  WriteFileAtomic(dir / "normalizer.json",
+                  nlohmann::json({{"obs", obs_norm.ToJson()}, {"action", act_norm.ToJson()}}).dump(2) + "\n");
+  Manifest m;
+  m.task = data.task;
+  m.schema = data.schema;
+  m.obs_dim = d;
+  m.action_dim = a;
+  m.parameters = net->unet()->ParameterCount();
+  m.macs_per_sample = net->unet()->MacsPerSample(h);
+  m.recipe = recipe;
+  m.data_source = data.source;
+  m.data_sha256 = data.data_sha256;
+  m.demo_indices = data.demo_indices;
+  m.data_steps = data.total_steps();
+  m.updates = step;
+  m.final_loss = last_mean;
+  m.train_threads = threads;
+  m.weights_sha256 = Sha256Hex(ReadFile(dir / "weights.pt"));
+  m.created_by = options.created_by;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  m.train_seconds = summary.seconds;
+  WriteFileAtomic(dir / "manifest.json", m.ToJson().dump(2) + "\n");
+  summary.complete = true;
+  return summary;
+}
+
+}  // namespace appl::policy
