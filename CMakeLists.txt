@@ -19,6 +19,9 @@ option(APPL_PCH "Use precompiled headers" ON)
 # No -ffast-math and no -march=native: replay must be bit-exact, and results must not
 # depend on which x86-64 machine built the binary.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# LibTorch's targets add this definition to whatever links them; defining it (to the
+# compiler's own default) everywhere keeps one precompiled header valid for all targets.
+add_compile_definitions(_GLIBCXX_USE_CXX11_ABI=1)
 
 find_package(mujoco 2.2.2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -28,6 +31,7 @@ find_package(PNG REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
 find_package(Threads REQUIRED)
+find_package(Torch REQUIRED)  # LibTorch 1.13 (Debian libtorch-dev)
 
 if(APPL_BUILD_TESTS)
   enable_testing()

@@ -33,6 +33,11 @@ std::string Args::Get(const std::string& name) const {
   return d->second;
 }
 
+std::vector<std::string> Args::GetAll(const std::string& name) const {
+  auto it = repeated_.find(name);
+  return it == repeated_.end() ? std::vector<std::string>{} : it->second;
+}
+
 int64_t Args::GetInt(const std::string& name) const { return ParseInt(Get(name), "--" + name); }
 
 double Args::GetDouble(const std::string& name) const {
@@ -44,8 +49,13 @@ Args Parse(const Command& cmd, const std::vector<std::string>& argv) {
   Args args;
   args.command_ = cmd.name;
   for (const auto& f : flags) args.defaults_[f.name] = f.default_value;
+  size_t positional = 0;
   for (size_t i = 0; i < argv.size(); ++i) {
     const std::string& tok = argv[i];
+    if (tok.rfind("--", 0) != 0 && positional < cmd.positionals.size()) {
+      args.values_[cmd.positionals[positional++].name] = tok;
+      continue;
+    }
     APPL_CHECK(tok.size() > 2 && tok.rfind("--", 0) == 0, "appl ", cmd.name,
                ": unexpected argument '", tok, "' (flags start with --; see appl ", cmd.name,
                " --help)");
@@ -74,10 +84,21 @@ Args Parse(const Command& cmd, const std::vector<std::string>& argv) {
                  f->value, ")");
       value = argv[++i];
     }
+    if (f->repeated) {
+      args.repeated_[name].push_back(value);
+      args.values_[name] = value;
+      continue;
+    }
     APPL_CHECK(args.values_.count(name) == 0, "appl ", cmd.name, ": --", name, " given twice");
     args.values_[name] = value;
   }
   if (!args.Has("help")) {
+    if (positional < cmd.positionals.size()) {
+      std::string usage;
+      for (const auto& p : cmd.positionals) usage += " " + p.name;
+      throw Error(internal::Concat("appl ", cmd.name, ": missing ", cmd.positionals[positional].name,
+                                   " (usage: appl ", cmd.name, usage, " [flags])"));
+    }
     for (const auto& f : flags) {
       APPL_CHECK(!f.required || args.Has(f.name), "appl ", cmd.name, ": --", f.name, " ",
                  f.value, " is required (see appl ", cmd.name, " --help)");
@@ -89,12 +110,21 @@ Args Parse(const Command& cmd, const std::vector<std::string>& argv) {
 std::string CommandHelp(const Command& cmd) {
   std::ostringstream os;
   os << "usage: appl " << cmd.name;
+  for (const auto& p : cmd.positionals) os << " " << p.name;
   const std::vector<Flag> flags = WithCommonFlags(cmd.flags);
   for (const auto& f : flags) {
     if (f.required) os << " --" << f.name << " " << f.value;
   }
   os << " [flags]\n\n" << cmd.summary << "\n";
   if (!cmd.description.empty()) os << "\n" << cmd.description << "\n";
+  if (!cmd.positionals.empty()) {
+    os << "\narguments:\n";
+    for (const auto& p : cmd.positionals) {
+      std::string left = "  " + p.name;
+      if (left.size() < 26) left.resize(26, ' ');
+      os << left << p.help << "\n";
+    }
+  }
   os << "\nflags:\n";
   for (const auto& f : flags) {
     std::string left = "  --" + f.name + (f.value.empty() ? "" : " " + f.value);
@@ -137,11 +167,18 @@ std::string MarkdownReference() {
   for (const auto& c : Commands()) {
     os << "## `appl " << c.name << "`\n\n" << c.summary << "\n\n";
     if (!c.description.empty()) os << c.description << "\n\n";
+    if (!c.positionals.empty()) {
+      os << "Usage: `appl " << c.name;
+      for (const auto& p : c.positionals) os << " " << p.name;
+      os << " [flags]`\n\n| argument | meaning |\n|---|---|\n";
+      for (const auto& p : c.positionals) os << "| `" << p.name << "` | " << p.help << " |\n";
+      os << "\n";
+    }
     os << "| flag | value | default | meaning |\n|---|---|---|---|\n";
     for (const auto& f : c.flags) {
       os << "| `--" << f.name << "` | " << (f.value.empty() ? "(switch)" : f.value) << " | "
          << (f.required ? "required" : f.default_value.empty() ? "" : "`" + f.default_value + "`")
-         << " | " << f.help << " |\n";
+         << " | " << f.help << (f.repeated ? " (repeatable)" : "") << " |\n";
     }
     if (!c.examples.empty()) {
       os << "\n```sh\n";
@@ -157,6 +194,7 @@ const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
       MakeTasksCommand(),  MakeLayoutsCommand(), MakeExpertCommand(),
       MakeDemosCommand(),  MakeReplayCommand(), MakeRenderCommand(), MakeInspectCommand(),
+      MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
       MakeHelpCommand(),
   };
   return commands;

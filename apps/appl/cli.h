@@ -17,6 +17,13 @@ struct Flag {
   std::string help;           ///< one sentence
   std::string default_value;  ///< shown in help; empty means none
   bool required = false;
+  bool repeated = false;      ///< may be given several times (Args::GetAll)
+};
+
+/// A positional argument (given in order, before or between flags).
+struct Positional {
+  std::string name;  ///< e.g. "DIR"
+  std::string help;
 };
 
 /// Parsed flag values of one invocation.
@@ -28,12 +35,15 @@ class Args {
   int64_t GetInt(const std::string& name) const;
   double GetDouble(const std::string& name) const;
   bool GetSwitch(const std::string& name) const { return Has(name); }
+  /// Every value of a repeated flag, in order (empty when not given).
+  std::vector<std::string> GetAll(const std::string& name) const;
 
  private:
   friend Args Parse(const struct Command& cmd, const std::vector<std::string>& argv);
   std::string command_;
   std::map<std::string, std::string> values_;
   std::map<std::string, std::string> defaults_;
+  std::map<std::string, std::vector<std::string>> repeated_;
 };
 
 /// One subcommand.
@@ -42,6 +52,7 @@ struct Command {
   std::string summary;      ///< one line for the command list
   std::string description;  ///< a paragraph for `appl <name> --help`
   std::vector<std::string> examples;
+  std::vector<Positional> positionals;  ///< all required, in this order
   std::vector<Flag> flags;
   std::function<int(const Args&)> run;
 };
@@ -67,6 +78,10 @@ Command MakeDemosCommand();
 Command MakeReplayCommand();
 Command MakeRenderCommand();
 Command MakeInspectCommand();
+Command MakeTrainCommand();
+Command MakePolicyCommand();
+Command MakeRolloutCommand();
+Command MakeBenchCommand();
 Command MakeHelpCommand();
 
 }  // namespace appl::cli

@@ -20,42 +20,7 @@ int Run(const Args& args) {
       task, layouts, [&] { return task.MakeExpert(); }, threads, &bar);
   bar.Finish();
 
-  // One line per group, then the cells, then the failures.
-  for (const auto& g : tasks::Summarize(outcomes)) {
-    std::string cells;
-    for (const auto& c : g.cells) {
-      cells += "  " + std::string(tasks::CellName(c.cell)) + " " + FormatFixed(100 * c.rate(), 1) +
-               "% (" + std::to_string(c.successes) + "/" + std::to_string(c.n) + ")";
-    }
-    std::printf("%-4s %6s%%  (%d/%d)   cells:%s\n", std::string(tasks::GroupName(g.group)).c_str(),
-                FormatFixed(100 * g.rate(), 1).c_str(), g.successes(), g.n(), cells.c_str());
-  }
-  double steps = 0;
-  int ok = 0, warnings = 0;
-  for (const auto& o : outcomes) {
-    if (o.success) {
-      steps += o.success_step;
-      ++ok;
-    }
-    warnings += o.warnings;
-  }
-  std::printf("mean first-success step %.1f; simulator warnings %d\n", ok ? steps / ok : 0.0,
-              warnings);
-  int failures = 0;
-  const auto& metric_specs = task.info().metrics;
-  for (const auto& o : outcomes) {
-    if (o.success) continue;
-    if (failures++ == 0) std::printf("failed states:\n");
-    std::string metrics;
-    for (size_t i = 0; i + 1 < metric_specs.size(); ++i) {
-      metrics += " " + metric_specs[i].name + "=" + FormatFixed(o.final_metrics[i], 4);
-    }
-    std::printf("  %s  factors (%s, %s)  seed %llu  after %d steps:%s\n", o.layout.Id().c_str(),
-                FormatFixed(o.layout.factors[0], 4).c_str(),
-                FormatFixed(o.layout.factors[1], 4).c_str(),
-                static_cast<unsigned long long>(o.layout.seed), o.steps, metrics.c_str());
-  }
-  if (failures == 0) std::printf("failed states: none\n");
+  PrintOutcomes(task, outcomes);
   return 0;
 }
 

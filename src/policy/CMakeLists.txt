@@ -1,9 +1,8 @@
-find_package(Torch REQUIRED)
 # LibTorch's headers are heavy: this module precompiles them in its own header, apart
 # from the shared one of the other modules.
 appl_add_module(policy
   SOURCES recipe.cc normalizer.cc dataset.cc unet.cc scheduler.cc network.cc package.cc serialize.cc
-          trainer.cc policy.cc rollout.cc
+          trainer.cc policy.cc rollout.cc bench.cc
   DEPS appl_data ${TORCH_LIBRARIES}
   PCH ${PROJECT_SOURCE_DIR}/include/appl/policy/pch.h)
 

@@ -1,0 +1,68 @@
+// appl train — train a diffusion policy on demonstrations.
+#include <cstdio>
+
+#include "appl/core/error.h"
+#include "appl/core/strings.h"
+#include "appl/data/demos.h"
+#include "appl/policy/trainer.h"
+#include "common.h"
+
+namespace appl::cli {
+namespace {
+
+int Run(const Args& args) {
+  policy::Recipe recipe = policy::Recipe::Preset(args.Get("recipe"));
+  for (const auto& o : args.GetAll("set")) recipe.Override(o);
+  if (args.Has("updates")) recipe.Override("updates=" + args.Get("updates"));
+  int n_demos = 0;
+  {
+    data::DemoReader reader(args.Get("data"));
+    n_demos = args.Has("demos") ? static_cast<int>(args.GetInt("demos")) : reader.info().num_demos;
+  }
+  const policy::TrainingSet set = policy::LoadTrainingSet(args.Get("data"), n_demos);
+  policy::TrainOptions opt;
+  opt.out_dir = args.Get("out");
+  opt.threads = args.Get("threads") == "auto" ? 0 : ThreadsFlag(args);
+  opt.force = args.Has("force");
+  opt.progress = !args.Has("quiet");
+  opt.created_by = "appl train --data " + args.Get("data") + " --recipe " + recipe.name;
+  std::fprintf(stderr, "training '%s' on %d demonstrations of %s (%lld steps), recipe %s, %d updates\n",
+               opt.out_dir.string().c_str(), n_demos, set.task.c_str(),
+               static_cast<long long>(set.total_steps()), recipe.name.c_str(), recipe.updates);
+  const policy::TrainSummary s = policy::Train(set, recipe, opt);
+  std::printf("trained %s: %d updates%s, final loss %s, %.1f s (%.1f updates/s)\n",
+              opt.out_dir.string().c_str(), s.updates,
+              s.resumed_from > 0 ? (" (resumed from " + std::to_string(s.resumed_from) + ")").c_str() : "",
+              FormatFixed(s.final_loss, 5).c_str(), s.seconds,
+              (s.updates - s.resumed_from) / std::max(s.seconds, 1e-9));
+  return 0;
+}
+
+}  // namespace
+
+Command MakeTrainCommand() {
+  Command c;
+  c.name = "train";
+  c.summary = "train a diffusion policy (plain state history) on demonstrations";
+  c.description =
+      "Trains a conditional 1-D U-Net diffusion policy on the first --demos episodes of a "
+      "demonstration file (the nested set D_N) with a named recipe (exp1: the seed's Table 7; "
+      "exp2 / exp2-skill: Table 8; quick: a small network for CPU runs), any field of which can "
+      "be overridden with --set.  Writes a policy package to --out (see docs/formats.md).  An "
+      "interrupted run resumes from its latest checkpoint when started again with the same "
+      "arguments, and ends with bitwise the same weights.";
+  c.examples = {"appl train --data runs/demos/drawer-open.h5 --demos 5 --recipe quick --out runs/policies/drawer-q5",
+                "appl train --data d.h5 --recipe exp1 --set batch_size=64 --set network.down_dims=[32,64,128] --out p/"};
+  c.flags = {{"data", "FILE", "demonstration file written by appl demos", "", true},
+             {"out", "DIR", "policy package directory", "", true},
+             {"recipe", "NAME", "exp1, exp2, exp2-skill or quick", "quick", false},
+             {"demos", "N", "train on the first N demonstrations (default: all)", "", false},
+             {"set", "KEY=VALUE", "override a recipe field, e.g. lr=3e-4 or network.down_dims=[32,64,128]", "", false, true},
+             {"updates", "N", "shorthand for --set updates=N", "", false},
+             {"threads", "N", "intra-op threads (auto: one per hardware thread)", DefaultThreads(), false},
+             {"force", "", "retrain even if --out already holds a trained policy", "", false}};
+  c.run = Run;
+  return c;
+}
+
+}  // namespace appl::cli

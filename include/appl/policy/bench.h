@@ -1,0 +1,40 @@
+// Measurements of the diffusion-policy engine on this machine (appl bench dp): training
+// update time, action-chunk latency, FLOPs counted from the layer shapes, and the
+// achieved rate next to the machine's peak.
+#pragma once
+
+#include <string>
+
+#include "appl/policy/recipe.h"
+
+namespace appl::policy {
+
+struct DpBenchOptions {
+  Recipe recipe = Recipe::Preset("exp1");
+  int obs_dim = 45;          ///< with To = 2: a global condition of 90 (the check figure)
+  int action_dim = 4;
+  int threads = 2;
+  int update_batch = 128;
+  int updates = 10;          ///< timed updates (after 3 warm-up updates)
+  int chunks = 10;           ///< timed chunks per batch size (after 2 warm-up chunks)
+  int large_batch = 100;
+};
+
+struct DpBenchResult {
+  int threads = 0;
+  int64_t parameters = 0;
+  double macs_per_sample = 0;      ///< one denoiser forward, one sample
+  double update_ms = 0;            ///< one training update (forward, backward, AdamW, EMA)
+  double update_gflop = 0;         ///< ≈ 3 × forward FLOPs × batch
+  double chunk_ms_batch1 = 0;      ///< one action chunk (all sampler steps), batch 1
+  double chunk_ms_large = 0;       ///< the same at large_batch
+  double chunk_gflop_batch1 = 0;
+  double chunk_gflop_large = 0;
+  double sgemm_gflops = 0;         ///< measured 1024³ float32 matmul rate (attainable peak)
+  double peak_gflops = 0;          ///< theoretical peak from /proc/cpuinfo (0 if unknown)
+  std::string peak_note;           ///< how peak_gflops was derived
+};
+
+DpBenchResult RunDpBenchmark(const DpBenchOptions& options);
+
+}  // namespace appl::policy

@@ -1,0 +1,129 @@
+#include "appl/policy/bench.h"
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "appl/core/rng.h"
+#include "appl/policy/network.h"
+#include "appl/policy/scheduler.h"
+#include "appl/policy/trainer.h"
+
+namespace appl::policy {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// Theoretical float32 peak: cores × clock × FLOPs per cycle, from /proc/cpuinfo flags
+// (AVX-512: 2 FMA units × 16 lanes × 2; AVX2: 2 × 8 × 2).  An estimate, stated as such.
+double TheoreticalPeak(int threads, std::string* note) {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line, flags;
+  double mhz = 0;
+  while (std::getline(f, line)) {
+    if (mhz == 0 && line.rfind("cpu MHz", 0) == 0) mhz = std::stod(line.substr(line.find(':') + 1));
+    if (flags.empty() && line.rfind("flags", 0) == 0) flags = line;
+  }
+  if (mhz == 0 || flags.empty()) {
+    *note = "unknown (no cpu MHz / flags in /proc/cpuinfo)";
+    return 0;
+  }
+  const bool avx512 = flags.find(" avx512f") != std::string::npos;
+  const bool avx2 = flags.find(" avx2") != std::string::npos && flags.find(" fma") != std::string::npos;
+  const int per_cycle = avx512 ? 64 : avx2 ? 32 : 8;
+  *note = std::to_string(threads) + " core(s) x " + std::to_string(static_cast<int>(mhz)) + " MHz x " +
+          std::to_string(per_cycle) + " FLOP/cycle (" + (avx512 ? "AVX-512" : avx2 ? "AVX2+FMA" : "SSE") +
+          ", two FMA units assumed)";
+  return threads * mhz * 1e-3 * per_cycle;
+}
+
+}  // namespace
+
+DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
+  DpBenchResult r;
+  r.threads = ConfigureTorch(o.threads);
+  const Recipe& rec = o.recipe;
+  const int to = rec.n_obs_steps, h = rec.horizon;
+  torch::manual_seed(0);
+  StateHistoryNetwork net(o.obs_dim, o.action_dim, to, rec.network);
+  auto& unet = net->unet();
+  r.parameters = unet->ParameterCount();
+  r.macs_per_sample = static_cast<double>(unet->MacsPerSample(h));
+  const double fwd_flop = 2.0 * r.macs_per_sample;
+
+  // Training updates on random data.
+  {
+    NoiseSchedule schedule(rec.train_diffusion_steps, rec.beta_schedule);
+    auto params = net->parameters();
+    std::vector<torch::Tensor> ema;
+    for (auto& p : params) ema.push_back(p.detach().clone());
+    torch::optim::AdamW opt(params, torch::optim::AdamWOptions(rec.lr).weight_decay(rec.weight_decay));
+    const int b = o.update_batch;
+    auto obs = torch::randn({b, to, o.obs_dim});
+    auto traj = torch::randn({b, h, o.action_dim}).clamp(-1, 1);
+    Rng rng(1);
+    auto update = [&] {
+      auto t = torch::randint(0, rec.train_diffusion_steps, {b}, torch::kInt64);
+      auto eps = NormalTensor({b, h, o.action_dim}, rng);
+      opt.zero_grad();
+      auto pred = unet->forward(schedule.AddNoise(traj, eps, t), t, net->Encode(obs));
+      auto loss = (pred - eps).pow(2).mean();
+      loss.backward();
+      torch::nn::utils::clip_grad_norm_(params, rec.grad_clip);
+      opt.step();
+      torch::NoGradGuard ng;
+      for (size_t i = 0; i < params.size(); ++i) ema[i].mul_(0.995).add_(params[i].detach(), 0.005);
+    };
+    for (int i = 0; i < 3; ++i) update();
+    const auto t0 = Clock::now();
+    for (int i = 0; i < o.updates; ++i) update();
+    r.update_ms = Ms(t0, Clock::now()) / o.updates;
+    r.update_gflop = 3.0 * fwd_flop * b / 1e9;
+  }
+
+  // Action chunks: the sampling path of Policy::PredictChunk, without normalization.
+  net->eval();
+  NoiseSchedule schedule(rec.train_diffusion_steps, rec.beta_schedule);
+  Sampler sampler(schedule, rec.sampler, rec.sampling_steps, rec.clip_sample);
+  auto chunk = [&](int b, Rng& rng) {
+    torch::InferenceMode guard;
+    auto cond = net->Encode(torch::randn({b, to, o.obs_dim}));
+    const PreparedCondition prepared = unet->PrepareCondition(cond);
+    auto x = NormalTensor({b, h, o.action_dim}, rng);
+    for (int64_t t : sampler.timesteps()) x = sampler.Step(unet->Denoise(x, t, prepared), t, x, rng);
+    return x;
+  };
+  for (int pass = 0; pass < 2; ++pass) {
+    const int b = pass == 0 ? 1 : o.large_batch;
+    Rng rng(2);
+    for (int i = 0; i < 2; ++i) chunk(b, rng);
+    const auto t0 = Clock::now();
+    for (int i = 0; i < o.chunks; ++i) chunk(b, rng);
+    const double ms = Ms(t0, Clock::now()) / o.chunks;
+    const double gflop = fwd_flop * b * rec.sampling_steps / 1e9;
+    if (pass == 0) {
+      r.chunk_ms_batch1 = ms;
+      r.chunk_gflop_batch1 = gflop;
+    } else {
+      r.chunk_ms_large = ms;
+      r.chunk_gflop_large = gflop;
+    }
+  }
+
+  // Attainable peak: a large float32 matmul.
+  {
+    auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
+    for (int i = 0; i < 3; ++i) torch::mm(a, b);
+    const int n = 10;
+    const auto t0 = Clock::now();
+    for (int i = 0; i < n; ++i) torch::mm(a, b);
+    r.sgemm_gflops = n * 2.0 * 1024 * 1024 * 1024 / (Ms(t0, Clock::now()) * 1e6);
+  }
+  r.peak_gflops = TheoreticalPeak(r.threads, &r.peak_note);
+  return r;
+}
+
+}  // namespace appl::policy
