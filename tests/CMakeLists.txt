@@ -18,3 +18,11 @@ add_executable(expert_quality_test expert_quality_test.cc)
 target_link_libraries(expert_quality_test PRIVATE appl_tasks GTest::gtest GTest::gtest_main)
 appl_use_pch(expert_quality_test)
 gtest_discover_tests(expert_quality_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+
+# The diffusion-policy acceptance run: minutes of CPU training, hence `slow`.
+add_executable(dp_end_to_end_test dp_end_to_end_test.cc)
+target_link_libraries(dp_end_to_end_test PRIVATE appl_policy GTest::gtest GTest::gtest_main)
+if(APPL_PCH)
+  target_precompile_headers(dp_end_to_end_test REUSE_FROM appl_policy)
+endif()
+gtest_discover_tests(dp_end_to_end_test PROPERTIES LABELS slow TIMEOUT 1800 DISCOVERY_TIMEOUT 60)

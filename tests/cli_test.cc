@@ -154,6 +154,38 @@ TEST(CliTest, BadDemonstrationFilesLeaveNoOutput) {
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
 }
 
+TEST(CliTest, TrainPolicyInfoAndRollout) {
+  const fs::path h5 = Scratch() / "train.h5";
+  ASSERT_EQ(Cli("demos --task pick-place-wall --n 2 --out " + h5.string() + " --quiet").code, 0);
+  const fs::path dir = Scratch() / "policy";
+  const std::string tiny =
+      " --recipe quick --updates 12 --set network.down_dims=[16,32] --set network.step_embed_dim=16"
+      " --set batch_size=8 --set log_every=4 --set checkpoint_every=6 --set sampling_steps=4 --threads 1";
+  Result r = Cli("train --data " + h5.string() + " --out " + dir.string() + tiny + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("trained " + dir.string() + ": 12 updates"), std::string::npos) << r.out;
+  r = Cli("policy info " + dir.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("task        pick-place-wall"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("seeds       train 0, loader 100, diffusion 200"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("down dims [16, 32]"), std::string::npos) << r.out;
+  r = Cli("rollout --policy " + dir.string() + " --split dev --cell LL --limit 2 --threads 1 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("iid "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("/2)"), std::string::npos) << r.out;  // two layouts ran
+  // bad input
+  ExpectError(Cli("train --data " + h5.string() + " --out " + dir.string() + tiny), "already holds a trained policy");
+  ExpectError(Cli("train --data " + h5.string() + " --out " + (Scratch() / "p2").string() + " --set horizon=10"),
+              "recipe.horizon = 10 is not divisible by 2^(levels-1) = 4");
+  ExpectError(Cli("train --data " + h5.string() + " --out " + (Scratch() / "p3").string() + " --demos 3"),
+              "holds 2 demonstrations");
+  ExpectError(Cli("rollout --policy " + dir.string() + " --task drawer-open"),
+              "policy was trained on task 'pick-place-wall'");
+  ExpectError(Cli("policy info " + (Scratch() / "nothing").string()), "is not a complete policy package");
+  ExpectError(Cli("policy frob " + dir.string()), "unknown action 'frob' (known: info)");
+  ExpectError(Cli("policy info"), "missing DIR", 2);
+}
+
 TEST(CliTest, DemosRefusesBadCountWithoutWriting) {
   const fs::path h5 = Scratch() / "never.h5";
   ExpectError(Cli("demos --task pick-place-wall --n 21 --out " + h5.string()),

@@ -26,9 +26,6 @@ int Run(const Args& args) {
   opt.force = args.Has("force");
   opt.progress = !args.Has("quiet");
   opt.created_by = "appl train --data " + args.Get("data") + " --recipe " + recipe.name;
-  std::fprintf(stderr, "training '%s' on %d demonstrations of %s (%lld steps), recipe %s, %d updates\n",
-               opt.out_dir.string().c_str(), n_demos, set.task.c_str(),
-               static_cast<long long>(set.total_steps()), recipe.name.c_str(), recipe.updates);
   const policy::TrainSummary s = policy::Train(set, recipe, opt);
   std::printf("trained %s: %d updates%s, final loss %s, %.1f s (%.1f updates/s)\n",
               opt.out_dir.string().c_str(), s.updates,

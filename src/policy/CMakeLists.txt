@@ -8,5 +8,5 @@ appl_add_module(policy
 
 appl_add_test(policy_test LABEL unit PCH_FROM appl_policy
   SOURCES test/recipe_test.cc test/normalizer_test.cc test/unet_test.cc test/scheduler_test.cc
-          test/dataset_test.cc test/trainer_test.cc
+          test/dataset_test.cc test/trainer_test.cc test/rollout_test.cc
   DEPS appl_policy)

@@ -88,20 +88,24 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
   net->eval();
   NoiseSchedule schedule(rec.train_diffusion_steps, rec.beta_schedule);
   Sampler sampler(schedule, rec.sampler, rec.sampling_steps, rec.clip_sample);
-  auto chunk = [&](int b, Rng& rng) {
+  auto chunk = [&](const std::vector<Rng*>& rngs) {
     torch::InferenceMode guard;
+    const int b = static_cast<int>(rngs.size());
     auto cond = net->Encode(torch::randn({b, to, o.obs_dim}));
     const PreparedCondition prepared = unet->PrepareCondition(cond);
-    auto x = NormalTensor({b, h, o.action_dim}, rng);
-    for (int64_t t : sampler.timesteps()) x = sampler.Step(unet->Denoise(x, t, prepared), t, x, rng);
+    auto x = NormalTensor({b, h, o.action_dim}, rngs);
+    for (int64_t t : sampler.timesteps()) x = sampler.Step(unet->Denoise(x, t, prepared), t, x, rngs);
     return x;
   };
   for (int pass = 0; pass < 2; ++pass) {
     const int b = pass == 0 ? 1 : o.large_batch;
-    Rng rng(2);
-    for (int i = 0; i < 2; ++i) chunk(b, rng);
+    std::vector<Rng> gens;
+    for (int i = 0; i < b; ++i) gens.emplace_back(DeriveSeed("bench", i));
+    std::vector<Rng*> rngs;
+    for (auto& g : gens) rngs.push_back(&g);
+    for (int i = 0; i < 2; ++i) chunk(rngs);
     const auto t0 = Clock::now();
-    for (int i = 0; i < o.chunks; ++i) chunk(b, rng);
+    for (int i = 0; i < o.chunks; ++i) chunk(rngs);
     const double ms = Ms(t0, Clock::now()) / o.chunks;
     const double gflop = fwd_flop * b * rec.sampling_steps / 1e9;
     if (pass == 0) {

@@ -67,7 +67,9 @@ Policy Policy::Load(const fs::path& dir) {
   return p;
 }
 
-std::vector<double> Policy::PredictChunk(const std::vector<double>& histories, int batch, Rng& rng) const {
+std::vector<double> Policy::PredictChunk(const std::vector<double>& histories,
+                                         const std::vector<Rng*>& rngs) const {
+  const int batch = static_cast<int>(rngs.size());
   const Impl& s = *impl_;
   const Recipe& r = s.manifest.recipe;
   const int to = r.n_obs_steps, d = s.manifest.obs_dim, a = s.manifest.action_dim;
@@ -82,10 +84,10 @@ std::vector<double> Policy::PredictChunk(const std::vector<double>& histories, i
   auto cond = net->Encode(obs_t);
   auto& unet = net->unet();
   const PreparedCondition prepared = unet->PrepareCondition(cond);
-  auto x = NormalTensor({batch, r.horizon, a}, rng);
+  auto x = NormalTensor({batch, r.horizon, a}, rngs);
   for (int64_t t : s.sampler->timesteps()) {
     auto eps = unet->Denoise(x, t, prepared);
-    x = s.sampler->Step(eps, t, x, rng);
+    x = s.sampler->Step(eps, t, x, rngs);
   }
   auto slice = x.narrow(1, to - 1, r.n_action_steps).contiguous();
   std::vector<float> act(slice.data_ptr<float>(), slice.data_ptr<float>() + slice.numel());

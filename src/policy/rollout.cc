@@ -29,14 +29,16 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
     std::unique_ptr<tasks::Env> env;
     std::deque<std::vector<double>> history;
     std::deque<tasks::Action> queue;
+    Rng rng{0};
     bool done = false;
   };
   std::vector<Slot> slots(layouts.size());
   for (size_t i = 0; i < layouts.size(); ++i) {
     slots[i].env = std::make_unique<tasks::Env>(task, layouts[i]);
     for (int k = 0; k < to; ++k) slots[i].history.push_back(slots[i].env->observation());
+    // each episode's sampling noise has its own stream, fixed by the seed and its layout
+    slots[i].rng = Rng(DeriveSeed("rollout", options.seed, layouts[i].seed, layouts[i].index));
   }
-  Rng rng(options.seed);
   size_t remaining = slots.size();
   std::vector<double> histories;
   while (remaining > 0) {
@@ -47,9 +49,13 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
     for (size_t first = 0; first < need.size(); first += options.max_batch) {
       const size_t n = std::min<size_t>(options.max_batch, need.size() - first);
       histories.clear();
-      for (size_t j = 0; j < n; ++j)
-        for (const auto& o : slots[need[first + j]].history) histories.insert(histories.end(), o.begin(), o.end());
-      const std::vector<double> chunk = policy.PredictChunk(histories, static_cast<int>(n), rng);
+      std::vector<Rng*> rngs;
+      for (size_t j = 0; j < n; ++j) {
+        Slot& slot = slots[need[first + j]];
+        for (const auto& o : slot.history) histories.insert(histories.end(), o.begin(), o.end());
+        rngs.push_back(&slot.rng);
+      }
+      const std::vector<double> chunk = policy.PredictChunk(histories, rngs);
       for (size_t j = 0; j < n; ++j) {
         auto& q = slots[need[first + j]].queue;
         for (int k = 0; k < ta; ++k) {

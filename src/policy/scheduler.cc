@@ -58,7 +58,8 @@ Sampler::Sampler(const NoiseSchedule& schedule, const std::string& kind, int ste
   for (int i = steps - 1; i >= 0; --i) timesteps_.push_back(static_cast<int64_t>(i) * step_ratio_);
 }
 
-torch::Tensor Sampler::Step(const torch::Tensor& eps, int64_t t, const torch::Tensor& x, Rng& rng) const {
+torch::Tensor Sampler::Step(const torch::Tensor& eps, int64_t t, const torch::Tensor& x,
+                            const std::vector<Rng*>& rngs) const {
   const auto& ac = schedule_.alphas_cumprod();
   const int64_t prev = t - step_ratio_;
   const float a_t = ac[t];
@@ -78,7 +79,7 @@ torch::Tensor Sampler::Step(const torch::Tensor& eps, int64_t t, const torch::Te
   auto out = c0 * x0 + ct * x;
   if (t > 0) {
     const float variance = std::max(b_prev / b_t * beta_t, 1e-20f);  // fixed_small
-    out = out + std::sqrt(variance) * NormalTensor(x.sizes().vec(), rng);
+    out = out + std::sqrt(variance) * NormalTensor(x.sizes().vec(), rngs);
   }
   return out;
 }
@@ -88,6 +89,17 @@ torch::Tensor NormalTensor(const std::vector<int64_t>& shape, Rng& rng) {
   float* p = out.data_ptr<float>();
   const int64_t n = out.numel();
   for (int64_t i = 0; i < n; ++i) p[i] = static_cast<float>(rng.Normal());
+  return out;
+}
+
+torch::Tensor NormalTensor(const std::vector<int64_t>& shape, const std::vector<Rng*>& rngs) {
+  APPL_DEMAND(!shape.empty() && shape[0] == static_cast<int64_t>(rngs.size()),
+              "one generator per batch row: ", rngs.size(), " for ", shape.empty() ? 0 : shape[0], " rows");
+  auto out = torch::empty(shape, torch::kFloat32);
+  float* p = out.data_ptr<float>();
+  const int64_t per_row = shape[0] > 0 ? out.numel() / shape[0] : 0;
+  for (size_t b = 0; b < rngs.size(); ++b)
+    for (int64_t i = 0; i < per_row; ++i) p[b * per_row + i] = static_cast<float>(rngs[b]->Normal());
   return out;
 }
 

@@ -186,6 +186,9 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
   }
 
   const int threads = ConfigureTorch(options.threads);
+  LogInfo("training '", dir.string(), "' on ", data.episodes.size(), " demonstrations of ", data.task,
+          " (", data.total_steps(), " steps), recipe ", recipe.name, ", ", recipe.updates,
+          " updates, ", threads, " thread(s)");
   const int to = recipe.n_obs_steps, h = recipe.horizon, d = data.obs_dim, a = data.action_dim;
   WindowSampler windows(data, to, h, recipe.n_action_steps);
 

@@ -7,6 +7,41 @@
 namespace appl::policy {
 namespace nn = torch::nn;
 
+namespace {
+
+// tanh(softplus(x)) = n / (n + 2), n = e^x (e^x + 2); x is clamped at 20 before exp, where
+// the ratio is 1 to float precision.
+torch::Tensor TanhSoftplus(const torch::Tensor& x) {
+  auto e = x.clamp_max(20.0).exp_();
+  auto n = (e + 2.0).mul_(e);
+  return n.div_(n + 2.0);
+}
+
+class MishFunction : public torch::autograd::Function<MishFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x) {
+    auto t = TanhSoftplus(x);
+    ctx->save_for_backward({x, t});
+    return x * t;
+  }
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grad) {
+    const auto saved = ctx->get_saved_variables();
+    const auto& x = saved[0];
+    const auto& t = saved[1];
+    // d/dx x·tanh(sp(x)) = tanh(sp) + x·(1 − tanh²(sp))·sigmoid(x)
+    auto d = t + x * (1.0 - t * t) * torch::sigmoid(x);
+    return {grad[0] * d};
+  }
+};
+
+}  // namespace
+
+torch::Tensor Mish(const torch::Tensor& x) {
+  if (torch::GradMode::is_enabled() && x.requires_grad()) return MishFunction::apply(x);
+  return x * TanhSoftplus(x);
+}
+
 torch::Tensor SinusoidalEmbedding(const torch::Tensor& t, int dim) {
   const int half = dim / 2;
   const double step = std::log(10000.0) / (half - 1);
@@ -21,7 +56,7 @@ Conv1dBlockImpl::Conv1dBlockImpl(int in, int out, int kernel, int groups) {
 }
 
 torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
-  return torch::mish(norm_(conv_(x)));
+  return Mish(norm_(conv_(x)));
 }
 
 ResidualBlockImpl::ResidualBlockImpl(int in, int out, int cond_dim, int kernel, int groups,
@@ -34,7 +69,7 @@ ResidualBlockImpl::ResidualBlockImpl(int in, int out, int cond_dim, int kernel, 
 }
 
 torch::Tensor ResidualBlockImpl::Film(const torch::Tensor& cond) {
-  return cond_encoder_(torch::mish(cond));
+  return cond_encoder_(Mish(cond));
 }
 
 torch::Tensor ResidualBlockImpl::FilmStepPart(const torch::Tensor& mish_step, int step_dim) {
@@ -146,7 +181,7 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample, const 
              "network: global condition has shape ", global_cond.sizes(), "; expected (", b, ", ",
              global_cond_dim_, ")");
   auto t = timesteps.dim() == 0 ? timesteps.expand({b}) : timesteps;
-  auto step = step_fc2_(torch::mish(step_fc1_(SinusoidalEmbedding(t, config_.step_embed_dim))));
+  auto step = step_fc2_(Mish(step_fc1_(SinusoidalEmbedding(t, config_.step_embed_dim))));
   const auto cond = torch::cat({step, global_cond}, 1);
   std::vector<torch::Tensor> films;
   for (auto& block : AllBlocks()) films.push_back(block->Film(cond));
@@ -158,7 +193,7 @@ PreparedCondition ConditionalUnet1DImpl::PrepareCondition(const torch::Tensor& g
              "network: global condition has shape ", global_cond.sizes(), "; expected (B, ",
              global_cond_dim_, ")");
   PreparedCondition p;
-  const auto mg = torch::mish(global_cond);
+  const auto mg = Mish(global_cond);
   for (auto& block : AllBlocks()) p.global_film.push_back(block->FilmGlobalPart(mg, config_.step_embed_dim));
   return p;
 }
@@ -166,8 +201,8 @@ PreparedCondition ConditionalUnet1DImpl::PrepareCondition(const torch::Tensor& g
 torch::Tensor ConditionalUnet1DImpl::Denoise(const torch::Tensor& sample, int64_t t,
                                              const PreparedCondition& cond) {
   auto ts = torch::full({1}, static_cast<float>(t));
-  auto step = step_fc2_(torch::mish(step_fc1_(SinusoidalEmbedding(ts, config_.step_embed_dim))));
-  const auto ms = torch::mish(step);  // (1, dsed), shared by the batch
+  auto step = step_fc2_(Mish(step_fc1_(SinusoidalEmbedding(ts, config_.step_embed_dim))));
+  const auto ms = Mish(step);  // (1, dsed), shared by the batch
   std::vector<torch::Tensor> films;
   auto blocks = AllBlocks();
   for (size_t i = 0; i < blocks.size(); ++i)

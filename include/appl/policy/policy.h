@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 #include <memory>
 #include <vector>
 
@@ -29,11 +30,13 @@ class Policy {
   int n_obs_steps() const { return manifest().recipe.n_obs_steps; }
   int n_action_steps() const { return manifest().recipe.n_action_steps; }
 
-  /// Samples one action chunk per batch row.  `histories` holds `batch` rows of
+  /// Samples one action chunk per batch row.  `histories` holds rngs.size() rows of
   /// n_obs_steps·obs_dim raw observations (oldest first); returns batch × n_action_steps ×
   /// action_dim native actions (the executed slice, starting at index n_obs_steps − 1 of
-  /// the predicted horizon).  Initial and DDPM noise come from `rng`.
-  std::vector<double> PredictChunk(const std::vector<double>& histories, int batch, Rng& rng) const;
+  /// the predicted horizon).  Row b's initial and DDPM noise come from rngs[b], so a row's
+  /// chunk does not depend on which other rows share the call (up to float rounding).
+  std::vector<double> PredictChunk(const std::vector<double>& histories,
+                                   const std::vector<Rng*>& rngs) const;
 
  private:
   Policy();

@@ -17,7 +17,7 @@ class ProgressBar;
 namespace appl::policy {
 
 struct RolloutOptions {
-  uint64_t seed = 0;    ///< seeds the sampling noise (one stream for the whole rollout)
+  uint64_t seed = 0;    ///< with each layout's seed and index, seeds that episode's noise
   int max_batch = 256;  ///< at most this many environments per network call
 };
 

@@ -43,9 +43,10 @@ class Sampler {
 
   /// The timesteps visited, in order (e.g. DDIM 16 of 100: 90, 84, ..., 6, 0).
   const std::vector<int64_t>& timesteps() const { return timesteps_; }
-  /// x_{prev} from x_t and the predicted noise.  DDPM adds fresh noise for t > 0, drawn
-  /// from `rng` (standard normal, row-major over the tensor).
-  torch::Tensor Step(const torch::Tensor& eps, int64_t t, const torch::Tensor& x, Rng& rng) const;
+  /// x_{prev} from x_t and the predicted noise.  DDPM adds fresh noise for t > 0: batch
+  /// row b draws from rngs[b] (so a row's noise does not depend on the other rows).
+  torch::Tensor Step(const torch::Tensor& eps, int64_t t, const torch::Tensor& x,
+                     const std::vector<Rng*>& rngs) const;
 
  private:
   const NoiseSchedule& schedule_;
@@ -55,7 +56,10 @@ class Sampler {
   std::vector<int64_t> timesteps_;
 };
 
-/// A float32 tensor of the given shape filled with standard normals from `rng`.
+/// A float32 tensor of the given shape filled with standard normals from `rng`
+/// (row-major).
 torch::Tensor NormalTensor(const std::vector<int64_t>& shape, Rng& rng);
+/// The same with one generator per batch row (shape[0] == rngs.size()).
+torch::Tensor NormalTensor(const std::vector<int64_t>& shape, const std::vector<Rng*>& rngs);
 
 }  // namespace appl::policy

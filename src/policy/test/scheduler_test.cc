@@ -54,7 +54,7 @@ TEST(SchedulerTest, DdimVisitsEvenlySpacedStepsAndStepsInClosedForm) {
   Rng rng(1);
   auto x = torch::tensor({0.3f, -0.2f}).view({1, 2, 1});
   auto eps = torch::tensor({0.1f, 0.4f}).view({1, 2, 1});
-  auto prev = ddim.Step(eps, 42, x, rng);
+  auto prev = ddim.Step(eps, 42, x, {&rng});
   const double a = AlphaBar(42, 100), ap = AlphaBar(36, 100);
   for (int i = 0; i < 2; ++i) {
     const double xi = x[0][i][0].item<float>(), ei = eps[0][i][0].item<float>();
@@ -62,7 +62,7 @@ TEST(SchedulerTest, DdimVisitsEvenlySpacedStepsAndStepsInClosedForm) {
     EXPECT_NEAR(prev[0][i][0].item<float>(), std::sqrt(ap) * x0 + std::sqrt(1 - ap) * ei, 1e-5);
   }
   // the last step goes to alpha = 1: the result is the (clipped) x0 estimate
-  auto last = ddim.Step(eps, 0, x, rng);
+  auto last = ddim.Step(eps, 0, x, {&rng});
   const double a0 = AlphaBar(0, 100);
   EXPECT_NEAR(last[0][0][0].item<float>(), (0.3 - std::sqrt(1 - a0) * 0.1) / std::sqrt(a0), 1e-5);
 }
@@ -74,7 +74,7 @@ TEST(SchedulerTest, DdpmStepUsesFixedSmallVariance) {
   auto x = torch::tensor({0.3f}).view({1, 1, 1});
   auto eps = torch::tensor({-0.5f}).view({1, 1, 1});
   Rng rng(7), copy(7);
-  auto prev = ddpm.Step(eps, 30, x, rng);
+  auto prev = ddpm.Step(eps, 30, x, {&rng});
   const double a = AlphaBar(30, 100), ap = AlphaBar(29, 100);
   const double alpha = a / ap, beta = 1 - alpha;
   const double x0 = std::clamp((0.3 + 0.5 * std::sqrt(1 - a)) / std::sqrt(a), -1.0, 1.0);
@@ -84,7 +84,7 @@ TEST(SchedulerTest, DdpmStepUsesFixedSmallVariance) {
   EXPECT_NEAR(prev.item<float>(), mean + std::sqrt(var) * z, 2e-5);
   // no noise at t = 0
   Rng r0(7);
-  auto p0 = ddpm.Step(eps, 0, x, r0);
+  auto p0 = ddpm.Step(eps, 0, x, {&r0});
   const double a0 = AlphaBar(0, 100);
   const double x00 = std::clamp((0.3 + 0.5 * std::sqrt(1 - a0)) / std::sqrt(a0), -1.0, 1.0);
   EXPECT_NEAR(p0.item<float>(), x00, 1e-5);

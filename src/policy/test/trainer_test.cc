@@ -205,7 +205,7 @@ TEST(TrainerTest, LossFallsAndThePolicyPredictsDemonstratedActions) {
   for (int k = t - 1; k <= t; ++k)
     for (int c = 0; c < 3; ++c) hist.push_back(e.obs[k * 3 + c]);
   Rng rng(3);
-  const std::vector<double> chunk = policy.PredictChunk(hist, 1, rng);
+  const std::vector<double> chunk = policy.PredictChunk(hist, {&rng});
   ASSERT_EQ(chunk.size(), static_cast<size_t>(r.n_action_steps * 2));
   for (int k = 0; k < r.n_action_steps; ++k) {
     EXPECT_NEAR(chunk[2 * k], e.actions[(t + k) * 2], 0.15) << k;

@@ -50,3 +50,22 @@ TEST(UnetTest, ShapeErrorsAreClear) {
 
 }  // namespace
 }  // namespace appl::policy
+
+namespace appl::policy {
+namespace {
+
+TEST(UnetTest, FastMishMatchesTorchValuesAndGradients) {
+  auto x = torch::linspace(-30, 30, 2001).requires_grad_(true);
+  auto y = Mish(x);
+  auto ref_x = x.detach().clone().requires_grad_(true);
+  auto ref = torch::mish(ref_x);
+  EXPECT_LT((y - ref).abs().max().item<float>(), 2e-6);
+  y.sum().backward();
+  ref.sum().backward();
+  EXPECT_LT((x.grad() - ref_x.grad()).abs().max().item<float>(), 2e-5);
+  torch::NoGradGuard no_grad;
+  EXPECT_LT((Mish(x) - torch::mish(x)).abs().max().item<float>(), 2e-6);
+}
+
+}  // namespace
+}  // namespace appl::policy
