@@ -1,8 +1,10 @@
 file(GLOB APPL_SINGLE_SKILL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/single/*.cc)
+file(GLOB APPL_PANDA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/panda/*.cc)
 appl_add_module(tasks
   SOURCES layout.cc task.cc gripper.cc scene.cc env.cc episode.cc evaluate.cc registry.cc
-          ${APPL_SINGLE_SKILL_SOURCES}
+          ${APPL_SINGLE_SKILL_SOURCES} ${APPL_PANDA_SOURCES}
   DEPS appl_sim)
 
-file(GLOB APPL_TASK_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test.cc)
+file(GLOB APPL_TASK_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/panda/test/*_test.cc)
 appl_add_test(tasks_test LABEL unit SOURCES ${APPL_TASK_TESTS} DEPS appl_tasks)
