@@ -1,0 +1,140 @@
+// The long-horizon suite (Exp. 2): the immutable description of a task
+// (LongHorizonInfo, LongHorizonTask), its per-scene binding (LongHorizonInstance), the
+// layouts it is built from (PandaLayout) and the controller interface of planners and
+// policies (PandaController).  A PandaEnv (env.h) combines one task with one layout.
+//
+// Observations start with the robot block (RobotFields: joint positions and velocities,
+// finger positions, TCP pose), followed by the task's fields (object poses, articulated
+// states, goal positions).  After every control step a task writes named metrics
+// (numbers) and named predicates (sub-goals; the last one is "success").
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+#include <nlohmann/json.hpp>
+
+#include "appl/core/schema.h"
+#include "appl/sim/model.h"
+#include "appl/tasks/panda/action.h"
+#include "appl/tasks/panda/arm.h"
+#include "appl/tasks/task.h"
+
+namespace appl::tasks::panda {
+
+/// A named boolean sub-goal evaluated after every control step (e.g. "drawer_open").
+struct PredicateSpec {
+  std::string name;     ///< lower_snake_case, unique within the task
+  std::string meaning;  ///< one sentence, with the thresholds it uses
+};
+
+/// One layout variable: an offset (m or rad) of an object from its nominal placement.
+/// Demonstrations draw it uniformly from [-half_width, half_width].
+struct LayoutVarSpec {
+  std::string name;     ///< e.g. "red_dx"
+  std::string unit;     ///< "m" or "rad"
+  std::string meaning;  ///< one sentence, naming the axis and frame
+  double half_width = 0;  ///< b: the demonstrated range is [-b, b]
+};
+
+/// Everything fixed about a long-horizon task.
+struct LongHorizonInfo {
+  std::string name;          ///< e.g. "drawer-exchange"
+  std::string summary;       ///< one paragraph: scene and goal
+  std::string success_rule;  ///< the success predicate in words
+  ObservationSchema schema;  ///< RobotFields() then the task's fields
+  std::vector<MetricSpec> metrics;
+  std::vector<PredicateSpec> predicates;  ///< ends with "success"
+  std::vector<LayoutVarSpec> layout_vars;
+  int max_steps = 5000;  ///< episode cap in control steps (20 Hz)
+
+  /// Index of a metric / predicate by name; throws appl::Error listing the known names.
+  int MetricIndex(std::string_view name) const;
+  int PredicateIndex(std::string_view name) const;
+};
+
+/// The robot block every long-horizon observation starts with (23 values):
+///   joint_pos (7, rad), joint_vel (7, rad/s), finger_pos (2, m),
+///   tcp_pos (3, world point, m), tcp_quat (4, world, w x y z).
+std::vector<FieldSpec> RobotFields();
+/// Number of values of RobotFields().
+inline constexpr int kRobotObsDim = 23;
+/// The schema "<task>": RobotFields() followed by `task_fields`.
+ObservationSchema LongHorizonSchema(const std::string& task, std::vector<FieldSpec> task_fields);
+
+/// One initial arrangement of a task: offsets of its objects from the nominal layout, in
+/// LongHorizonInfo::layout_vars order.
+struct PandaLayout {
+  std::string task;             ///< task name
+  std::string id;               ///< "nominal", "demo/03", ... (unique within a task)
+  uint64_t seed = 0;            ///< seed the offsets were drawn from (0: not drawn)
+  std::vector<double> offsets;  ///< one per layout variable (m or rad)
+
+  nlohmann::json ToJson() const;
+  /// Throws appl::Error naming a missing or mistyped key.
+  static PandaLayout FromJson(const nlohmann::json& j);
+};
+
+/// Per-scene binding of a task: ids resolved in the compiled model and episode memory
+/// (initial object positions).  Owned by a PandaEnv.
+class LongHorizonInstance {
+ public:
+  virtual ~LongHorizonInstance() = default;
+
+  /// Adjusts the initial state after the robot is placed at rest (e.g. articulations that
+  /// start away from qpos0).  Default: nothing.
+  virtual void Initialize(const mjModel* m, mjData* d) const {}
+  /// Called with the initial (or a restored) state, positions and contacts computed:
+  /// records episode memory such as initial object heights.
+  virtual void ResetEpisode(const mjData* d) = 0;
+  /// Writes the task's observation fields (schema order after the robot block).
+  virtual void Observe(const mjData* d, double* out) const = 0;
+  /// After every control step (positions and contacts computed): writes the metrics and
+  /// the predicates (1 true, 0 false) in LongHorizonInfo order and returns success.
+  virtual bool Evaluate(const mjData* d, double* metrics, uint8_t* predicates) = 0;
+};
+
+class PandaEnv;
+
+/// Chooses the next action from an environment: scripted planners (which may read
+/// privileged simulator state) and, later, learned policies.  Acts only through
+/// PandaAction (TCP pose target + gripper).
+class PandaController {
+ public:
+  virtual ~PandaController() = default;
+  /// Called once after PandaEnv::Reset or SetState, before the first Act.
+  virtual void Reset(const PandaEnv& env) = 0;
+  virtual PandaAction Act(const PandaEnv& env) = 0;
+};
+
+/// An immutable long-horizon task; one static instance per task (see registry.h).
+class LongHorizonTask {
+ public:
+  virtual ~LongHorizonTask() = default;
+  virtual const LongHorizonInfo& info() const = 0;
+  const std::string& name() const { return info().name; }
+
+  /// MJCF of the scene for a layout (objects at their offset positions).
+  virtual std::string BuildScene(const PandaLayout& layout) const = 0;
+  /// Binds to a model compiled from BuildScene(layout).
+  virtual std::unique_ptr<LongHorizonInstance> Bind(const sim::Model& model,
+                                                    const PandaLayout& layout) const = 0;
+  /// The task's scripted planner.
+  virtual std::unique_ptr<PandaController> MakePlanner() const = 0;
+
+  /// All offsets zero, id "nominal".
+  PandaLayout NominalLayout() const;
+  /// Offsets drawn uniformly from the demonstrated ranges with APPL's Rng seeded by
+  /// `seed` (deterministic), id `id`.
+  PandaLayout SampleLayout(uint64_t seed, const std::string& id) const;
+  /// Throws appl::Error when the layout belongs to another task, has the wrong number of
+  /// offsets or a non-finite one.  Offsets outside the demonstrated range are allowed
+  /// (out-of-distribution layouts).
+  void ValidateLayout(const PandaLayout& layout) const;
+};
+
+}  // namespace appl::tasks::panda
