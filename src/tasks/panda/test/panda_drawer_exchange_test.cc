@@ -1,0 +1,184 @@
+// drawer-exchange: geometry of the initial state, the sub-goal predicates and metrics on
+// hand-made states, the scripted planner on seeded layouts, and IK replay of its targets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "appl/core/rng.h"
+#include "appl/tasks/panda/env.h"
+#include "appl/tasks/panda/episode.h"
+#include "appl/tasks/panda/registry.h"
+
+namespace appl::tasks::panda {
+namespace {
+
+const LongHorizonTask& T() { return FindLongHorizonTask("drawer-exchange"); }
+
+PandaLayout Seeded(int i) {
+  return T().SampleLayout(DeriveSeed("drawer-exchange/test", i), "test/" + std::to_string(i));
+}
+
+// Hand-made state: drawer at `disp`, the blocks' centres at `red` / `blue` (unrotated),
+// everything at rest.
+void Arrange(PandaEnv& env, double disp, const Eigen::Vector3d& red, const Eigen::Vector3d& blue) {
+  std::vector<double> s = env.GetState();
+  const int nq = env.m()->nq;
+  for (int i = 0; i < env.m()->nv; ++i) s[1 + nq + i] = 0.0;
+  s[1 + env.model().JointQposAdr("drawer_slide")] = disp;
+  auto place = [&](const char* joint, const Eigen::Vector3d& p) {
+    const int adr = 1 + env.model().JointQposAdr(joint);
+    const double pose[7] = {p.x(), p.y(), p.z(), 1, 0, 0, 0};
+    std::copy(pose, pose + 7, s.begin() + adr);
+  };
+  place("red_free", red);
+  place("blue_free", blue);
+  env.SetState(s);
+}
+
+// Tray centre (block resting on the floor) for drawer displacement `disp`.
+Eigen::Vector3d InTray(double disp, double dx = 0, double dy = 0) {
+  return {0.112 - disp + 0.136 + dx, dy, 0.036};
+}
+
+TEST(PandaDrawerExchangeTest, StartsClosedWithTheRedBlockInside) {
+  const PandaLayout l = Seeded(0);
+  PandaEnv env(T(), l);
+  EXPECT_EQ(env.settle_warnings(), 0);
+  EXPECT_TRUE(env.Predicate("drawer_closed"));
+  EXPECT_TRUE(env.Predicate("red_in_drawer"));
+  for (const char* p : {"drawer_open", "handle_grasped", "red_grasped", "blue_grasped",
+                        "blue_in_drawer", "red_on_pad", "blue_on_pad", "success"}) {
+    EXPECT_FALSE(env.Predicate(p)) << p;
+  }
+  // blocks where the layout put them, resting (red on the tray floor, blue on the table)
+  const Eigen::Vector3d red = env.FieldVec3("red_pos"), blue = env.FieldVec3("blue_pos");
+  EXPECT_LT((red - Eigen::Vector3d(0.242 + l.offsets[0], l.offsets[1], 0.036)).norm(), 5e-4);
+  EXPECT_LT((blue - Eigen::Vector3d(-0.06 + l.offsets[2], -0.24 + l.offsets[3], 0.02)).norm(), 5e-4);
+  EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4);
+  EXPECT_NEAR(env.Metric("red_lift"), 0.0, 1e-12);
+  EXPECT_LT((env.FieldVec3("pad_pos") - Eigen::Vector3d(-0.06, 0.24, 0)).norm(), 1e-12);
+  EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(0.07, 0, 0.06)).norm(), 1e-4);
+  // nothing moves while the robot holds still for 5 s (no sinking on the tray floor)
+  for (int i = 0; i < 100; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
+  EXPECT_LT((env.FieldVec3("red_pos") - red).norm(), 1e-4);
+  EXPECT_LT((env.FieldVec3("blue_pos") - blue).norm(), 1e-4);
+  EXPECT_EQ(env.warning_count(), 0);
+}
+
+TEST(PandaDrawerExchangeTest, PredicatesAndMetricsOnHandMadeStates) {
+  PandaEnv env(T(), T().NominalLayout());
+  const Eigen::Vector3d pad(-0.06, 0.24, 0.02);
+  // the goal arrangement
+  Arrange(env, 0.28, pad + Eigen::Vector3d(0.01, -0.02, 0), InTray(0.28, 0.03, -0.02));
+  EXPECT_TRUE(env.Predicate("drawer_open"));
+  EXPECT_TRUE(env.Predicate("red_on_pad"));
+  EXPECT_TRUE(env.Predicate("blue_in_drawer"));
+  EXPECT_FALSE(env.Predicate("red_in_drawer"));
+  EXPECT_TRUE(env.success());
+  EXPECT_EQ(env.success_step(), 0);
+  EXPECT_NEAR(env.Metric("drawer_disp"), 0.28, 1e-12);
+  EXPECT_NEAR(env.Metric("red_pad_dist"), std::hypot(0.01, 0.02), 1e-9);
+  EXPECT_NEAR(env.Metric("blue_tray_dist"), std::hypot(0.03, 0.02), 1e-9);
+  EXPECT_LT((env.FieldVec3("drawer_tray_pos") - Eigen::Vector3d(0.112 - 0.28 + 0.136, 0, 0.016)).norm(), 1e-9);
+  // and it stays so (drawer held by its friction, blocks at rest)
+  for (int i = 0; i < 20; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
+  EXPECT_TRUE(env.success());
+  EXPECT_EQ(env.warning_count(), 0);
+  // each part of the goal matters
+  Arrange(env, 0.25, pad, InTray(0.25));
+  EXPECT_FALSE(env.Predicate("drawer_open"));
+  EXPECT_TRUE(env.Predicate("blue_in_drawer"));
+  EXPECT_FALSE(env.success());
+  Arrange(env, 0.28, pad + Eigen::Vector3d(0.05, 0, 0), InTray(0.28));
+  EXPECT_FALSE(env.Predicate("red_on_pad"));  // centre 5 cm off the pad centre: beyond 4.5
+  EXPECT_FALSE(env.success());
+  Arrange(env, 0.28, pad + Eigen::Vector3d(0, 0, 0.05), InTray(0.28));
+  EXPECT_FALSE(env.Predicate("red_on_pad"));  // above the pad, not on it
+  Arrange(env, 0.28, pad, InTray(0.28, 0.13, 0));
+  EXPECT_FALSE(env.Predicate("blue_in_drawer"));  // footprint over the back wall
+  Arrange(env, 0.28, pad, Eigen::Vector3d(-0.06, -0.24, 0.02));
+  EXPECT_FALSE(env.Predicate("blue_in_drawer"));
+  EXPECT_FALSE(env.success());
+  // the tray moves with the drawer: a block inside a closed drawer is still in the drawer
+  Arrange(env, 0.0, InTray(0.0), InTray(0.0, 0.06, 0));
+  EXPECT_TRUE(env.Predicate("red_in_drawer"));
+  EXPECT_TRUE(env.Predicate("blue_in_drawer"));
+  EXPECT_TRUE(env.Predicate("drawer_closed"));
+}
+
+TEST(PandaDrawerExchangeTest, PlannerSolvesSeededLayouts) {
+  int solved = 0;
+  const int n = 10;
+  for (int i = 0; i < n; ++i) {
+    const PandaLayout l = Seeded(i);
+    PandaEnv env(T(), l);
+    auto planner = T().MakePlanner();
+    PandaRunOptions run;
+    run.record = false;
+    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner, run);
+    EXPECT_TRUE(rec.success) << l.id;
+    EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
+    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
+    EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 486-492
+    solved += rec.success;
+  }
+  EXPECT_EQ(solved, n);
+}
+
+TEST(PandaDrawerExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
+  PandaEnv env(T(), Seeded(3));
+  auto planner = T().MakePlanner();
+  planner->Reset(env);
+  // block centre in the TCP frame while it is carried (grasped and lifted > 2 cm)
+  double slip[2] = {0, 0};
+  bool carried[2] = {false, false};
+  Eigen::Vector3d held[2];
+  while (!env.done()) {
+    env.Step(planner->Act(env));
+    const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
+    const Eigen::Vector3d tcp = env.FieldVec3("tcp_pos");
+    for (int b = 0; b < 2; ++b) {
+      const char* name = b == 0 ? "red" : "blue";
+      const bool up = env.Predicate(b == 0 ? "red_grasped" : "blue_grasped") &&
+                      env.Metric(b == 0 ? "red_lift" : "blue_lift") > 0.02;
+      const Eigen::Vector3d in_tcp = r.transpose() * (env.FieldVec3(std::string(name) + "_pos") - tcp);
+      if (up && !carried[b]) held[b] = in_tcp;
+      if (up) slip[b] = std::max(slip[b], (in_tcp - held[b]).norm());
+      carried[b] = carried[b] || up;
+    }
+  }
+  ASSERT_TRUE(env.success());
+  EXPECT_TRUE(carried[0] && carried[1]);
+  EXPECT_LT(slip[0], 2e-3);
+  EXPECT_LT(slip[1], 2e-3);
+}
+
+TEST(PandaDrawerExchangeTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds) {
+  for (int i : {1, 7}) {
+    const PandaLayout l = Seeded(i);
+    PandaEnv env(T(), l);
+    auto planner = T().MakePlanner();
+    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
+    ASSERT_TRUE(rec.success) << l.id;
+    // the commanded targets, replayed: the same episode, bit for bit
+    ActionReplay targets(rec.actions);
+    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
+    EXPECT_TRUE(again.success);
+    EXPECT_EQ(again.success_step, rec.success_step);
+    EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
+                             sizeof(double) * rec.final_state.size()));
+    // the TCP poses the joint commands reach, replayed through the IK with the recorded
+    // joint commands as its posture set (how demonstrations are replayed)
+    PandaEnv fresh(T(), l);
+    fresh.set_postures(PostureSet(rec.joint_commands));
+    ActionReplay reached(rec.reached);
+    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
+    EXPECT_TRUE(rep.success) << l.id;
+    EXPECT_EQ(rep.warnings, 0);
+    EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10);
+  }
+}
+
+}  // namespace
+}  // namespace appl::tasks::panda
