@@ -44,8 +44,8 @@ const Eigen::Vector3d kHandCentre{0, 0, 0.032};
 const Eigen::Vector3d kPadHalf{0.0095, 0.004, 0.0095};
 const double kPadCentreZ = S::kTcpOffset - S::kFingerOffset;  // 0.045 from the finger origin
 const Eigen::Vector3d kFingerLinkHalf{0.0095, 0.005, 0.018};
-// Pad contact time constant (s): 2.5 physics steps, the stiffest MuJoCo integrates stably;
-// softer pads let a held block creep (0.01 s: 1.6 mm over a 9 s transport, 0.005 s: 0.6 mm).
+// Pad contact time constant (s): 2.5 physics steps (MuJoCo needs at least 2).  Softer pads
+// let a held block creep: 1.7 mm over a 9 s transport at 0.01 s, 0.7 mm at 0.005 s.
 constexpr double kPadTimeConst = 0.005;
 
 std::string FullInertia(const Eigen::Matrix3d& i) {
@@ -104,7 +104,8 @@ void AddPanda(sim::XmlElement& worldbody, sim::XmlElement& actuator, const Eigen
   link0.Set("name", "panda_link0").Set("pos", base);
   {
     const Capsule& c = kLinkShapes[0][0];
-    link0.Add("inertial").Set("pos", Eigen::Vector3d((c.from + c.to) / 2)).Set("mass", S::kLinkMass[0])
+    link0.Add("inertial").Set("pos", Eigen::Vector3d((c.from + c.to) / 2))
+        .Set("mass", S::kLinkMass[0])
         .Set("fullinertia", FullInertia(CapsuleInertia(c, S::kLinkMass[0])));
     AddCapsules(link0, kLinkShapes[0], "panda_white");
   }
@@ -117,7 +118,8 @@ void AddPanda(sim::XmlElement& worldbody, sim::XmlElement& actuator, const Eigen
     link.Set("name", "panda_link" + std::to_string(i + 1)).Set("pos", pos)
         .Set("quat", QuatRx(row.alpha));
     const Capsule& main = kLinkShapes[i + 1][0];
-    link.Add("inertial").Set("pos", Eigen::Vector3d((main.from + main.to) / 2)).Set("mass", S::kLinkMass[i + 1])
+    link.Add("inertial").Set("pos", Eigen::Vector3d((main.from + main.to) / 2))
+        .Set("mass", S::kLinkMass[i + 1])
         .Set("fullinertia", FullInertia(CapsuleInertia(main, S::kLinkMass[i + 1])));
     link.Add("joint").Set("name", ArmJointName(i)).Set("type", "hinge").Set("axis", {0, 0, 1})
         .Set("limited", "true").Set("range", {S::kQMin[i], S::kQMax[i]})
@@ -219,8 +221,8 @@ void PandaArm::SetCommand(mjData* d, const JointVector& q_target, double gripper
   APPL_CHECK(std::isfinite(gripper) && gripper >= -1.0 && gripper <= 1.0,
              "gripper command: expected a value in [-1, 1] (+1 closes, -1 opens), got ", gripper);
   for (int i = 0; i < kArmDof; ++i) {
-    APPL_CHECK(std::isfinite(q_target[i]), "joint target ", i + 1, ": expected a finite value, got ",
-               q_target[i]);
+    APPL_CHECK(std::isfinite(q_target[i]), "joint target ", i + 1,
+               ": expected a finite value, got ", q_target[i]);
     d->ctrl[act_[i]] = std::clamp(q_target[i], S::kQMin[i], S::kQMax[i]);
   }
   const double f = S::FingerTarget(gripper);
@@ -297,7 +299,8 @@ Eigen::Vector3d PandaArm::TcpPos(const mjData* d) const {
 
 Eigen::Matrix3d PandaArm::TcpRot(const mjData* d) const {
   // site_xmat is row-major
-  return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d->site_xmat + 9 * tcp_site_);
+  using RowMajor3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+  return Eigen::Map<const RowMajor3>(d->site_xmat + 9 * tcp_site_);
 }
 
 Eigen::Vector4d PandaArm::TcpQuat(const mjData* d) const {
@@ -326,7 +329,8 @@ bool PandaArm::BothPadsTouchGeom(const mjData* d, int geom) const {
   for (int i = 0; i < d->ncon; ++i) {
     const mjContact& c = d->contact[i];
     for (int s = 0; s < 2; ++s) {
-      if ((c.geom1 == pad_geom_[s] && c.geom2 == geom) || (c.geom2 == pad_geom_[s] && c.geom1 == geom)) {
+      const int pad = pad_geom_[s];
+      if ((c.geom1 == pad && c.geom2 == geom) || (c.geom2 == pad && c.geom1 == geom)) {
         touch[s] = true;
       }
     }

@@ -62,7 +62,8 @@ bool OnPad(const Eigen::Vector3d& p) {
 }
 
 Eigen::Vector3d RedStart(const PandaLayout& l) {
-  return Eigen::Vector3d(kDrawerX0, 0, 0) + kRedInTray + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0);
+  return Eigen::Vector3d(kDrawerX0, 0, 0) + kRedInTray +
+         Eigen::Vector3d(l.offsets[0], l.offsets[1], 0);
 }
 Eigen::Vector3d BlueStart(const PandaLayout& l) {
   return kBlueStart + Eigen::Vector3d(l.offsets[2], l.offsets[3], 0);
@@ -249,7 +250,9 @@ class Planner : public PandaController {
     kAboveBlue, kDownBlue, kGripBlue, kLiftBlue, kAboveTray, kDownTray, kReleaseBlue,
     kRetreat, kDone
   };
-  static Phase Next(Phase p) { return p == Phase::kDone ? p : static_cast<Phase>(static_cast<int>(p) + 1); }
+  static Phase Next(Phase p) {
+    return p == Phase::kDone ? p : static_cast<Phase>(static_cast<int>(p) + 1);
+  }
 
   static constexpr double kTravelZ = 0.15;     // TCP height between places
   static constexpr double kAboveDz = 0.08;     // approach height over the handle
@@ -303,18 +306,23 @@ class Planner : public PandaController {
         Go(up, carrot_.yaw(), kFastSpeed, kFreeTol);
         break;
       case Phase::kAboveRed:
-        Go(Eigen::Vector3d(red.x(), red.y(), kTravelZ), BlockYaw(env, "red_quat"), kFastSpeed, kFreeTol);
+        Go(Eigen::Vector3d(red.x(), red.y(), kTravelZ), BlockYaw(env, "red_quat"), kFastSpeed,
+           kFreeTol);
         break;
       case Phase::kDownRed: Go(red, goal_yaw_, kSlowSpeed, kFineTol); break;
-      case Phase::kLiftRed: case Phase::kLiftBlue: Go(up, carrot_.yaw(), kSlowSpeed, kFreeTol); break;
+      case Phase::kLiftRed: case Phase::kLiftBlue:
+        Go(up, carrot_.yaw(), kSlowSpeed, kFreeTol);
+        break;
       case Phase::kAbovePad:
         Go(Eigen::Vector3d(pad.x(), pad.y(), kTravelZ), 0.0, kCarrySpeed, kFreeTol);
         break;
       case Phase::kDownPad:
-        Go(Eigen::Vector3d(pad.x(), pad.y(), kBlockHalf + kPlaceDz), carrot_.yaw(), kSlowSpeed, kFineTol);
+        Go(Eigen::Vector3d(pad.x(), pad.y(), kBlockHalf + kPlaceDz), carrot_.yaw(), kSlowSpeed,
+           kFineTol);
         break;
       case Phase::kAboveBlue:
-        Go(Eigen::Vector3d(blue.x(), blue.y(), kTravelZ), BlockYaw(env, "blue_quat"), kFastSpeed, kFreeTol);
+        Go(Eigen::Vector3d(blue.x(), blue.y(), kTravelZ), BlockYaw(env, "blue_quat"), kFastSpeed,
+           kFreeTol);
         break;
       case Phase::kDownBlue: Go(blue, goal_yaw_, kSlowSpeed, kFineTol); break;
       case Phase::kAboveTray:
@@ -325,7 +333,8 @@ class Planner : public PandaController {
            kSlowSpeed, kFineTol);
         break;
       case Phase::kRetreat:
-        Go(Eigen::Vector3d(carrot_.pos().x(), carrot_.pos().y(), 0.2), carrot_.yaw(), kFastSpeed, kFreeTol);
+        Go(Eigen::Vector3d(carrot_.pos().x(), carrot_.pos().y(), 0.2), carrot_.yaw(), kFastSpeed,
+           kFreeTol);
         break;
       case Phase::kDone: break;
     }
@@ -369,8 +378,8 @@ class DrawerExchangeTask : public LongHorizonTaskBase {
     box(dr, "drawer_face", {-kFaceThick / 2, 0, 0.06}, {kFaceThick / 2, 0.118, 0.055}, "wood_light")
         .Set("mass", 0.3);
     const double fl_c = (kFloorTop + 0.008) / 2, fl_h = (kFloorTop - 0.008) / 2;
-    box(dr, "drawer_floor", {kTrayLength / 2, 0, fl_c}, {kTrayLength / 2, kInnerHalfY + kWall, fl_h},
-        "wood_light").Set("mass", 0.3);
+    box(dr, "drawer_floor", {kTrayLength / 2, 0, fl_c},
+        {kTrayLength / 2, kInnerHalfY + kWall, fl_h}, "wood_light").Set("mass", 0.3);
     const double wall_c = (kFloorTop + kWallTop) / 2, wall_h = (kWallTop - kFloorTop) / 2;
     for (int side : {-1, 1}) {
       box(dr, side > 0 ? "drawer_wall_l" : "drawer_wall_r",

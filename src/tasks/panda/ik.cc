@@ -39,7 +39,8 @@ JointVector PullInNullSpace(const TcpJacobian& jac, const JointVector& q, const 
 
 void IkOptions::Validate() const {
   auto positive = [](double v, const char* name) {
-    APPL_CHECK(std::isfinite(v) && v > 0, "ik option ", name, ": expected a positive value, got ", v);
+    APPL_CHECK(std::isfinite(v) && v > 0, "ik option ", name,
+               ": expected a positive value, got ", v);
   };
   APPL_CHECK(std::isfinite(damping) && damping >= 0, "ik option damping: expected >= 0, got ",
              damping);

@@ -45,7 +45,9 @@ Eigen::Isometry3d HandFromFlange() {
 Eigen::Isometry3d PandaKinematics::Flange(const JointVector& q) const {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.translate(base_);
-  for (int i = 0; i < kArmDof; ++i) t = t * RowFixed(PandaSpec::kDh[i]) * RowJoint(PandaSpec::kDh[i], q[i]);
+  for (int i = 0; i < kArmDof; ++i) {
+    t = t * RowFixed(PandaSpec::kDh[i]) * RowJoint(PandaSpec::kDh[i], q[i]);
+  }
   t.translate(Eigen::Vector3d(0.0, 0.0, PandaSpec::kFlangeD));
   return t;
 }

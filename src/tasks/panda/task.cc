@@ -88,7 +88,9 @@ PandaLayout LongHorizonTask::SampleLayout(uint64_t seed, const std::string& id) 
   l.id = id;
   l.seed = seed;
   Rng rng(seed);
-  for (const auto& v : info().layout_vars) l.offsets.push_back(rng.Uniform(-v.half_width, v.half_width));
+  for (const auto& v : info().layout_vars) {
+    l.offsets.push_back(rng.Uniform(-v.half_width, v.half_width));
+  }
   return l;
 }
 

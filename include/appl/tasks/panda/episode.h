@@ -13,9 +13,12 @@ namespace appl::tasks::panda {
 struct PandaEpisodeRecord {
   PandaLayout layout;
   std::string scene_hash;                    ///< SHA-256 of the scene MJCF
-  std::vector<PandaAction> actions;          ///< TCP targets and gripper commands the controller chose
-  std::vector<JointVector> joint_commands;   ///< rad: the IK's command sent to the joint PD
-  std::vector<PandaAction> reached;          ///< the TCP pose of each joint command (forward kinematics) with its gripper command
+  /// TCP targets and gripper commands the controller chose.
+  std::vector<PandaAction> actions;
+  /// rad: the IK's command sent to the joint PD at each step.
+  std::vector<JointVector> joint_commands;
+  /// The TCP pose each joint command reaches (forward kinematics), with its gripper command.
+  std::vector<PandaAction> reached;
   std::vector<std::vector<double>> obs;      ///< observation before each action
   std::vector<std::vector<double>> states;   ///< simulator state before each action (record_states)
   std::vector<double> final_state;           ///< state after the last action

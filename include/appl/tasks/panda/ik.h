@@ -6,13 +6,12 @@
 // joints, iterated until the error is within tolerance,
 //     dq = Jᵀ (J Jᵀ + λ² I)⁻¹ e  +  clamp(N · k · (q_ref − q))   (pull in the first
 //                                                                  nullspace_iterations only),
-// with e the pose error scaled down per iteration (one factor for position and rotation), N the projector onto the null space of J
-// (from its SVD), q clipped to the joint limits after every iteration, and q_ref the
-// posture-set configuration nearest to the measured joints (the redundant degree of
-// freedom is pulled toward it; the pull is shortened so that it drives no joint past a
-// limit).  The command then moves from the
-// measured joints toward the solution by at most the joint speed limit over one control
-// period.
+// with e the pose error scaled down per iteration (one factor for position and rotation),
+// N the projector onto the null space of J (from its SVD), q clipped to the joint limits
+// after every iteration, and q_ref the posture-set configuration nearest to the measured
+// joints (the redundant degree of freedom is pulled toward it; the pull is shortened so
+// that it drives no joint past a limit).  The command then moves from the measured joints
+// toward the solution by at most the joint speed limit over one control period.
 #pragma once
 
 #include <vector>
@@ -73,7 +72,8 @@ class PostureSet {
 /// Result of one IK solve.
 struct IkResult {
   JointVector solution = JointVector::Zero();  ///< rad: the last iterate (within the limits)
-  JointVector command = JointVector::Zero();   ///< rad: measured joints moved toward `solution` by at most the speed step
+  /// rad: the measured joints moved toward `solution` by at most the speed step.
+  JointVector command = JointVector::Zero();
   int iterations = 0;    ///< iterations used
   double pos_error = 0;  ///< m: TCP position error of `solution`
   double rot_error = 0;  ///< rad: TCP rotation error of `solution`

@@ -30,7 +30,11 @@ struct Rig {
     s.AddBlock("block", {0, 0, 0.02}, 0.0, {0.02, 0.02, 0.02}, 0.2, "red");
     return s.ToString();
   }
-  Rig() : model(sim::Model::FromXmlString(Scene())), data(model), arm(model), block(model.BodyId("block")) {
+  Rig()
+      : model(sim::Model::FromXmlString(Scene())),
+        data(model),
+        arm(model),
+        block(model.BodyId("block")) {
     mj_resetData(m(), d());
     arm.SetConfiguration(d(), PandaSpec::Rest(), PandaSpec::kFingerTravel);
     PandaArm::Refresh(m(), d());
@@ -103,8 +107,9 @@ TEST(PandaArmTest, GripperCommandMapsToFingerTargets) {
   for (int i = 0; i < 20; ++i) rig.Step();
   EXPECT_LT(rig.arm.GripperWidth(rig.d()), 1e-3);  // closed on nothing: pads meet
   EXPECT_DOUBLE_EQ(rig.arm.GripperCommand(rig.d()), 1.0);
-  APPL_EXPECT_THROWS_MESSAGE(rig.arm.SetCommand(rig.d(), PandaSpec::Rest(), 1.5), Error,
-                             "gripper command: expected a value in [-1, 1] (+1 closes, -1 opens), got 1.5");
+  APPL_EXPECT_THROWS_MESSAGE(
+      rig.arm.SetCommand(rig.d(), PandaSpec::Rest(), 1.5), Error,
+      "gripper command: expected a value in [-1, 1] (+1 closes, -1 opens), got 1.5");
   EXPECT_EQ(sim::TotalWarnings(rig.d()), 0);
 }
 

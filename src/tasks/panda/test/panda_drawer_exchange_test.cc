@@ -54,7 +54,8 @@ TEST(PandaDrawerExchangeTest, StartsClosedWithTheRedBlockInside) {
   // blocks where the layout put them, resting (red on the tray floor, blue on the table)
   const Eigen::Vector3d red = env.FieldVec3("red_pos"), blue = env.FieldVec3("blue_pos");
   EXPECT_LT((red - Eigen::Vector3d(0.242 + l.offsets[0], l.offsets[1], 0.036)).norm(), 5e-4);
-  EXPECT_LT((blue - Eigen::Vector3d(-0.06 + l.offsets[2], -0.24 + l.offsets[3], 0.02)).norm(), 5e-4);
+  const Eigen::Vector3d blue0(-0.06 + l.offsets[2], -0.24 + l.offsets[3], 0.02);
+  EXPECT_LT((blue - blue0).norm(), 5e-4);
   EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4);
   EXPECT_NEAR(env.Metric("red_lift"), 0.0, 1e-12);
   EXPECT_LT((env.FieldVec3("pad_pos") - Eigen::Vector3d(-0.06, 0.24, 0)).norm(), 1e-12);
@@ -80,7 +81,8 @@ TEST(PandaDrawerExchangeTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_NEAR(env.Metric("drawer_disp"), 0.28, 1e-12);
   EXPECT_NEAR(env.Metric("red_pad_dist"), std::hypot(0.01, 0.02), 1e-9);
   EXPECT_NEAR(env.Metric("blue_tray_dist"), std::hypot(0.03, 0.02), 1e-9);
-  EXPECT_LT((env.FieldVec3("drawer_tray_pos") - Eigen::Vector3d(0.112 - 0.28 + 0.136, 0, 0.016)).norm(), 1e-9);
+  const Eigen::Vector3d tray(0.112 - 0.28 + 0.136, 0, 0.016);
+  EXPECT_LT((env.FieldVec3("drawer_tray_pos") - tray).norm(), 1e-9);
   // and it stays so (drawer held by its friction, blocks at rest)
   for (int i = 0; i < 20; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
   EXPECT_TRUE(env.success());
@@ -142,7 +144,8 @@ TEST(PandaDrawerExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
       const char* name = b == 0 ? "red" : "blue";
       const bool up = env.Predicate(b == 0 ? "red_grasped" : "blue_grasped") &&
                       env.Metric(b == 0 ? "red_lift" : "blue_lift") > 0.02;
-      const Eigen::Vector3d in_tcp = r.transpose() * (env.FieldVec3(std::string(name) + "_pos") - tcp);
+      const Eigen::Vector3d pos = env.FieldVec3(std::string(name) + "_pos");
+      const Eigen::Vector3d in_tcp = r.transpose() * (pos - tcp);
       if (up && !carried[b]) held[b] = in_tcp;
       if (up) slip[b] = std::max(slip[b], (in_tcp - held[b]).norm());
       carried[b] = carried[b] || up;

@@ -31,7 +31,8 @@ TEST(PandaEnvTest, RegistryListsTheSuite) {
 TEST(PandaEnvTest, ObservationStartsWithTheRobotBlock) {
   const auto& info = T().info();
   const auto& fields = info.schema.fields();
-  const std::vector<std::string> robot = {"joint_pos", "joint_vel", "finger_pos", "tcp_pos", "tcp_quat"};
+  const std::vector<std::string> robot = {"joint_pos", "joint_vel", "finger_pos", "tcp_pos",
+                                          "tcp_quat"};
   for (size_t i = 0; i < robot.size(); ++i) EXPECT_EQ(fields[i].name, robot[i]);
   EXPECT_EQ(info.schema.OffsetOf(fields[robot.size()].name), kRobotObsDim);
   EXPECT_EQ(info.schema.dim(), 47);
@@ -89,8 +90,9 @@ TEST(PandaEnvTest, BadInputIsRejectedWithItsName) {
   a.rot6d = {0, 0, 1, 0, 0, 3};
   APPL_EXPECT_THROWS_MESSAGE(env.Step(a), Error, "rot6d: the two columns are parallel");
   EXPECT_EQ(env.step_count(), 0);
-  APPL_EXPECT_THROWS_MESSAGE(env.Metric("lift"), Error,
-                             "task 'drawer-exchange' has no metric 'lift' (known: drawer_disp, gripper_width");
+  APPL_EXPECT_THROWS_MESSAGE(
+      env.Metric("lift"), Error,
+      "task 'drawer-exchange' has no metric 'lift' (known: drawer_disp, gripper_width");
   APPL_EXPECT_THROWS_MESSAGE(env.Predicate("open"), Error,
                              "has no predicate 'open' (known: drawer_open, drawer_closed");
   APPL_EXPECT_THROWS_MESSAGE(env.FieldVec3("drawer_disp"), Error,
@@ -102,8 +104,9 @@ TEST(PandaEnvTest, LayoutsAreValidatedSampledAndSerialized) {
   PandaLayout l = T().NominalLayout();
   EXPECT_EQ(l.offsets, std::vector<double>(4, 0.0));
   l.task = "buffer-exchange";
-  APPL_EXPECT_THROWS_MESSAGE(PandaEnv(T(), l), Error,
-                             "layout 'nominal' belongs to task 'buffer-exchange', not 'drawer-exchange'");
+  APPL_EXPECT_THROWS_MESSAGE(
+      PandaEnv(T(), l), Error,
+      "layout 'nominal' belongs to task 'buffer-exchange', not 'drawer-exchange'");
   l = T().NominalLayout();
   l.offsets.pop_back();
   APPL_EXPECT_THROWS_MESSAGE(T().ValidateLayout(l), Error, "has 3 offsets; expected 4");

@@ -66,7 +66,8 @@ TEST(PandaIkTest, ReachesRandomWorkspaceTargetsFromRest) {
     q = Clip(q);
     const Eigen::Isometry3d t = kin.Tcp(q);
     const IkResult r = ik.Solve(t.translation(), t.linear(), PandaSpec::Rest());
-    ASSERT_TRUE(r.converged) << "target " << n << ": " << r.pos_error << " m, " << r.rot_error << " rad";
+    ASSERT_TRUE(r.converged) << "target " << n << ": " << r.pos_error << " m, " << r.rot_error
+                             << " rad";
     const Eigen::Isometry3d got = kin.Tcp(r.solution);
     EXPECT_LT((got.translation() - t.translation()).norm(), 1e-3);
     EXPECT_LT(RotationError(t.linear(), got.linear()).norm(), 0.5 * kDeg);
