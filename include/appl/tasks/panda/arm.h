@@ -92,8 +92,10 @@ class PandaArm {
   /// Whether `body` belongs to the robot.
   bool IsRobotBody(const mjModel* m, int body) const;
 
+  /// Body id of "panda_hand" and site id of "tcp".
   int hand_body() const { return hand_body_; }
   int tcp_site() const { return tcp_site_; }
+  /// qpos and dof addresses of the arm joints 1..7.
   const std::array<int, kArmDof>& qpos_adr() const { return qpos_adr_; }
   const std::array<int, kArmDof>& dof_adr() const { return dof_adr_; }
 

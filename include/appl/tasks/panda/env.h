@@ -85,6 +85,8 @@ class PandaEnv {
   int settle_warnings() const { return settle_warnings_; }
   std::string warning_summary() const;
 
+  /// The task, the layout, the compiled model and its live data (read-only: change the
+  /// simulation only through Step, StepJoints, Reset and SetState), the robot binding.
   const LongHorizonTask& task() const { return task_; }
   const PandaLayout& layout() const { return layout_; }
   const sim::Model& model() const { return *model_; }

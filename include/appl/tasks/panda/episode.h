@@ -44,8 +44,11 @@ PandaEpisodeRecord RunPandaEpisode(PandaEnv& env, PandaController& controller,
 /// Replays a fixed list of actions, then holds the last one.
 class ActionReplay : public PandaController {
  public:
+  /// `actions` must not be empty when Act is called (appl::Error).
   explicit ActionReplay(std::vector<PandaAction> actions) : actions_(std::move(actions)) {}
+  /// Starts again from the first action.
   void Reset(const PandaEnv& env) override { next_ = 0; }
+  /// The next recorded action (the last one once all are used).
   PandaAction Act(const PandaEnv& env) override;
 
  private:

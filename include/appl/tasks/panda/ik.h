@@ -61,6 +61,7 @@ class PostureSet {
   int NearestIndex(const JointVector& q) const;
   const JointVector& Nearest(const JointVector& q) const { return postures_[NearestIndex(q)]; }
 
+  /// Number of postures (>= 1), posture i (rad), all postures.
   int size() const { return static_cast<int>(postures_.size()); }
   const JointVector& operator[](int i) const { return postures_[i]; }
   const std::vector<JointVector>& postures() const { return postures_; }
@@ -94,6 +95,7 @@ class PandaIk {
   /// Solves for an action's pose (validates the action; throws appl::Error when invalid).
   IkResult Solve(const PandaAction& action, const JointVector& q_measured) const;
 
+  /// The options, the posture set (replaceable) and the kinematics it solves on.
   const IkOptions& options() const { return options_; }
   const PostureSet& postures() const { return postures_; }
   void set_postures(PostureSet postures) { postures_ = std::move(postures); }

@@ -27,6 +27,7 @@ class PandaKinematics {
   /// TCP pose and, when `jac` is not null, its Jacobian.
   Eigen::Isometry3d Tcp(const JointVector& q, TcpJacobian* jac) const;
 
+  /// Position of link0's origin, world frame (m).
   const Eigen::Vector3d& base() const { return base_; }
 
  private:

@@ -22,6 +22,7 @@ class PandaSceneBuilder {
   /// becomes <mujoco model=...>.
   explicit PandaSceneBuilder(const std::string& model_name);
 
+  /// The document and its sections, for the task to add to.
   sim::XmlElement& root() { return root_; }
   sim::XmlElement& worldbody() { return *worldbody_; }
   sim::XmlElement& asset() { return *asset_; }
@@ -35,6 +36,7 @@ class PandaSceneBuilder {
   sim::XmlElement& AddBlock(const std::string& name, const Eigen::Vector3d& pos, double yaw,
                             const Eigen::Vector3d& half, double mass, const std::string& material);
 
+  /// The MJCF text (byte-identical for identical builds).
   std::string ToString() const { return root_.ToString(); }
 
  private:

@@ -26,6 +26,7 @@ struct DhRow {
 
 struct PandaSpec {
   // ---- kinematics -----------------------------------------------------------------------
+  /// DH rows of joints 1..7.
   static constexpr std::array<DhRow, kArmDof> kDh = {{
       {0.0, 0.333, 0.0},
       {0.0, 0.0, -M_PI / 2},
@@ -96,7 +97,7 @@ struct PandaSpec {
   /// Friction of the finger pads (sliding, torsional, rolling).
   static constexpr double kPadFriction = 2.0;
 
-  /// Rest configuration as a JointVector.
+  /// Rest configuration, joint limits and speed limits as JointVectors.
   static JointVector Rest() { return Eigen::Map<const JointVector>(kRest.data()); }
   static JointVector QMin() { return Eigen::Map<const JointVector>(kQMin.data()); }
   static JointVector QMax() { return Eigen::Map<const JointVector>(kQMax.data()); }

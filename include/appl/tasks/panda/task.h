@@ -108,6 +108,7 @@ class PandaController {
   virtual ~PandaController() = default;
   /// Called once after PandaEnv::Reset or SetState, before the first Act.
   virtual void Reset(const PandaEnv& env) = 0;
+  /// The action for the env's current state (called once per control step).
   virtual PandaAction Act(const PandaEnv& env) = 0;
 };
 
@@ -115,6 +116,7 @@ class PandaController {
 class LongHorizonTask {
  public:
   virtual ~LongHorizonTask() = default;
+  /// The task's fixed description and its name.
   virtual const LongHorizonInfo& info() const = 0;
   const std::string& name() const { return info().name; }
 
