@@ -7,6 +7,7 @@
 #include <set>
 
 #include "appl/core/rng.h"
+#include "appl/sim/model.h"
 #include "appl/sim/state.h"
 #include "appl/tasks/panda/env.h"
 #include "appl/tasks/panda/episode.h"
@@ -43,7 +44,10 @@ TEST(PandaEnvTest, ObservationStartsWithTheRobotBlock) {
   for (const auto& m : info.metrics) EXPECT_TRUE(names.insert(m.name).second) << m.name;
   for (const auto& p : info.predicates) EXPECT_TRUE(names.insert(p.name).second) << p.name;
 
+  sim::InstallMujocoHandlers();
+  const int compile_warnings = sim::GlobalWarningCount();
   PandaEnv env(T(), T().NominalLayout());
+  EXPECT_EQ(sim::GlobalWarningCount(), compile_warnings);  // the scene compiles cleanly
   ASSERT_EQ(static_cast<int>(env.observation().size()), info.schema.dim());
   EXPECT_EQ(env.settle_warnings(), 0);
   // at rest after settling, read back through the schema
