@@ -6,6 +6,7 @@
 
 #include "appl/core/rng.h"
 #include "appl/policy/network.h"
+#include "appl/policy/optimizer.h"
 #include "appl/policy/scheduler.h"
 #include "appl/policy/trainer.h"
 
@@ -57,10 +58,8 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
   // Training updates on random data.
   {
     NoiseSchedule schedule(rec.train_diffusion_steps, rec.beta_schedule);
-    auto params = net->parameters();
-    std::vector<torch::Tensor> ema;
-    for (auto& p : params) ema.push_back(p.detach().clone());
-    torch::optim::AdamW opt(params, torch::optim::AdamWOptions(rec.lr).weight_decay(rec.weight_decay));
+    FlatAdamW opt(net->parameters(), {rec.beta1, rec.beta2, rec.adam_eps, rec.weight_decay});
+    torch::Tensor ema = opt.params().clone();
     const int b = o.update_batch;
     auto obs = torch::randn({b, to, o.obs_dim});
     auto traj = torch::randn({b, h, o.action_dim}).clamp(-1, 1);
@@ -68,14 +67,14 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
     auto update = [&] {
       auto t = torch::randint(0, rec.train_diffusion_steps, {b}, torch::kInt64);
       auto eps = NormalTensor({b, h, o.action_dim}, rng);
-      opt.zero_grad();
+      opt.ZeroGrad();
       auto pred = unet->forward(schedule.AddNoise(traj, eps, t), t, net->Encode(obs));
       auto loss = (pred - eps).pow(2).mean();
       loss.backward();
-      torch::nn::utils::clip_grad_norm_(params, rec.grad_clip);
-      opt.step();
+      opt.ClipGradNorm(rec.grad_clip);
+      opt.Step(rec.lr);
       torch::NoGradGuard ng;
-      for (size_t i = 0; i < params.size(); ++i) ema[i].mul_(0.995).add_(params[i].detach(), 0.005);
+      ema.mul_(rec.ema_decay).add_(opt.params(), 1.0 - rec.ema_decay);
     };
     for (int i = 0; i < 3; ++i) update();
     const auto t0 = Clock::now();

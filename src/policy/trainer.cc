@@ -15,6 +15,7 @@
 #include "appl/core/strings.h"
 #include "appl/policy/network.h"
 #include "appl/policy/normalizer.h"
+#include "appl/policy/optimizer.h"
 #include "appl/policy/package.h"
 #include "appl/policy/scheduler.h"
 #include "appl/policy/serialize.h"
@@ -74,15 +75,15 @@ void RestoreRng(Rng& rng, const torch::Tensor& t) {
 
 // Everything needed to continue a run bit-exactly.
 struct Checkpoint {
-  static void Save(const fs::path& path, PolicyNetworkImpl& net, const std::vector<torch::Tensor>& ema,
-                   torch::optim::Optimizer& opt, const Rng& loader, const Rng& noise, int update) {
+  static void Save(const fs::path& path, PolicyNetworkImpl& net, const torch::Tensor& ema,
+                   const FlatAdamW& opt, const Rng& loader, const Rng& noise, int update) {
     torch::serialize::OutputArchive archive;
     torch::serialize::OutputArchive model;
     net.save(model);
     archive.write("model", model);
-    for (size_t i = 0; i < ema.size(); ++i) archive.write("ema/" + std::to_string(i), ema[i]);
+    archive.write("ema", ema);
     torch::serialize::OutputArchive optim;
-    opt.save(optim);
+    opt.Save(optim);
     archive.write("optimizer", optim);
     archive.write("loader_rng", RngTensor(loader));
     archive.write("noise_rng", RngTensor(noise));
@@ -92,8 +93,8 @@ struct Checkpoint {
     out.Commit();
   }
 
-  static int Load(const fs::path& path, PolicyNetworkImpl& net, std::vector<torch::Tensor>& ema,
-                  torch::optim::Optimizer& opt, Rng& loader, Rng& noise) {
+  static int Load(const fs::path& path, PolicyNetworkImpl& net, torch::Tensor& ema, FlatAdamW& opt,
+                  Rng& loader, Rng& noise) {
     torch::serialize::InputArchive archive;
     try {
       archive.load_from(path.string());
@@ -106,16 +107,14 @@ struct Checkpoint {
       archive.read("model", model);
       LoadChecked(net, model, "checkpoint '" + path.string() + "'");
       torch::NoGradGuard no_grad;
-      for (size_t i = 0; i < ema.size(); ++i) {
-        torch::Tensor t;
-        archive.read("ema/" + std::to_string(i), t);
-        APPL_CHECK(t.sizes() == ema[i].sizes(), "checkpoint '", path.string(), "': EMA tensor ", i,
-                   " has shape ", t.sizes(), "; this network needs ", ema[i].sizes());
-        ema[i].copy_(t);
-      }
+      torch::Tensor e;
+      archive.read("ema", e);
+      APPL_CHECK(e.sizes() == ema.sizes(), "checkpoint '", path.string(), "': the EMA holds ",
+                 e.numel(), " values; this network has ", ema.numel(), " parameters");
+      ema.copy_(e);
       torch::serialize::InputArchive optim;
       archive.read("optimizer", optim);
-      opt.load(optim);
+      opt.Load(optim, "checkpoint '" + path.string() + "'");
       torch::Tensor l, n, u;
       archive.read("loader_rng", l);
       archive.read("noise_rng", n);
@@ -203,14 +202,8 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
 
   torch::manual_seed(recipe.train_seed);
   StateHistoryNetwork net(d, a, to, recipe.network);
-  std::vector<torch::Tensor> params = net->parameters();
-  std::vector<torch::Tensor> ema;
-  for (const auto& p : params) ema.push_back(p.detach().clone());
-  torch::optim::AdamW optimizer(
-      params, torch::optim::AdamWOptions(recipe.lr)
-                  .betas({recipe.beta1, recipe.beta2})
-                  .weight_decay(recipe.weight_decay)
-                  .eps(recipe.adam_eps));
+  FlatAdamW optimizer(net->parameters(), {recipe.beta1, recipe.beta2, recipe.adam_eps, recipe.weight_decay});
+  torch::Tensor ema = optimizer.params().clone();
   Rng loader(recipe.loader_seed), noise(recipe.diffusion_seed);
   const NoiseSchedule schedule(recipe.train_diffusion_steps, recipe.beta_schedule);
   const torch::Tensor mask = net->LossMask().view({1, 1, -1});
@@ -267,9 +260,7 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
       t.data_ptr<int64_t>()[b] = static_cast<int64_t>(noise.UniformInt(recipe.train_diffusion_steps));
     auto eps = NormalTensor({recipe.batch_size, h, a}, noise);
 
-    for (auto& group : optimizer.param_groups())
-      static_cast<torch::optim::AdamWOptions&>(group.options()).lr(LearningRate(recipe, step));
-    optimizer.zero_grad();
+    optimizer.ZeroGrad();
     auto noisy = schedule.AddNoise(batch.trajectory, eps, t);
     auto cond = net->Encode(batch.obs);
     auto pred = net->unet()->forward(noisy, t, cond);
@@ -283,12 +274,12 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
                                    " — lower recipe.lr or check the data"));
     }
     loss.backward();
-    if (recipe.grad_clip > 0) torch::nn::utils::clip_grad_norm_(params, recipe.grad_clip);
-    optimizer.step();
+    if (recipe.grad_clip > 0) optimizer.ClipGradNorm(recipe.grad_clip);
+    optimizer.Step(LearningRate(recipe, step));
     {
       torch::NoGradGuard no_grad;
       const double decay = EmaDecay(recipe, step);
-      for (size_t i = 0; i < params.size(); ++i) ema[i].mul_(decay).add_(params[i].detach(), 1.0 - decay);
+      ema.mul_(decay).add_(optimizer.params(), 1.0 - decay);
     }
     loss_sum += loss_value;
     ++loss_count;
@@ -324,7 +315,7 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
   // manifest (written last: its presence marks a complete package).
   {
     torch::NoGradGuard no_grad;
-    for (size_t i = 0; i < params.size(); ++i) params[i].copy_(ema[i]);
+    optimizer.params().copy_(ema);
   }
   {
     torch::serialize::OutputArchive archive;

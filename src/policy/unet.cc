@@ -37,6 +37,29 @@ class MishFunction : public torch::autograd::Function<MishFunction> {
 
 }  // namespace
 
+std::pair<torch::Tensor, torch::Tensor> UpsampleAsConv(const torch::Tensor& w, const torch::Tensor& b) {
+  // ConvTranspose1d(k 4, stride 2, padding 1): y[2m] = W1·x[m] + W3·x[m−1] and
+  // y[2m+1] = W2·x[m] + W0·x[m+1] (W[i][o][k]).  One ordinary conv of kernel 3 computes the
+  // even and the odd outputs as 2·C channels, which are then interleaved.  LibTorch's
+  // transposed conv takes a slow generic path on CPU; this one goes through oneDNN.
+  auto wt = w.permute({1, 0, 2});  // (out, in, 4)
+  auto zero = torch::zeros_like(wt.select(2, 0));
+  auto even = torch::stack({wt.select(2, 3), wt.select(2, 1), zero}, 2);
+  auto odd = torch::stack({zero, wt.select(2, 2), wt.select(2, 0)}, 2);
+  return {torch::cat({even, odd}, 0), torch::cat({b, b})};
+}
+
+torch::Tensor Upsample2xWith(const torch::Tensor& x, const torch::Tensor& conv_w, const torch::Tensor& conv_b) {
+  auto y = torch::conv1d(x, conv_w, conv_b, 1, 1);
+  const int64_t n = x.size(0), c = conv_w.size(0) / 2, len = x.size(2);
+  return y.view({n, 2, c, len}).permute({0, 2, 3, 1}).reshape({n, c, 2 * len});
+}
+
+torch::Tensor Upsample2x(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  const auto [cw, cb] = UpsampleAsConv(w, b);
+  return Upsample2xWith(x, cw, cb);
+}
+
 torch::Tensor Mish(const torch::Tensor& x) {
   if (torch::GradMode::is_enabled() && x.requires_grad()) return MishFunction::apply(x);
   return x * TanhSoftplus(x);
@@ -151,7 +174,8 @@ std::vector<ResidualBlock> ConditionalUnet1DImpl::AllBlocks() const {
   return all;
 }
 
-torch::Tensor ConditionalUnet1DImpl::Run(torch::Tensor x, const std::vector<torch::Tensor>& films) {
+torch::Tensor ConditionalUnet1DImpl::Run(torch::Tensor x, const std::vector<torch::Tensor>& films,
+                                         const PreparedCondition* prepared) {
   size_t f = 0;
   std::vector<torch::Tensor> skips;
   for (size_t i = 0; i < down_a_.size(); ++i) {
@@ -166,7 +190,8 @@ torch::Tensor ConditionalUnet1DImpl::Run(torch::Tensor x, const std::vector<torc
     skips.pop_back();
     x = up_a_[i](x, films[f++]);
     x = up_b_[i](x, films[f++]);
-    x = upsample_[i](x);
+    x = prepared ? Upsample2xWith(x, prepared->up_weight[i], prepared->up_bias[i])
+                 : Upsample2x(x, upsample_[i]->weight, upsample_[i]->bias);
   }
   return final_conv_(final_block_(x));
 }
@@ -185,7 +210,7 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample, const 
   const auto cond = torch::cat({step, global_cond}, 1);
   std::vector<torch::Tensor> films;
   for (auto& block : AllBlocks()) films.push_back(block->Film(cond));
-  return Run(sample.transpose(1, 2), films).transpose(1, 2);
+  return Run(sample.transpose(1, 2), films, nullptr).transpose(1, 2);
 }
 
 PreparedCondition ConditionalUnet1DImpl::PrepareCondition(const torch::Tensor& global_cond) {
@@ -195,6 +220,11 @@ PreparedCondition ConditionalUnet1DImpl::PrepareCondition(const torch::Tensor& g
   PreparedCondition p;
   const auto mg = Mish(global_cond);
   for (auto& block : AllBlocks()) p.global_film.push_back(block->FilmGlobalPart(mg, config_.step_embed_dim));
+  for (auto& up : upsample_) {
+    auto [w, b] = UpsampleAsConv(up->weight, up->bias);
+    p.up_weight.push_back(w);
+    p.up_bias.push_back(b);
+  }
   return p;
 }
 
@@ -207,7 +237,7 @@ torch::Tensor ConditionalUnet1DImpl::Denoise(const torch::Tensor& sample, int64_
   auto blocks = AllBlocks();
   for (size_t i = 0; i < blocks.size(); ++i)
     films.push_back(cond.global_film[i] + blocks[i]->FilmStepPart(ms, config_.step_embed_dim));
-  return Run(sample.transpose(1, 2), films).transpose(1, 2);
+  return Run(sample.transpose(1, 2), films, &cond).transpose(1, 2);
 }
 
 int64_t ConditionalUnet1DImpl::ParameterCount() const {

@@ -23,6 +23,15 @@ namespace appl::policy {
 /// LibTorch's own mish — with an analytic gradient.  Agrees with torch::mish to ~1e-6.
 torch::Tensor Mish(const torch::Tensor& x);
 
+/// ConvTranspose1d(C, C, kernel 4, stride 2, padding 1) with weight `w` (C, C, 4) and bias
+/// `b`, computed as one ordinary kernel-3 convolution with 2·C outputs that are then
+/// interleaved (same result; a much faster path on CPU).  (B, C, L) -> (B, C, 2L).
+torch::Tensor Upsample2x(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
+/// The kernel-3 weight (2C, C, 3) and bias (2C) Upsample2x convolves with.
+std::pair<torch::Tensor, torch::Tensor> UpsampleAsConv(const torch::Tensor& w, const torch::Tensor& b);
+/// Upsample2x with weights from UpsampleAsConv.
+torch::Tensor Upsample2xWith(const torch::Tensor& x, const torch::Tensor& conv_w, const torch::Tensor& conv_b);
+
 /// Sinusoidal embedding of diffusion timesteps: cat(sin(t·f), cos(t·f)),
 /// f_i = exp(-i·ln(10000)/(half-1)).  (B,) -> (B, dim).
 torch::Tensor SinusoidalEmbedding(const torch::Tensor& t, int dim);
@@ -66,6 +75,7 @@ TORCH_MODULE(ResidualBlock);
 /// Global parts of every block's FiLM vector for one chunk (see PrepareCondition).
 struct PreparedCondition {
   std::vector<torch::Tensor> global_film;  ///< per residual block, (B, film_dim)
+  std::vector<torch::Tensor> up_weight, up_bias;  ///< Upsample2x's equivalent convs
 };
 
 class ConditionalUnet1DImpl : public torch::nn::Module {
@@ -92,7 +102,8 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   int64_t MacsPerSample(int horizon) const;
 
  private:
-  torch::Tensor Run(torch::Tensor x, const std::vector<torch::Tensor>& films);
+  torch::Tensor Run(torch::Tensor x, const std::vector<torch::Tensor>& films,
+                    const PreparedCondition* prepared);
   std::vector<ResidualBlock> AllBlocks() const;
 
   int input_dim_, global_cond_dim_;

@@ -69,3 +69,24 @@ TEST(UnetTest, FastMishMatchesTorchValuesAndGradients) {
 
 }  // namespace
 }  // namespace appl::policy
+
+namespace appl::policy {
+namespace {
+
+TEST(UnetTest, UpsampleEqualsTransposedConvolution) {
+  torch::manual_seed(1);
+  torch::nn::ConvTranspose1d up(torch::nn::ConvTranspose1dOptions(6, 6, 4).stride(2).padding(1));
+  auto x = torch::randn({3, 6, 5}, torch::requires_grad());
+  auto ref = up(x);
+  auto ours = Upsample2x(x, up->weight, up->bias);
+  ASSERT_EQ(ours.sizes(), ref.sizes());
+  EXPECT_LT((ours - ref).abs().max().item<float>(), 1e-5);
+  // gradients reach the weights and the input the same way
+  auto gw = torch::autograd::grad({ours.pow(2).sum()}, {up->weight, x});
+  auto rw = torch::autograd::grad({ref.pow(2).sum()}, {up->weight, x});
+  EXPECT_LT((gw[0] - rw[0]).abs().max().item<float>(), 1e-4);
+  EXPECT_LT((gw[1] - rw[1]).abs().max().item<float>(), 1e-4);
+}
+
+}  // namespace
+}  // namespace appl::policy
