@@ -18,8 +18,9 @@ int Run(const Args& args) {
   o.update_batch = static_cast<int>(args.GetInt("batch"));
   o.updates = static_cast<int>(args.GetInt("updates"));
   o.chunks = static_cast<int>(args.GetInt("chunks"));
-  APPL_CHECK(o.threads >= 1 && o.update_batch >= 1 && o.updates >= 1 && o.chunks >= 1,
-             "appl bench dp: --threads, --batch, --updates and --chunks must be positive");
+  o.repeats = static_cast<int>(args.GetInt("repeats"));
+  APPL_CHECK(o.threads >= 1 && o.update_batch >= 1 && o.updates >= 1 && o.chunks >= 1 && o.repeats >= 1,
+             "appl bench dp: --threads, --batch, --updates, --chunks and --repeats must be positive");
   const policy::DpBenchResult r = policy::RunDpBenchmark(o);
   const double gf_update = r.update_gflop / (r.update_ms * 1e-3);
   const double gf_b1 = r.chunk_gflop_batch1 / (r.chunk_ms_batch1 * 1e-3);
@@ -59,8 +60,9 @@ Command MakeBenchCommand() {
   c.flags = {{"threads", "N", "intra-op threads", "2", false},
              {"recipe", "NAME", "recipe whose network and sampler to time", "exp1", false},
              {"batch", "B", "training batch size", "128", false},
-             {"updates", "N", "timed training updates", "10", false},
-             {"chunks", "N", "timed chunks per batch size", "10", false}};
+             {"updates", "N", "timed training updates per round", "10", false},
+             {"chunks", "N", "timed chunks per batch size and round", "10", false},
+             {"repeats", "R", "timed rounds; each figure is the median round", "5", false}};
   c.run = Run;
   return c;
 }

@@ -1,10 +1,17 @@
 # LibTorch's headers are heavy: this module precompiles them in its own header, apart
 # from the shared one of the other modules.
 appl_add_module(policy
-  SOURCES recipe.cc normalizer.cc dataset.cc unet.cc scheduler.cc network.cc package.cc serialize.cc optimizer.cc
+  SOURCES recipe.cc normalizer.cc dataset.cc unet.cc scheduler.cc network.cc package.cc serialize.cc optimizer.cc small_conv.cc
           trainer.cc policy.cc rollout.cc bench.cc
   DEPS appl_data ${TORCH_LIBRARIES}
   PCH ${PROJECT_SOURCE_DIR}/include/appl/policy/pch.h)
+
+# at::parallel_for is an OpenMP pragma in ATen's headers: the small-batch kernels must be
+# compiled with OpenMP to run on several threads.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+set_source_files_properties(small_conv.cc PROPERTIES COMPILE_OPTIONS "${OpenMP_CXX_FLAGS}"
+                                                   SKIP_PRECOMPILE_HEADERS ON)
+target_link_libraries(appl_policy PUBLIC OpenMP::OpenMP_CXX)
 
 appl_add_test(policy_test LABEL unit PCH_FROM appl_policy
   SOURCES test/recipe_test.cc test/normalizer_test.cc test/unet_test.cc test/scheduler_test.cc

@@ -1,5 +1,6 @@
 #include "appl/policy/bench.h"
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <thread>
@@ -16,6 +17,19 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// Median over `repeats` rounds of the mean time of `n` calls of `f`, in ms.
+template <typename F>
+double MedianMs(int repeats, int n, F&& f) {
+  std::vector<double> rounds;
+  for (int r = 0; r < std::max(1, repeats); ++r) {
+    const auto t0 = Clock::now();
+    for (int i = 0; i < n; ++i) f();
+    rounds.push_back(Ms(t0, Clock::now()) / n);
+  }
+  std::sort(rounds.begin(), rounds.end());
+  return rounds[rounds.size() / 2];
 }
 
 // Theoretical float32 peak: cores × clock × FLOPs per cycle, from /proc/cpuinfo flags
@@ -77,9 +91,7 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
       ema.mul_(rec.ema_decay).add_(opt.params(), 1.0 - rec.ema_decay);
     };
     for (int i = 0; i < 3; ++i) update();
-    const auto t0 = Clock::now();
-    for (int i = 0; i < o.updates; ++i) update();
-    r.update_ms = Ms(t0, Clock::now()) / o.updates;
+    r.update_ms = MedianMs(o.repeats, o.updates, update);
     r.update_gflop = 3.0 * fwd_flop * b / 1e9;
   }
 
@@ -103,9 +115,7 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
     std::vector<Rng*> rngs;
     for (auto& g : gens) rngs.push_back(&g);
     for (int i = 0; i < 2; ++i) chunk(rngs);
-    const auto t0 = Clock::now();
-    for (int i = 0; i < o.chunks; ++i) chunk(rngs);
-    const double ms = Ms(t0, Clock::now()) / o.chunks;
+    const double ms = MedianMs(o.repeats, o.chunks, [&] { chunk(rngs); });
     const double gflop = fwd_flop * b * rec.sampling_steps / 1e9;
     if (pass == 0) {
       r.chunk_ms_batch1 = ms;
@@ -120,10 +130,8 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
   {
     auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
     for (int i = 0; i < 3; ++i) torch::mm(a, b);
-    const int n = 10;
-    const auto t0 = Clock::now();
-    for (int i = 0; i < n; ++i) torch::mm(a, b);
-    r.sgemm_gflops = n * 2.0 * 1024 * 1024 * 1024 / (Ms(t0, Clock::now()) * 1e6);
+    const double ms = MedianMs(o.repeats, 10, [&] { torch::mm(a, b); });
+    r.sgemm_gflops = 2.0 * 1024 * 1024 * 1024 / (ms * 1e6);
   }
   r.peak_gflops = TheoreticalPeak(r.threads, &r.peak_note);
   return r;

@@ -27,8 +27,13 @@ FlatAdamW::FlatAdamW(const std::vector<torch::Tensor>& params, const Options& op
     p.set_data(view);
     // Autograd accumulates in place into an existing gradient, i.e. into grads_.
     p.mutable_grad() = grads_.narrow(0, off, n).view(p.sizes());
+    views_.push_back(p);
     off += n;
   }
+}
+
+void FlatAdamW::MarkParamsChanged() {
+  for (auto& p : views_) p.unsafeGetTensorImpl()->bump_version();
 }
 
 double FlatAdamW::ClipGradNorm(double max_norm) {
@@ -49,6 +54,7 @@ void FlatAdamW::Step(double lr) {
   const double bc2 = 1.0 - std::pow(b2, static_cast<double>(steps_));
   auto denom = (exp_avg_sq_.sqrt() / std::sqrt(bc2)).add_(options_.eps);
   params_.addcdiv_(exp_avg_, denom, -lr / bc1);
+  MarkParamsChanged();
 }
 
 void FlatAdamW::Save(torch::serialize::OutputArchive& archive) const {
@@ -68,6 +74,7 @@ void FlatAdamW::Load(torch::serialize::InputArchive& archive, const std::string&
   exp_avg_.copy_(m);
   exp_avg_sq_.copy_(v);
   steps_ = s.item<int64_t>();
+  MarkParamsChanged();
 }
 
 }  // namespace appl::policy

@@ -316,6 +316,7 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
   {
     torch::NoGradGuard no_grad;
     optimizer.params().copy_(ema);
+    optimizer.MarkParamsChanged();
   }
   {
     torch::serialize::OutputArchive archive;

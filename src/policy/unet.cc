@@ -49,15 +49,26 @@ std::pair<torch::Tensor, torch::Tensor> UpsampleAsConv(const torch::Tensor& w, c
   return {torch::cat({even, odd}, 0), torch::cat({b, b})};
 }
 
-torch::Tensor Upsample2xWith(const torch::Tensor& x, const torch::Tensor& conv_w, const torch::Tensor& conv_b) {
-  auto y = torch::conv1d(x, conv_w, conv_b, 1, 1);
-  const int64_t n = x.size(0), c = conv_w.size(0) / 2, len = x.size(2);
+namespace {
+torch::Tensor Interleave(const torch::Tensor& y, int64_t n, int64_t c, int64_t len) {
   return y.view({n, 2, c, len}).permute({0, 2, 3, 1}).reshape({n, c, 2 * len});
+}
+}  // namespace
+
+torch::Tensor Upsample2xWith(const torch::Tensor& x, const torch::Tensor& conv_w,
+                             const torch::Tensor& conv_b, PackedConv& packed) {
+  const int64_t n = x.size(0), c = conv_w.size(0) / 2, len = x.size(2);
+  if (!torch::GradMode::is_enabled() && n * len <= 8 && conv_w.numel() * 4 >= 256 * 1024) {
+    PackConv(conv_w, conv_b, packed);
+    return Interleave(SmallBatchConv1d(x, packed, 1, 1), n, c, len);
+  }
+  return Interleave(torch::conv1d(x, conv_w, conv_b, 1, 1), n, c, len);
 }
 
 torch::Tensor Upsample2x(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
   const auto [cw, cb] = UpsampleAsConv(w, b);
-  return Upsample2xWith(x, cw, cb);
+  auto y = torch::conv1d(x, cw, cb, 1, 1);
+  return Interleave(y, x.size(0), w.size(1), x.size(2));
 }
 
 torch::Tensor Mish(const torch::Tensor& x) {
@@ -79,7 +90,12 @@ Conv1dBlockImpl::Conv1dBlockImpl(int in, int out, int kernel, int groups) {
 }
 
 torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
-  return Mish(norm_(conv_(x)));
+  auto h = Conv1dAuto(conv_, packed_, x);
+  if (!torch::GradMode::is_enabled() && h.numel() <= kFusedNormMaxElements) {
+    return GroupNormMish(h, norm_->weight, norm_->bias, static_cast<int>(norm_->options.num_groups()),
+                         norm_->options.eps());
+  }
+  return Mish(norm_(h));
 }
 
 ResidualBlockImpl::ResidualBlockImpl(int in, int out, int cond_dim, int kernel, int groups,
@@ -114,7 +130,7 @@ torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x, const torch::Te
     out = out + f;
   }
   out = block1_(out);
-  return out + (residual_ ? residual_(x) : x);
+  return out + (residual_ ? Conv1dAuto(residual_, residual_packed_, x) : x);
 }
 
 ConditionalUnet1DImpl::ConditionalUnet1DImpl(int input_dim, int global_cond_dim,
@@ -137,6 +153,7 @@ ConditionalUnet1DImpl::ConditionalUnet1DImpl(int input_dim, int global_cond_dim,
     down_a_.push_back(register_module("down" + n + "_a", ResidualBlock(dims[i], dims[i + 1], cond_dim, k, g, ps)));
     down_b_.push_back(register_module("down" + n + "_b", ResidualBlock(dims[i + 1], dims[i + 1], cond_dim, k, g, ps)));
     if (i + 1 < levels) {
+      downsample_packed_.emplace_back();
       downsample_.push_back(register_module(
           "down" + n + "_sample",
           nn::Conv1d(nn::Conv1dOptions(dims[i + 1], dims[i + 1], 3).stride(2).padding(1))));
@@ -182,7 +199,7 @@ torch::Tensor ConditionalUnet1DImpl::Run(torch::Tensor x, const std::vector<torc
     x = down_a_[i](x, films[f++]);
     x = down_b_[i](x, films[f++]);
     skips.push_back(x);
-    if (i < downsample_.size()) x = downsample_[i](x);
+    if (i < downsample_.size()) x = Conv1dAuto(downsample_[i], downsample_packed_[i], x);
   }
   for (auto& b : mid_) x = b(x, films[f++]);
   for (size_t i = 0; i < up_a_.size(); ++i) {
@@ -190,10 +207,10 @@ torch::Tensor ConditionalUnet1DImpl::Run(torch::Tensor x, const std::vector<torc
     skips.pop_back();
     x = up_a_[i](x, films[f++]);
     x = up_b_[i](x, films[f++]);
-    x = prepared ? Upsample2xWith(x, prepared->up_weight[i], prepared->up_bias[i])
+    x = prepared ? Upsample2xWith(x, prepared->up_weight[i], prepared->up_bias[i], prepared->up_packed[i])
                  : Upsample2x(x, upsample_[i]->weight, upsample_[i]->bias);
   }
-  return final_conv_(final_block_(x));
+  return Conv1dAuto(final_conv_, final_packed_, final_block_(x));
 }
 
 torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample, const torch::Tensor& timesteps,
@@ -225,18 +242,38 @@ PreparedCondition ConditionalUnet1DImpl::PrepareCondition(const torch::Tensor& g
     p.up_weight.push_back(w);
     p.up_bias.push_back(b);
   }
+  p.up_packed.resize(upsample_.size());
   return p;
+}
+
+int64_t ConditionalUnet1DImpl::WeightsVersion() const {
+  int64_t v = 0;
+  for (const auto& p : parameters()) v += p.unsafeGetTensorImpl()->version_counter().current_version();
+  return v;
+}
+
+const std::vector<torch::Tensor>& ConditionalUnet1DImpl::StepFilms(int64_t t) {
+  const int64_t version = WeightsVersion();
+  if (version != step_films_version_) {
+    step_films_.clear();
+    step_films_version_ = version;
+  }
+  auto it = step_films_.find(t);
+  if (it != step_films_.end()) return it->second;
+  torch::NoGradGuard no_grad;
+  auto ts = torch::full({1}, static_cast<float>(t));
+  auto step = step_fc2_(Mish(step_fc1_(SinusoidalEmbedding(ts, config_.step_embed_dim))));
+  const auto ms = Mish(step);  // (1, dsed), shared by the batch
+  std::vector<torch::Tensor> parts;
+  for (auto& block : AllBlocks()) parts.push_back(block->FilmStepPart(ms, config_.step_embed_dim));
+  return step_films_.emplace(t, std::move(parts)).first->second;
 }
 
 torch::Tensor ConditionalUnet1DImpl::Denoise(const torch::Tensor& sample, int64_t t,
                                              const PreparedCondition& cond) {
-  auto ts = torch::full({1}, static_cast<float>(t));
-  auto step = step_fc2_(Mish(step_fc1_(SinusoidalEmbedding(ts, config_.step_embed_dim))));
-  const auto ms = Mish(step);  // (1, dsed), shared by the batch
+  const auto& step = StepFilms(t);
   std::vector<torch::Tensor> films;
-  auto blocks = AllBlocks();
-  for (size_t i = 0; i < blocks.size(); ++i)
-    films.push_back(cond.global_film[i] + blocks[i]->FilmStepPart(ms, config_.step_embed_dim));
+  for (size_t i = 0; i < step.size(); ++i) films.push_back(cond.global_film[i] + step[i]);
   return Run(sample.transpose(1, 2), films, &cond).transpose(1, 2);
 }
 

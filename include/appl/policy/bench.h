@@ -18,6 +18,7 @@ struct DpBenchOptions {
   int updates = 10;          ///< timed updates (after 3 warm-up updates)
   int chunks = 10;           ///< timed chunks per batch size (after 2 warm-up chunks)
   int large_batch = 100;
+  int repeats = 5;           ///< timed rounds; each figure is the median round (the host is shared)
 };
 
 struct DpBenchResult {

@@ -37,6 +37,11 @@ class FlatAdamW {
   double ClipGradNorm(double max_norm);
   /// One AdamW update with learning rate `lr`.
   void Step(double lr);
+  /// Marks every parameter as modified (bumps its version counter).  Writes through the
+  /// flat buffer do not reach the parameters' own counters, which caches keyed on them
+  /// (packed convolution weights, FiLM step parts) rely on; Step() calls this itself, and
+  /// so must anyone else writing params().
+  void MarkParamsChanged();
   int64_t steps() const { return steps_; }
 
   void Save(torch::serialize::OutputArchive& archive) const;
@@ -45,6 +50,7 @@ class FlatAdamW {
 
  private:
   Options options_;
+  std::vector<torch::Tensor> views_;
   torch::Tensor params_, grads_, exp_avg_, exp_avg_sq_;
   int64_t steps_ = 0;
 };

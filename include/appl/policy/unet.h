@@ -12,9 +12,11 @@
 
 #include <torch/torch.h>
 
+#include <map>
 #include <vector>
 
 #include "appl/policy/recipe.h"
+#include "appl/policy/small_conv.h"
 
 namespace appl::policy {
 
@@ -29,8 +31,9 @@ torch::Tensor Mish(const torch::Tensor& x);
 torch::Tensor Upsample2x(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
 /// The kernel-3 weight (2C, C, 3) and bias (2C) Upsample2x convolves with.
 std::pair<torch::Tensor, torch::Tensor> UpsampleAsConv(const torch::Tensor& w, const torch::Tensor& b);
-/// Upsample2x with weights from UpsampleAsConv.
-torch::Tensor Upsample2xWith(const torch::Tensor& x, const torch::Tensor& conv_w, const torch::Tensor& conv_b);
+/// Upsample2x with weights from UpsampleAsConv, packed for small batches.
+torch::Tensor Upsample2xWith(const torch::Tensor& x, const torch::Tensor& conv_w,
+                             const torch::Tensor& conv_b, PackedConv& packed);
 
 /// Sinusoidal embedding of diffusion timesteps: cat(sin(t·f), cos(t·f)),
 /// f_i = exp(-i·ln(10000)/(half-1)).  (B,) -> (B, dim).
@@ -45,6 +48,7 @@ class Conv1dBlockImpl : public torch::nn::Module {
  private:
   torch::nn::Conv1d conv_{nullptr};
   torch::nn::GroupNorm norm_{nullptr};
+  PackedConv packed_;
 };
 TORCH_MODULE(Conv1dBlock);
 
@@ -66,6 +70,7 @@ class ResidualBlockImpl : public torch::nn::Module {
   Conv1dBlock block0_{nullptr}, block1_{nullptr};
   torch::nn::Linear cond_encoder_{nullptr};
   torch::nn::Conv1d residual_{nullptr};
+  PackedConv residual_packed_;
   int out_;
   int film_dim_;
   bool predict_scale_;
@@ -76,6 +81,7 @@ TORCH_MODULE(ResidualBlock);
 struct PreparedCondition {
   std::vector<torch::Tensor> global_film;  ///< per residual block, (B, film_dim)
   std::vector<torch::Tensor> up_weight, up_bias;  ///< Upsample2x's equivalent convs
+  mutable std::vector<PackedConv> up_packed;       ///< the same, packed for small batches
 };
 
 class ConditionalUnet1DImpl : public torch::nn::Module {
@@ -104,6 +110,10 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
  private:
   torch::Tensor Run(torch::Tensor x, const std::vector<torch::Tensor>& films,
                     const PreparedCondition* prepared);
+  // Step parts of every block's FiLM vector at timestep t, (1, film_dim) each, cached per
+  // t while the weights are unchanged (they depend on t and the weights only).
+  const std::vector<torch::Tensor>& StepFilms(int64_t t);
+  int64_t WeightsVersion() const;
   std::vector<ResidualBlock> AllBlocks() const;
 
   int input_dim_, global_cond_dim_;
@@ -111,9 +121,13 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   torch::nn::Linear step_fc1_{nullptr}, step_fc2_{nullptr};
   std::vector<ResidualBlock> down_a_, down_b_, mid_, up_a_, up_b_;
   std::vector<torch::nn::Conv1d> downsample_;           // one per level but the last
+  std::vector<PackedConv> downsample_packed_;
   std::vector<torch::nn::ConvTranspose1d> upsample_;    // one per up level
   Conv1dBlock final_block_{nullptr};
   torch::nn::Conv1d final_conv_{nullptr};
+  PackedConv final_packed_;
+  std::map<int64_t, std::vector<torch::Tensor>> step_films_;
+  int64_t step_films_version_ = -1;
 };
 TORCH_MODULE(ConditionalUnet1D);
 

@@ -90,3 +90,85 @@ TEST(UnetTest, UpsampleEqualsTransposedConvolution) {
 
 }  // namespace
 }  // namespace appl::policy
+
+namespace appl::policy {
+namespace {
+
+TEST(UnetTest, SmallBatchConvolutionMatchesTorch) {
+  torch::manual_seed(2);
+  for (auto [cin, cout, k, stride, pad, len, batch] :
+       std::vector<std::array<int, 7>>{{4, 64, 5, 1, 2, 16, 1}, {256, 256, 5, 1, 2, 4, 1},
+                                       {64, 64, 3, 2, 1, 16, 2}, {96, 70, 1, 1, 0, 8, 4}}) {
+    auto w = torch::randn({cout, cin, k});
+    auto b = torch::randn({cout});
+    auto x = torch::randn({batch, cin, len});
+    PackedConv packed;
+    PackConv(w, b, packed);
+    auto ours = SmallBatchConv1d(x, packed, stride, pad);
+    auto ref = torch::conv1d(x, w, b, stride, pad);
+    ASSERT_EQ(ours.sizes(), ref.sizes());
+    // float rounding only: sums of up to Cin·K products in another order
+    auto rel = [](const torch::Tensor& a, const torch::Tensor& r) {
+      return ((a - r).abs().max() / r.abs().max()).item<float>();
+    };
+    EXPECT_LT(rel(ours, ref), 1e-5) << cin << "->" << cout;
+    // a changed weight is repacked
+    w.mul_(2);
+    PackConv(w, b, packed);
+    EXPECT_LT(rel(SmallBatchConv1d(x, packed, stride, pad), torch::conv1d(x, w, b, stride, pad)), 1e-5);
+  }
+}
+
+TEST(UnetTest, FusedGroupNormMishMatchesTheModules) {
+  torch::manual_seed(4);
+  torch::nn::GroupNorm gn(torch::nn::GroupNormOptions(8, 64));
+  torch::NoGradGuard no_grad;
+  gn->weight.uniform_(0.5, 1.5);
+  gn->bias.uniform_(-0.5, 0.5);
+  auto x = torch::randn({2, 64, 16}) * 3 + 1;
+  auto ours = GroupNormMish(x, gn->weight, gn->bias, 8, 1e-5);
+  auto ref = torch::mish(gn(x));
+  EXPECT_LT((ours - ref).abs().max().item<float>(), 1e-5);
+}
+
+TEST(UnetTest, SmallAndLargeBatchSamplingPathsAgree) {
+  torch::manual_seed(3);
+  ConditionalUnet1D net(4, 90, NetworkConfig{});
+  net->eval();
+  auto x = torch::randn({1, 16, 4});
+  auto g = torch::randn({1, 90});
+  torch::NoGradGuard no_grad;
+  auto small = net->Denoise(x, 20, net->PrepareCondition(g));  // small-batch kernels
+  auto big = net->Denoise(x.repeat({16, 1, 1}), 20, net->PrepareCondition(g.repeat({16, 1})));  // LibTorch path
+  EXPECT_LT((small[0] - big[0]).abs().max().item<float>(), 1e-4);
+}
+
+}  // namespace
+}  // namespace appl::policy
+
+#include "appl/policy/optimizer.h"
+
+namespace appl::policy {
+namespace {
+
+TEST(UnetTest, InferenceCachesFollowOptimizerUpdates) {
+  torch::manual_seed(5);
+  ConditionalUnet1D net(4, 90, NetworkConfig{});
+  FlatAdamW opt(net->parameters(), {});
+  auto x = torch::randn({1, 16, 4});
+  auto g = torch::randn({1, 90});
+  auto t = torch::full({1}, 30, torch::kInt64);
+  {
+    torch::NoGradGuard no_grad;
+    net->Denoise(x, 30, net->PrepareCondition(g));  // fills the caches
+  }
+  opt.grads().normal_();
+  opt.Step(1e-2);  // changes every weight through the flat buffer
+  torch::NoGradGuard no_grad;
+  auto cached = net->Denoise(x, 30, net->PrepareCondition(g));
+  auto fresh = net->forward(x, t, g);
+  EXPECT_LT((cached - fresh).abs().max().item<float>(), 1e-4);
+}
+
+}  // namespace
+}  // namespace appl::policy

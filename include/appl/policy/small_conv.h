@@ -1,0 +1,43 @@
+// Convolutions for small inference batches.  At batch 1 a U-Net pass is bound by reading
+// the weights (19 MB for the check-figure network): LibTorch's generic CPU path packs the
+// weights anew on every call and reaches ~9 GB/s.  Here a weight is repacked once (when it
+// changes) to (Cin·K, Cout) and streamed once per call by a kernel compiled for AVX-512,
+// AVX2+FMA and baseline x86-64 (chosen at run time), split over threads by output
+// channel.  Results agree with torch::conv1d to float rounding (sums in another order).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+
+namespace appl::policy {
+
+/// A conv weight repacked for SmallBatchConv1d; refreshed when the weight changes.
+struct PackedConv {
+  torch::Tensor wt;    ///< (Cin·K, Cout), contiguous
+  torch::Tensor bias;  ///< (Cout), contiguous (zeros when the conv has none)
+  const void* source = nullptr;
+  int64_t version = -1;
+  int cin = 0, cout = 0, kernel = 0;
+};
+
+/// Repacks `w` (Cout, Cin, K) and `b` into `packed` if they changed since the last call
+/// (same address and version).  A cache packed from inference tensors must not outlive
+/// them (they have no version counter).
+void PackConv(const torch::Tensor& w, const torch::Tensor& b, PackedConv& packed);
+
+/// conv1d(x, w, b, stride, padding) for x (B, Cin, L) with B·L_out ≤ 64.
+torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& packed, int stride, int padding);
+
+/// torch::conv1d, or SmallBatchConv1d when gradients are off, B·L ≤ 8 and the weight is
+/// at least 256 KB (where reading the weight dominates).
+torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x);
+
+/// Mish(GroupNorm(x)) in one pass for small inference tensors (x (B, C, L) with at most
+/// kFusedNormMaxElements elements; eps as GroupNorm's default 1e-5).  Replaces about six
+/// LibTorch operations whose fixed cost dominates at this size.
+inline constexpr int64_t kFusedNormMaxElements = 8192;
+torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
+                            int groups, double eps = 1e-5);
+
+}  // namespace appl::policy

@@ -1,0 +1,154 @@
+#include "appl/policy/small_conv.h"
+
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "appl/core/error.h"
+
+namespace appl::policy {
+namespace {
+
+constexpr int kMaxColumns = 64;  // B·L_out
+constexpr int64_t kSmallColumns = 8;
+constexpr int64_t kSmallMinWeightBytes = 256 * 1024;
+constexpr int kBlock = 64;       // output channels per block
+
+// y[co][n] = bias[co] + Σ_j wt[j][co]·cols[j][n] for co in [co_begin, co_end).  The inner
+// loop runs over contiguous output channels, so it vectorizes.  Columns are taken four at
+// a time so the accumulators stay in registers; the weight is read once per column tile
+// (once in all for the deep, bandwidth-bound layers, which have at most four columns).
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void GemmSmallN(const float* wt, const float* cols, const float* bias, float* y, int k_total,
+                int cout, int n_cols, int co_begin, int co_end) {
+  constexpr int kTile = 4;
+  alignas(64) float acc[kTile][kBlock];
+  for (int co0 = co_begin; co0 < co_end; co0 += kBlock) {
+    const int nc = std::min(kBlock, co_end - co0);
+    for (int n0 = 0; n0 < n_cols; n0 += kTile) {
+      const int nt = std::min(kTile, n_cols - n0);
+      for (int n = 0; n < nt; ++n)
+        for (int c = 0; c < nc; ++c) acc[n][c] = bias[co0 + c];
+      for (int j = 0; j < k_total; ++j) {
+        const float* w = wt + static_cast<size_t>(j) * cout + co0;
+        const float* xj = cols + static_cast<size_t>(j) * n_cols + n0;
+        for (int n = 0; n < nt; ++n) {
+          const float xv = xj[n];
+          float* a = acc[n];
+          for (int c = 0; c < nc; ++c) a[c] += w[c] * xv;
+        }
+      }
+      for (int n = 0; n < nt; ++n)
+        for (int c = 0; c < nc; ++c) y[static_cast<size_t>(co0 + c) * n_cols + n0 + n] = acc[n][c];
+    }
+  }
+}
+
+}  // namespace
+
+void PackConv(const torch::Tensor& w, const torch::Tensor& b, PackedConv& packed) {
+  // Inference tensors carry no version counter; they are only packed into caches that
+  // live as long as the tensors themselves (PreparedCondition), so their address suffices.
+  auto version_of = [](const torch::Tensor& t) -> int64_t {
+    return !t.defined() || t.is_inference() ? 0 : t.unsafeGetTensorImpl()->version_counter().current_version();
+  };
+  const int64_t version = version_of(w) + version_of(b);
+  if (packed.source == w.data_ptr() && packed.version == version) return;
+  torch::NoGradGuard no_grad;
+  packed.cout = static_cast<int>(w.size(0));
+  packed.cin = static_cast<int>(w.size(1));
+  packed.kernel = static_cast<int>(w.size(2));
+  packed.wt = w.permute({1, 2, 0}).reshape({packed.cin * packed.kernel, packed.cout}).contiguous();
+  packed.bias = b.defined() ? b.contiguous().clone() : torch::zeros({packed.cout});
+  packed.source = w.data_ptr();
+  packed.version = version;
+}
+
+torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& p, int stride, int padding) {
+  const int64_t batch = x.size(0), len = x.size(2);
+  APPL_DEMAND(x.size(1) == p.cin && x.scalar_type() == torch::kFloat32);
+  const int64_t lout = (len + 2 * padding - p.kernel) / stride + 1;
+  const int n_cols = static_cast<int>(batch * lout);
+  APPL_DEMAND(n_cols <= kMaxColumns, "small-batch conv with ", n_cols, " columns");
+  const int k_total = p.cin * p.kernel;
+  // im2col: cols[(ci·K + kk)][b·L_out + lo] = x[b][ci][lo·stride + kk − padding] (0 outside)
+  std::vector<float> cols(static_cast<size_t>(k_total) * n_cols, 0.0f);
+  const auto xc = x.contiguous();
+  const float* xp = xc.data_ptr<float>();
+  for (int64_t b = 0; b < batch; ++b)
+    for (int ci = 0; ci < p.cin; ++ci)
+      for (int kk = 0; kk < p.kernel; ++kk) {
+        float* row = &cols[static_cast<size_t>(ci * p.kernel + kk) * n_cols + b * lout];
+        const float* src = xp + (b * p.cin + ci) * len;
+        for (int64_t lo = 0; lo < lout; ++lo) {
+          const int64_t t = lo * stride + kk - padding;
+          if (t >= 0 && t < len) row[lo] = src[t];
+        }
+      }
+  auto y = torch::empty({p.cout, n_cols}, torch::kFloat32);
+  float* yp = y.data_ptr<float>();
+  const float* wt = p.wt.data_ptr<float>();
+  const float* bias = p.bias.data_ptr<float>();
+  const int blocks = (p.cout + kBlock - 1) / kBlock;
+  at::parallel_for(0, blocks, 1, [&](int64_t begin, int64_t end) {
+    GemmSmallN(wt, cols.data(), bias, yp, k_total, p.cout, n_cols, static_cast<int>(begin * kBlock),
+               static_cast<int>(std::min<int64_t>(end * kBlock, p.cout)));
+  });
+  return y.view({p.cout, batch, lout}).permute({1, 0, 2}).contiguous();
+}
+
+torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x) {
+  const auto& opt = conv->options;
+  // The kernel wins where reading the weight dominates: few columns (B·L ≤ 8) and a
+  // weight of at least 256 KB; elsewhere LibTorch's kernels are as fast or faster.
+  const int64_t weight_bytes = conv->weight.numel() * 4;
+  if (torch::GradMode::is_enabled() || x.size(0) * x.size(2) > kSmallColumns ||
+      weight_bytes < kSmallMinWeightBytes ||
+      opt.groups() != 1 || (*opt.dilation())[0] != 1 ||
+      !c10::holds_alternative<torch::ExpandingArray<1>>(opt.padding())) {
+    return conv(x);
+  }
+  PackConv(conv->weight, conv->bias, cache);
+  const int pad = static_cast<int>((*c10::get<torch::ExpandingArray<1>>(opt.padding()))[0]);
+  return SmallBatchConv1d(x, cache, static_cast<int>((*opt.stride())[0]), pad);
+}
+
+torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
+                            int groups, double eps) {
+  const auto xc = x.contiguous();
+  const int64_t batch = xc.size(0), channels = xc.size(1), len = xc.size(2);
+  APPL_DEMAND(channels % groups == 0 && xc.scalar_type() == torch::kFloat32);
+  auto y = torch::empty_like(xc);
+  const float* xp = xc.data_ptr<float>();
+  float* yp = y.data_ptr<float>();
+  const float* g = gamma.data_ptr<float>();
+  const float* b = beta.data_ptr<float>();
+  const int64_t per_group = channels / groups;
+  const int64_t n = per_group * len;
+  for (int64_t bi = 0; bi < batch; ++bi)
+    for (int gi = 0; gi < groups; ++gi) {
+      const float* src = xp + (bi * channels + gi * per_group) * len;
+      float* dst = yp + (bi * channels + gi * per_group) * len;
+      double sum = 0, sq = 0;
+      for (int64_t i = 0; i < n; ++i) {
+        sum += src[i];
+        sq += static_cast<double>(src[i]) * src[i];
+      }
+      const double mean = sum / n;
+      const float rstd = static_cast<float>(1.0 / std::sqrt(std::max(0.0, sq / n - mean * mean) + eps));
+      for (int64_t c = 0; c < per_group; ++c) {
+        const int64_t ch = gi * per_group + c;
+        const float scale = g[ch] * rstd, shift = b[ch] - static_cast<float>(mean) * scale;
+        for (int64_t l = 0; l < len; ++l) {
+          const float v = src[c * len + l] * scale + shift;
+          const float e = std::exp(std::min(v, 20.0f));
+          const float m = e * (e + 2.0f);
+          dst[c * len + l] = v * m / (m + 2.0f);
+        }
+      }
+    }
+  return y;
+}
+
+}  // namespace appl::policy
