@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "appl/core/error.h"
 
@@ -114,22 +115,67 @@ torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch
   return SmallBatchConv1d(x, cache, static_cast<int>((*opt.stride())[0]), pad);
 }
 
+namespace {
+
+// exp(x) for x ≤ 20 (the clamp of Mish), vectorizable: 2^n·p(r) with n = round(x·log2 e),
+// r = x − n·ln 2 (in two parts) and a degree-6 polynomial; about 1 ulp from expf.
+inline float ExpUpTo20(float x) {
+  x = std::max(x, -87.0f);
+  const float n = std::floor(x * 1.44269504f + 0.5f);
+  const float r = (x - n * 0.693359375f) - n * -2.12194440e-4f;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return p * scale;
+}
+
+// dst[i] = mish(src[i]·scale + shift)·film_scale + film_shift (+ res[i]) over one channel
+// row.
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void AffineMishRow(const float* src, float* dst, int64_t len, float scale, float shift,
+                   float film_scale, float film_shift, const float* res) {
+  for (int64_t l = 0; l < len; ++l) {
+    const float v = src[l] * scale + shift;
+    const float e = ExpUpTo20(std::min(v, 20.0f));
+    const float m = e * (e + 2.0f);
+    dst[l] = (v * m / (m + 2.0f)) * film_scale + film_shift + (res ? res[l] : 0.0f);
+  }
+}
+
+}  // namespace
+
 torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
-                            int groups, double eps) {
+                            int groups, double eps, const torch::Tensor& film, bool film_scale,
+                            const torch::Tensor& residual) {
   const auto xc = x.contiguous();
   const int64_t batch = xc.size(0), channels = xc.size(1), len = xc.size(2);
   APPL_DEMAND(channels % groups == 0 && xc.scalar_type() == torch::kFloat32);
+  const auto fc = film.defined() ? film.contiguous() : film;
+  const auto rc = residual.defined() ? residual.contiguous() : residual;
+  APPL_DEMAND(!fc.defined() || (fc.size(0) == batch && fc.size(1) == (film_scale ? 2 : 1) * channels));
+  APPL_DEMAND(!rc.defined() || rc.sizes() == xc.sizes());
   auto y = torch::empty_like(xc);
   const float* xp = xc.data_ptr<float>();
   float* yp = y.data_ptr<float>();
   const float* g = gamma.data_ptr<float>();
   const float* b = beta.data_ptr<float>();
+  const float* fp = fc.defined() ? fc.data_ptr<float>() : nullptr;
+  const float* rp = rc.defined() ? rc.data_ptr<float>() : nullptr;
+  const int64_t film_dim = fc.defined() ? fc.size(1) : 0;
   const int64_t per_group = channels / groups;
   const int64_t n = per_group * len;
-  for (int64_t bi = 0; bi < batch; ++bi)
-    for (int gi = 0; gi < groups; ++gi) {
-      const float* src = xp + (bi * channels + gi * per_group) * len;
-      float* dst = yp + (bi * channels + gi * per_group) * len;
+  at::parallel_for(0, batch * groups, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t bg = begin; bg < end; ++bg) {
+      const int64_t bi = bg / groups, gi = bg % groups;
+      const int64_t offset = (bi * channels + gi * per_group) * len;
+      const float* src = xp + offset;
       double sum = 0, sq = 0;
       for (int64_t i = 0; i < n; ++i) {
         sum += src[i];
@@ -139,15 +185,19 @@ torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, 
       const float rstd = static_cast<float>(1.0 / std::sqrt(std::max(0.0, sq / n - mean * mean) + eps));
       for (int64_t c = 0; c < per_group; ++c) {
         const int64_t ch = gi * per_group + c;
-        const float scale = g[ch] * rstd, shift = b[ch] - static_cast<float>(mean) * scale;
-        for (int64_t l = 0; l < len; ++l) {
-          const float v = src[c * len + l] * scale + shift;
-          const float e = std::exp(std::min(v, 20.0f));
-          const float m = e * (e + 2.0f);
-          dst[c * len + l] = v * m / (m + 2.0f);
+        const float scale = g[ch] * rstd;
+        float fs = 1.0f, fb = 0.0f;
+        if (fp) {
+          const float* f = fp + bi * film_dim;
+          fs = film_scale ? f[ch] : 1.0f;
+          fb = film_scale ? f[channels + ch] : f[ch];
         }
+        AffineMishRow(src + c * len, yp + offset + c * len, len, scale,
+                      b[ch] - static_cast<float>(mean) * scale, fs, fb,
+                      rp ? rp + offset + c * len : nullptr);
       }
     }
+  });
   return y;
 }
 

@@ -90,12 +90,15 @@ Conv1dBlockImpl::Conv1dBlockImpl(int in, int out, int kernel, int groups) {
 }
 
 torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
-  auto h = Conv1dAuto(conv_, packed_, x);
-  if (!torch::GradMode::is_enabled() && h.numel() <= kFusedNormMaxElements) {
-    return GroupNormMish(h, norm_->weight, norm_->bias, static_cast<int>(norm_->options.num_groups()),
-                         norm_->options.eps());
-  }
-  return Mish(norm_(h));
+  if (!torch::GradMode::is_enabled() && x.is_cpu()) return ForwardFused(x, {}, true, {});
+  return Mish(norm_(Conv1dAuto(conv_, packed_, x)));
+}
+
+torch::Tensor Conv1dBlockImpl::ForwardFused(const torch::Tensor& x, const torch::Tensor& film,
+                                            bool film_scale, const torch::Tensor& residual) {
+  return GroupNormMish(Conv1dAuto(conv_, packed_, x), norm_->weight, norm_->bias,
+                       static_cast<int>(norm_->options.num_groups()), norm_->options.eps(), film,
+                       film_scale, residual);
 }
 
 ResidualBlockImpl::ResidualBlockImpl(int in, int out, int cond_dim, int kernel, int groups,
@@ -122,6 +125,10 @@ torch::Tensor ResidualBlockImpl::FilmGlobalPart(const torch::Tensor& mish_global
 }
 
 torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& film) {
+  if (!torch::GradMode::is_enabled() && x.is_cpu()) {
+    const auto h = block0_->ForwardFused(x, film, predict_scale_, {});
+    return block1_->ForwardFused(h, {}, true, residual_ ? Conv1dAuto(residual_, residual_packed_, x) : x);
+  }
   auto out = block0_(x);
   auto f = film.unsqueeze(2);  // (B, film_dim, 1)
   if (predict_scale_) {

@@ -33,11 +33,12 @@ torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& packed,
 /// at least 256 KB (where reading the weight dominates).
 torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x);
 
-/// Mish(GroupNorm(x)) in one pass for small inference tensors (x (B, C, L) with at most
-/// kFusedNormMaxElements elements; eps as GroupNorm's default 1e-5).  Replaces about six
-/// LibTorch operations whose fixed cost dominates at this size.
-inline constexpr int64_t kFusedNormMaxElements = 8192;
+/// Mish(GroupNorm(x)) in one pass for inference (x (B, C, L)), with a vectorized
+/// exponential; optionally followed by FiLM (`film` (B, 2C) = [scale | bias], or (B, C) bias
+/// only when !film_scale) and a residual add (`residual` (B, C, L)).  Replaces up to ten
+/// LibTorch operations and their temporaries.  Agrees with the module path to ~1e-6.
 torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
-                            int groups, double eps = 1e-5);
+                            int groups, double eps = 1e-5, const torch::Tensor& film = {},
+                            bool film_scale = true, const torch::Tensor& residual = {});
 
 }  // namespace appl::policy

@@ -44,6 +44,9 @@ class Conv1dBlockImpl : public torch::nn::Module {
  public:
   Conv1dBlockImpl(int in, int out, int kernel, int groups);
   torch::Tensor forward(const torch::Tensor& x);
+  /// Inference only: forward() followed by FiLM and/or a residual add, fused.
+  torch::Tensor ForwardFused(const torch::Tensor& x, const torch::Tensor& film, bool film_scale,
+                             const torch::Tensor& residual);
 
  private:
   torch::nn::Conv1d conv_{nullptr};

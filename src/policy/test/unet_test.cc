@@ -129,6 +129,20 @@ TEST(UnetTest, FusedGroupNormMishMatchesTheModules) {
   auto ours = GroupNormMish(x, gn->weight, gn->bias, 8, 1e-5);
   auto ref = torch::mish(gn(x));
   EXPECT_LT((ours - ref).abs().max().item<float>(), 1e-5);
+  // the exponential's whole range, from far below zero to past Mish's clamp at 20:
+  // normalized values ~N(0, 1) times gamma 35 plus beta -30 span about [-135, 75]
+  auto wide = torch::randn({1, 64, 16});
+  auto gamma = torch::full({64}, 35.0f), beta = torch::full({64}, -30.0f);
+  auto ref_wide = torch::mish(torch::group_norm(wide, 8, gamma, beta, 1e-5));
+  auto ours_wide = GroupNormMish(wide, gamma, beta, 8, 1e-5);
+  EXPECT_LT(((ours_wide - ref_wide).abs() / ref_wide.abs().clamp_min(1)).max().item<float>(), 1e-5);
+  EXPECT_GT(ref_wide.max().item<float>(), 25);
+  // with FiLM and a residual
+  auto film = torch::randn({1, 128});
+  auto res = torch::randn({1, 64, 16});
+  auto fused = GroupNormMish(wide, gamma, beta, 8, 1e-5, film, true, res);
+  auto unfused = film.narrow(1, 0, 64).unsqueeze(2) * ref_wide + film.narrow(1, 64, 64).unsqueeze(2) + res;
+  EXPECT_LT(((fused - unfused).abs() / unfused.abs().clamp_min(1)).max().item<float>(), 1e-5);
 }
 
 TEST(UnetTest, SmallAndLargeBatchSamplingPathsAgree) {
