@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # The main job (for now): set up APPL, then for each task record its 20 demonstrations,
-# check that they replay bit-exactly, and render a filmstrip of the first one.
+# check that they replay bit-exactly and render a filmstrip of the first one; then train a
+# plain diffusion policy (recipe quick) on 5 drawer-open demonstrations and evaluate it on
+# the 50 development states.
 #   scripts/main.sh                      all six tasks
-#   scripts/main.sh drawer-open door-open   only these
-# Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/).
+#   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
+# Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
+#          runs/policies/drawer-open-quick-d5/ (a policy package).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -16,4 +19,11 @@ for task in "${TASKS[@]}"; do
   "$APPL" render --demos "runs/demos/$task.h5" --episode 0 --cameras front,corner \
     --frames 8 --out "runs/render/$task" --quiet
 done
-echo "done: demonstrations in runs/demos/, filmstrips in runs/render/<task>/filmstrip.png"
+if [[ -f runs/demos/drawer-open.h5 ]]; then
+  echo "== policy: quick recipe on 5 drawer-open demonstrations (about 2 minutes on 2 cores)"
+  "$APPL" train --data runs/demos/drawer-open.h5 --demos 5 --recipe quick \
+    --out runs/policies/drawer-open-quick-d5 --force
+  "$APPL" rollout --policy runs/policies/drawer-open-quick-d5 --split dev --quiet
+fi
+echo "done: demonstrations in runs/demos/, filmstrips in runs/render/<task>/filmstrip.png,"
+echo "      a policy in runs/policies/drawer-open-quick-d5"
