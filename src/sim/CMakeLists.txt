@@ -1,5 +1,5 @@
 appl_add_module(sim
-  SOURCES model.cc mjcf.cc state.cc image.cc renderer.cc
+  SOURCES model.cc mjcf.cc state.cc image.cc renderer.cc look.cc
   DEPS appl_core mujoco::mujoco PNG::PNG OpenGL::EGL OpenGL::OpenGL)
 
 appl_add_test(sim_test LABEL unit

@@ -1,19 +1,9 @@
 #include "appl/tasks/scene.h"
 
+#include "appl/sim/look.h"
 #include "appl/tasks/gripper.h"
 
 namespace appl::tasks {
-
-std::string LookAtXyAxes(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d f = (target - eye).normalized();
-  Eigen::Vector3d r = f.cross(Eigen::Vector3d::UnitZ());
-  if (r.norm() < 1e-9) r = Eigen::Vector3d::UnitX();  // looking straight down
-  r.normalize();
-  const Eigen::Vector3d u = r.cross(f);
-  Eigen::VectorXd v(6);
-  v << r, u;
-  return sim::FormatVec(v);
-}
 
 SceneBuilder::SceneBuilder(const std::string& model_name) : root_("mujoco") {
   root_.Set("model", model_name);
@@ -23,36 +13,7 @@ SceneBuilder::SceneBuilder(const std::string& model_name) : root_("mujoco") {
       .Set("iterations", 50).Set("tolerance", 1e-10).Set("cone", "elliptic")
       .Set("impratio", 1.0);
   root_.Add("size").Set("njmax", 1500).Set("nconmax", 400);
-  auto& visual = root_.Add("visual");
-  visual.Add("global").Set("offwidth", 1280).Set("offheight", 960);
-  visual.Add("quality").Set("shadowsize", 4096);
-  visual.Add("headlight").Set("ambient", {0.3, 0.3, 0.3}).Set("diffuse", {0.25, 0.25, 0.25})
-      .Set("specular", {0.1, 0.1, 0.1});
-
-  asset_ = &root_.Add("asset");
-  asset_->Add("texture").Set("name", "sky").Set("type", "skybox").Set("builtin", "gradient")
-      .Set("rgb1", {0.85, 0.88, 0.92}).Set("rgb2", {0.55, 0.6, 0.68}).Set("width", 256)
-      .Set("height", 256);
-  asset_->Add("texture").Set("name", "grid").Set("type", "2d").Set("builtin", "checker")
-      .Set("rgb1", {0.78, 0.74, 0.68}).Set("rgb2", {0.72, 0.68, 0.62}).Set("width", 512)
-      .Set("height", 512);
-  asset_->Add("material").Set("name", "table").Set("texture", "grid").Set("texrepeat", {8, 8});
-  auto mat = [&](const char* name, std::initializer_list<double> rgba) {
-    asset_->Add("material").Set("name", name).Set("rgba", rgba).Set("specular", 0.3)
-        .Set("shininess", 0.3);
-  };
-  mat("gripper", {0.75, 0.75, 0.78, 1});
-  mat("gripper_dark", {0.25, 0.25, 0.28, 1});
-  mat("pad", {0.15, 0.15, 0.15, 1});
-  mat("red", {0.85, 0.2, 0.15, 1});
-  mat("blue", {0.2, 0.35, 0.85, 1});
-  mat("green", {0.2, 0.7, 0.3, 1});
-  mat("yellow", {0.95, 0.8, 0.2, 1});
-  mat("wood", {0.6, 0.42, 0.25, 1});
-  mat("metal", {0.55, 0.57, 0.6, 1});
-  mat("dark", {0.2, 0.2, 0.22, 1});
-  mat("white", {0.92, 0.92, 0.9, 1});
-  mat("goal", {0.1, 0.9, 0.2, 0.45});
+  asset_ = &sim::AddStandardLook(root_, Eigen::Vector2d(8, 8));
 
   worldbody_ = &root_.Add("worldbody");
   worldbody_->Add("light").Set("name", "key").Set("directional", "true")
@@ -76,7 +37,7 @@ SceneBuilder::SceneBuilder(const std::string& model_name) : root_("mujoco") {
 
   auto camera = [&](const char* name, Eigen::Vector3d eye, Eigen::Vector3d target, double fovy) {
     worldbody_->Add("camera").Set("name", name).Set("pos", eye)
-        .Set("xyaxes", LookAtXyAxes(eye, target)).Set("fovy", fovy);
+        .Set("xyaxes", sim::LookAtXyAxes(eye, target)).Set("fovy", fovy);
   };
   // The robot's side is -y: "front" looks over the gripper's shoulder at the work area.
   camera("front", {0.0, 0.12, 0.62}, {0.0, 0.74, 0.06}, 48);

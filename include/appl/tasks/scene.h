@@ -41,7 +41,4 @@ class SceneBuilder {
   sim::XmlElement* contact_;
 };
 
-/// xyaxes attribute for a camera at `eye` looking at `target` (world z up).
-std::string LookAtXyAxes(const Eigen::Vector3d& eye, const Eigen::Vector3d& target);
-
 }  // namespace appl::tasks

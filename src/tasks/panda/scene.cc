@@ -1,7 +1,7 @@
 #include "appl/tasks/panda/scene.h"
 
 #include "appl/tasks/panda/arm.h"
-#include "appl/tasks/scene.h"
+#include "appl/sim/look.h"
 
 namespace appl::tasks::panda {
 
@@ -18,35 +18,7 @@ PandaSceneBuilder::PandaSceneBuilder(const std::string& model_name) : root_("muj
       .Set("solver", "Newton").Set("iterations", 50).Set("tolerance", 1e-10)
       .Set("cone", "elliptic").Set("impratio", 10.0).Set("noslip_iterations", 2);
   root_.Add("size").Set("njmax", 2000).Set("nconmax", 500);
-  auto& visual = root_.Add("visual");
-  visual.Add("global").Set("offwidth", 1280).Set("offheight", 960);
-  visual.Add("quality").Set("shadowsize", 4096);
-  visual.Add("headlight").Set("ambient", {0.3, 0.3, 0.3}).Set("diffuse", {0.3, 0.3, 0.3})
-      .Set("specular", {0.1, 0.1, 0.1});
-
-  asset_ = &root_.Add("asset");
-  asset_->Add("texture").Set("name", "sky").Set("type", "skybox").Set("builtin", "gradient")
-      .Set("rgb1", {0.85, 0.88, 0.92}).Set("rgb2", {0.55, 0.6, 0.68}).Set("width", 256)
-      .Set("height", 256);
-  asset_->Add("texture").Set("name", "grid").Set("type", "2d").Set("builtin", "checker")
-      .Set("rgb1", {0.78, 0.74, 0.68}).Set("rgb2", {0.72, 0.68, 0.62}).Set("width", 512)
-      .Set("height", 512);
-  asset_->Add("material").Set("name", "table").Set("texture", "grid").Set("texrepeat", {10, 8});
-  auto mat = [&](const char* name, std::initializer_list<double> rgba) {
-    asset_->Add("material").Set("name", name).Set("rgba", rgba).Set("specular", 0.3)
-        .Set("shininess", 0.3);
-  };
-  mat("red", {0.85, 0.2, 0.15, 1});
-  mat("blue", {0.2, 0.35, 0.85, 1});
-  mat("green", {0.2, 0.7, 0.3, 1});
-  mat("yellow", {0.95, 0.8, 0.2, 1});
-  mat("wood", {0.6, 0.42, 0.25, 1});
-  mat("wood_light", {0.78, 0.62, 0.42, 1});
-  mat("metal", {0.55, 0.57, 0.6, 1});
-  mat("dark", {0.2, 0.2, 0.22, 1});
-  mat("white", {0.92, 0.92, 0.9, 1});
-  mat("pad_green", {0.25, 0.75, 0.35, 1});
-  mat("goal", {0.1, 0.9, 0.2, 0.45});
+  asset_ = &sim::AddStandardLook(root_, Eigen::Vector2d(10, 8));
   AddPandaMaterials(*asset_);
 
   worldbody_ = &root_.Add("worldbody");
@@ -70,7 +42,7 @@ PandaSceneBuilder::PandaSceneBuilder(const std::string& model_name) : root_("muj
 
   auto camera = [&](const char* name, Eigen::Vector3d eye, Eigen::Vector3d target, double fovy) {
     worldbody_->Add("camera").Set("name", name).Set("pos", eye)
-        .Set("xyaxes", LookAtXyAxes(eye, target)).Set("fovy", fovy);
+        .Set("xyaxes", sim::LookAtXyAxes(eye, target)).Set("fovy", fovy);
   };
   // "front" faces the robot across the work area (from +x, high enough to see over a
   // cabinet); "top" looks straight down on robot and work area.
