@@ -194,6 +194,7 @@ const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
       MakeTasksCommand(),  MakeLayoutsCommand(), MakeExpertCommand(),
       MakeDemosCommand(),  MakeReplayCommand(), MakeRenderCommand(), MakeInspectCommand(),
+      MakeCasesCommand(),  MakePlannerCommand(),
       MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
       MakeHelpCommand(),
   };

@@ -82,6 +82,8 @@ Command MakeTrainCommand();
 Command MakePolicyCommand();
 Command MakeRolloutCommand();
 Command MakeBenchCommand();
+Command MakeCasesCommand();
+Command MakePlannerCommand();
 Command MakeHelpCommand();
 
 }  // namespace appl::cli

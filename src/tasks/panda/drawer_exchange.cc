@@ -134,10 +134,10 @@ LongHorizonInfo MakeInfo() {
       {"success", "drawer_open and red_on_pad and blue_in_drawer"},
   };
   info.layout_vars = {
-      {"red_dx", "m", "red block offset along world x in the tray", kOffsetHalfWidth},
-      {"red_dy", "m", "red block offset along world y in the tray", kOffsetHalfWidth},
-      {"blue_dx", "m", "blue block offset along world x on the table", kOffsetHalfWidth},
-      {"blue_dy", "m", "blue block offset along world y on the table", kOffsetHalfWidth},
+      {"red_dx", "m", "red block offset along world x in the tray", kOffsetHalfWidth, "red"},
+      {"red_dy", "m", "red block offset along world y in the tray", kOffsetHalfWidth, "red"},
+      {"blue_dx", "m", "blue block offset along world x on the table", kOffsetHalfWidth, "blue"},
+      {"blue_dy", "m", "blue block offset along world y on the table", kOffsetHalfWidth, "blue"},
   };
   APPL_DEMAND(info.metrics.size() == kNumMetrics && info.predicates.size() == kNumPredicates);
   return info;
@@ -409,7 +409,15 @@ class DrawerExchangeTask : public LongHorizonTaskBase {
     return std::make_unique<Instance>(model);
   }
 
-  std::unique_ptr<PandaController> MakePlanner() const override {
+  // The planner runs the demonstrated sequence (drawer, red to the pad, blue to the tray)
+  // from the start; a goal is accepted when its predicates are reached along the way.
+  std::unique_ptr<PandaController> MakePlanner(const std::vector<std::string>& goal) const override {
+    for (const auto& g : goal) {
+      APPL_CHECK(g == "success" || g == "drawer_open" || g == "red_on_pad" || g == "blue_in_drawer",
+                 "drawer-exchange planner: goal predicate '", g,
+                 "' is not reached along the demonstrated sequence (drawer_open, red_on_pad, "
+                 "blue_in_drawer, success)");
+    }
     return std::make_unique<Planner>();
   }
 };

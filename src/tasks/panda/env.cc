@@ -51,6 +51,14 @@ void PandaEnv::SetState(const std::vector<double>& state) {
   StartEpisode();
 }
 
+void PandaEnv::EditState(const std::function<void(const mjModel*, mjData*, const PandaArm&)>& edit) {
+  const mjModel* m = model_->get();
+  mjData* d = data_->get();
+  edit(m, d, *arm_);
+  PandaArm::Refresh(m, d);
+  StartEpisode();
+}
+
 void PandaEnv::StartEpisode() {
   steps_ = 0;
   last_ik_ = IkResult();

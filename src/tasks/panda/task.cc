@@ -1,5 +1,7 @@
 #include "appl/tasks/panda/task.h"
 
+#include "appl/tasks/panda/cases.h"
+
 #include <cmath>
 
 #include "appl/core/error.h"
@@ -105,5 +107,8 @@ void LongHorizonTask::ValidateLayout(const PandaLayout& layout) const {
                vars[i].name, " = ", layout.offsets[i], "; expected a finite value");
   }
 }
+
+std::vector<CaseSpec> LongHorizonTask::TaskLevelCases() const { return {}; }
+std::vector<CaseSpec> LongHorizonTask::CompositionCases() const { return {}; }
 
 }  // namespace appl::tasks::panda

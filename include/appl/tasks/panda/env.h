@@ -3,6 +3,7 @@
 // episode's success bookkeeping.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -76,6 +77,11 @@ class PandaEnv {
   /// and the episode memory (initial object heights are those of the restored state).
   std::vector<double> GetState() const;
   void SetState(const std::vector<double>& state);
+  /// Edits the live simulation outside of stepping (case set-up: placing objects, setting
+  /// articulations, sending the arm home).  `edit` gets the model, the data and the robot
+  /// binding; afterwards positions and contacts are recomputed and the episode restarts
+  /// as after SetState.  The edit must leave a consistent state (e.g. unit quaternions).
+  void EditState(const std::function<void(const mjModel*, mjData*, const PandaArm&)>& edit);
   /// The initial state Reset restores.
   const std::vector<double>& initial_state() const { return initial_state_; }
 

@@ -39,6 +39,10 @@ struct LayoutVarSpec {
   std::string unit;     ///< "m" or "rad"
   std::string meaning;  ///< one sentence, naming the axis and frame
   double half_width = 0;  ///< b: the demonstrated range is [-b, b]
+  /// The manipulated object this variable moves (e.g. "red"); the motion-OOD sampler
+  /// pushes one coordinate of every such object out of its range.  "" for variables of
+  /// fixtures, which stay in range.
+  std::string object;
 };
 
 /// Everything fixed about a long-horizon task.
@@ -99,6 +103,7 @@ class LongHorizonInstance {
 };
 
 class PandaEnv;
+struct CaseSpec;
 
 /// Chooses the next action from an environment: scripted planners (which may read
 /// privileged simulator state) and, later, learned policies.  Acts only through
@@ -125,8 +130,18 @@ class LongHorizonTask {
   /// Binds to a model compiled from BuildScene(layout).
   virtual std::unique_ptr<LongHorizonInstance> Bind(const sim::Model& model,
                                                     const PandaLayout& layout) const = 0;
-  /// The task's scripted planner.
-  virtual std::unique_ptr<PandaController> MakePlanner() const = 0;
+  /// The task's scripted planner for `goal`: predicates (of info().predicates) that must
+  /// all hold.  Planners decide the next sub-task from the current state, so they also
+  /// solve episodes that start mid-task (see cases.h).  Throws appl::Error for a goal the
+  /// planner cannot pursue.
+  virtual std::unique_ptr<PandaController> MakePlanner(const std::vector<std::string>& goal) const = 0;
+  /// The planner for the full task (goal {"success"}).
+  std::unique_ptr<PandaController> MakePlanner() const { return MakePlanner({"success"}); }
+
+  /// The task's task-level-OOD and composition cases (cases.h); the motion suite is
+  /// generated from info().layout_vars for every task.  Default: none.
+  virtual std::vector<CaseSpec> TaskLevelCases() const;
+  virtual std::vector<CaseSpec> CompositionCases() const;
 
   /// All offsets zero, id "nominal".
   PandaLayout NominalLayout() const;

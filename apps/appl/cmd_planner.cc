@@ -1,0 +1,61 @@
+// appl planner — run a long-horizon task's scripted planner on its evaluation cases.
+#include <cstdio>
+
+#include "appl/core/log.h"
+#include "appl/core/parallel.h"
+#include "appl/tasks/panda/cases.h"
+#include "appl/tasks/panda/registry.h"
+#include "common.h"
+
+namespace appl::cli {
+namespace {
+
+int Run(const Args& args) {
+  const auto& task = tasks::panda::FindLongHorizonTask(args.Get("task"));
+  const std::string suite = args.Get("suite");
+  auto cases = suite == "all" ? tasks::panda::GenerateCases(task) : tasks::panda::CasesOf(task, suite);
+  if (args.Has("limit")) {
+    const int64_t n = args.GetInt("limit");
+    APPL_CHECK(n >= 1, "--limit: expected a positive integer, got ", n);
+    if (static_cast<size_t>(n) < cases.size()) cases.resize(n);
+  }
+  std::vector<tasks::panda::CaseOutcome> outcomes(cases.size());
+  ProgressBar bar("planner " + task.name() + " " + suite, static_cast<int64_t>(cases.size()));
+  ParallelFor(static_cast<int>(cases.size()), ThreadsFlag(args), [&](int i) {
+    outcomes[i] = tasks::panda::RunPlannerOnCase(task, cases[i]);
+    bar.Tick();
+  });
+  bar.Finish();
+  int ok = 0, warnings = 0;
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const auto& o = outcomes[i];
+    ok += o.success;
+    warnings += o.warnings;
+    std::printf("%-28s %-8s %5d steps%s\n", o.id.c_str(), o.success ? "success" : "FAILED", o.steps,
+                o.warnings ? ("  warnings " + std::to_string(o.warnings)).c_str() : "");
+  }
+  std::printf("%s %s: %d/%zu cases solved, simulator warnings %d\n", task.name().c_str(), suite.c_str(), ok,
+              cases.size(), warnings);
+  return 0;
+}
+
+}  // namespace
+
+Command MakePlannerCommand() {
+  Command c;
+  c.name = "planner";
+  c.summary = "run a long-horizon task's scripted planner on a case suite";
+  c.description =
+      "Prepares every case of the suite (see appl cases) and runs the task's planner for the "
+      "case's goal until the goal first holds or the 5,000-step cap.  One line per case, then "
+      "the count.";
+  c.examples = {"appl planner --task drawer-exchange --suite motion"};
+  c.flags = {{"task", "NAME", "long-horizon task", "", true},
+             {"suite", "SUITE", "motion, task, composition or all", "all", false},
+             {"limit", "N", "run only the first N cases", "", false},
+             {"threads", "N", "worker threads (auto: one per hardware thread)", DefaultThreads(), false}};
+  c.run = Run;
+  return c;
+}
+
+}  // namespace appl::cli
