@@ -12,6 +12,9 @@
 #include "appl/sim/image.h"
 #include "appl/sim/renderer.h"
 #include "appl/tasks/env.h"
+#include "appl/tasks/panda/cases.h"
+#include "appl/tasks/panda/episode.h"
+#include "appl/tasks/panda/registry.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/scene.h"
 #include "common.h"
@@ -22,45 +25,119 @@ namespace fs = std::filesystem;
 
 constexpr const char* kManifest = "render.json";
 
-// The states to draw: either read from a demonstration file or recorded by running the
-// task's expert from a layout.
+// The states to draw and a scene to draw them in: read from a demonstration file, or
+// recorded by running a single-skill expert, a long-horizon planner from a demonstration
+// layout, or a long-horizon planner on an evaluation case.
 struct Source {
-  const tasks::Task* task = nullptr;
-  tasks::Layout layout;
+  std::string task;
+  nlohmann::json layout;
   std::vector<std::vector<double>> states;  // states[t] before action t, plus the final state
   std::string description;
+  std::unique_ptr<tasks::Env> env;                 // single-skill scene
+  std::unique_ptr<tasks::panda::PandaEnv> panda;   // long-horizon scene
+
+  const mjModel* model() const { return env ? env->m() : panda->m(); }
+  const mjData* Show(const std::vector<double>& state) {
+    if (env) {
+      env->SetState(state);
+      return env->d();
+    }
+    panda->SetState(state);
+    return panda->d();
+  }
 };
+
+const tasks::panda::LongHorizonTask* FindLongHorizon(const std::string& name) {
+  for (const auto* t : tasks::panda::LongHorizonTasks())
+    if (t->name() == name) return t;
+  return nullptr;
+}
 
 Source FromDemos(const Args& args) {
   data::DemoReader reader(args.Get("demos"));
   const int k = static_cast<int>(args.GetInt("episode"));
   const data::DemoEpisode e = reader.Read(k);
   Source s;
-  s.task = &reader.task();
-  s.layout = e.layout;
+  s.task = reader.info().task;
+  s.layout = e.layout_json;
   for (int t = 0; t < e.steps(); ++t)
     s.states.emplace_back(e.states.Row(t), e.states.Row(t) + e.states.cols);
   s.states.push_back(e.final_state);
   s.description = reader.info().path + " episode " + std::to_string(k);
+  if (reader.long_horizon()) {
+    s.panda = std::make_unique<tasks::panda::PandaEnv>(reader.long_horizon_task(), e.panda_layout);
+  } else {
+    s.env = std::make_unique<tasks::Env>(reader.task(), e.layout);
+  }
+  return s;
+}
+
+Source FromLongHorizon(const tasks::panda::LongHorizonTask& task, const Args& args) {
+  Source s;
+  s.task = task.name();
+  tasks::panda::PandaRunOptions opt;
+  opt.record_states = true;
+  tasks::panda::PandaEpisodeRecord rec;
+  if (args.Has("case")) {
+    const std::string id = args.Get("case");
+    std::vector<tasks::panda::CaseSpec> cases = tasks::panda::GenerateCases(task);
+    auto it = std::find_if(cases.begin(), cases.end(), [&](const auto& c) { return c.id == id; });
+    if (it == cases.end()) {
+      std::vector<std::string> ids;
+      for (const auto& c : cases) ids.push_back(c.id);
+      throw Error("--case '" + id + "': task '" + task.name() + "' has no such case (known: " + Join(ids, ", ") + ")");
+    }
+    s.layout = it->layout.ToJson();
+    s.panda = std::make_unique<tasks::panda::PandaEnv>(task, it->layout);
+    tasks::panda::PrepareCase(*s.panda, *it);
+    auto planner = task.MakePlanner(it->goal);
+    // the case ends at first attainment of its goal: stop there
+    opt.reset = false;
+    opt.stop_on_success = false;
+    planner->Reset(*s.panda);
+    while (!tasks::panda::GoalHolds(*s.panda, it->goal) && s.panda->step_count() < task.info().max_steps) {
+      rec.states.push_back(s.panda->GetState());
+      s.panda->Step(planner->Act(*s.panda));
+    }
+    rec.final_state = s.panda->GetState();
+    rec.success = tasks::panda::GoalHolds(*s.panda, it->goal);
+    rec.success_step = rec.success ? s.panda->step_count() : -1;
+    s.description = "planner on " + task.name() + " case " + id;
+  } else {
+    const int64_t i = args.GetInt("index");
+    APPL_CHECK(i >= 0 && i < 1000, "--index: expected an integer in [0, 999], got ", i);
+    const auto layout = task.DemoLayouts(static_cast<int>(i) + 1).back();
+    s.layout = layout.ToJson();
+    s.panda = std::make_unique<tasks::panda::PandaEnv>(task, layout);
+    auto planner = task.MakePlanner();
+    rec = tasks::panda::RunPandaEpisode(*s.panda, *planner, opt);
+    s.description = "planner on " + task.name() + " " + layout.id;
+  }
+  s.states = rec.states;
+  s.states.push_back(rec.final_state);
+  s.description += rec.success ? " (success at step " + std::to_string(rec.success_step) + ")" : " (no success)";
   return s;
 }
 
 Source FromExpert(const Args& args) {
+  if (const auto* lh = FindLongHorizon(args.Get("task"))) return FromLongHorizon(*lh, args);
+  APPL_CHECK(!args.Has("case"), "--case: task '", args.Get("task"), "' is a single-skill task; cases belong to the long-horizon suite");
   Source s;
-  s.task = &tasks::FindTask(args.Get("task"));
+  const tasks::Task& task = tasks::FindTask(args.Get("task"));
+  s.task = task.name();
   const std::string split = args.Get("split");
   tasks::CheckSplitName(split);
-  const auto layouts = s.task->Layouts(split);
+  const auto layouts = task.Layouts(split);
   const int64_t i = args.GetInt("index");
   APPL_CHECK(i >= 0 && i < static_cast<int64_t>(layouts.size()), "--index: expected an integer in [0, ",
              layouts.size() - 1, "] for split '", split, "', got ", i);
-  s.layout = layouts[i];
-  tasks::Env env(*s.task, s.layout);
-  auto expert = s.task->MakeExpert();
-  const tasks::EpisodeRecord rec = tasks::RunEpisode(env, *expert);
+  s.layout = layouts[i].ToJson();
+  s.env = std::make_unique<tasks::Env>(task, layouts[i]);
+  auto expert = task.MakeExpert();
+  const tasks::EpisodeRecord rec = tasks::RunEpisode(*s.env, *expert);
   s.states = rec.states;
   s.states.push_back(rec.final_state);
-  s.description = "expert on " + s.task->name() + " " + s.layout.Id() +
+  s.description = "expert on " + task.name() + " " + layouts[i].Id() +
                   (rec.success ? " (success at step " + std::to_string(rec.success_step) + ")"
                                : " (no success)");
   return s;
@@ -79,7 +156,7 @@ void CheckOutDir(const fs::path& out) {
 int Run(const Args& args) {
   APPL_CHECK(args.Has("demos") != args.Has("task"),
              "give either --demos FILE (with --episode) or --task NAME (with --split, --index)");
-  const Source src = args.Has("demos") ? FromDemos(args) : FromExpert(args);
+  Source src = args.Has("demos") ? FromDemos(args) : FromExpert(args);
   const fs::path out = args.Get("out");
   CheckOutDir(out);
   const int width = static_cast<int>(args.GetInt("width"));
@@ -93,8 +170,7 @@ int Run(const Args& args) {
     APPL_CHECK(every >= 1, "--every: expected a positive integer, got ", every);
   }
 
-  tasks::Env env(*src.task, src.layout);
-  sim::Renderer renderer(env.m(), width, height);
+  sim::Renderer renderer(src.model(), width, height);
   for (const auto& c : cameras) {
     APPL_CHECK(std::find(tasks::kCameraNames.begin(), tasks::kCameraNames.end(), c) !=
                    tasks::kCameraNames.end(),
@@ -126,9 +202,9 @@ int Run(const Args& args) {
   ProgressBar bar("render", static_cast<int64_t>(steps.size() * cameras.size()));
   std::map<std::pair<int, std::string>, sim::Image> images;
   for (int t : steps) {
-    env.SetState(src.states[t]);
+    const mjData* d = src.Show(src.states[t]);
     for (const auto& cam : cameras) {
-      sim::Image im = renderer.Render(env.d(), cam, "step " + std::to_string(t));
+      sim::Image im = renderer.Render(d, cam, "step " + std::to_string(t));
       char name[64];
       std::snprintf(name, sizeof(name), "%s_%04d.png", cam.c_str(), t);
       sim::WritePng(im, tmp / "frames" / name);
@@ -142,8 +218,8 @@ int Run(const Args& args) {
     for (int t : strip) tiles.push_back(images[{t, cam}]);
   sim::WritePng(sim::Tile(tiles, frames), tmp / "filmstrip.png");
   const nlohmann::json manifest = {{"source", src.description},
-                                   {"task", src.task->name()},
-                                   {"layout", src.layout.ToJson()},
+                                   {"task", src.task},
+                                   {"layout", src.layout},
                                    {"cameras", cameras},
                                    {"width", width},
                                    {"height", height},
@@ -176,12 +252,14 @@ Command MakeRenderCommand() {
       "<camera>_<step>.png for every drawn step, and OUT/render.json.  OUT is replaced only "
       "when it is a previous render.";
   c.examples = {"appl render --demos runs/demos/drawer-open.h5 --episode 0 --out runs/render/drawer-open",
-                "appl render --task door-open --split test --index 42 --cameras front,top --out /tmp/door"};
+                "appl render --task door-open --split test --index 42 --cameras front,top --out /tmp/door",
+                "appl render --task drawer-exchange --case motion/3 --out /tmp/drawer-exchange"};
   c.flags = {{"demos", "FILE", "demonstration file to draw from", "", false},
              {"episode", "K", "episode of --demos (0-based)", "0", false},
              {"task", "NAME", "draw a fresh expert episode of this task instead", "", false},
              {"split", "SPLIT", "split of the --task layout", "dev", false},
-             {"index", "I", "index of the layout in --split", "0", false},
+             {"index", "I", "index of the layout in --split (long-horizon: of the demonstration layouts)", "0", false},
+             {"case", "ID", "long-horizon task: draw the planner on this evaluation case (see appl cases)", "", false},
              {"out", "DIR", "output directory", "", true},
              {"cameras", "LIST", "comma-separated cameras: front, top, side, corner", "front", false},
              {"frames", "N", "frames in the filmstrip", "8", false},

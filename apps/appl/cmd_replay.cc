@@ -27,7 +27,7 @@ int Run(const Args& args) {
   std::vector<data::DemoEpisode> loaded;
   for (int k : episodes) loaded.push_back(reader.Read(k));
   ParallelFor(static_cast<int>(episodes.size()), ThreadsFlag(args), [&](int i) {
-    results[i] = data::Replay(reader.task(), loaded[i]);
+    results[i] = data::Replay(reader, loaded[i]);
     bar.Tick();
   });
   bar.Finish();

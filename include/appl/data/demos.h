@@ -1,14 +1,20 @@
 // Demonstration datasets: HDF5 files in the robomimic layout (readable by robomimic and
-// diffusion_policy as they are) with APPL's own attributes for exact replay.  The layout
-// is documented in docs/formats.md; in short:
+// diffusion_policy as they are) with APPL's own attributes for exact replay, for both
+// suites.  The layout is documented in docs/formats.md; in short:
 //
 //   /data                      attrs: total, env_args (JSON), appl_format, appl_version,
-//                                     task, schema (JSON), state_layout (JSON),
+//                                     suite, task, schema (JSON), state_layout (JSON),
 //                                     metric_names (JSON), action_names (JSON), created_by
-//   /data/demo_<k>             attrs: num_samples, layout (JSON), split, cell, index, seed,
-//                                     factors (2), success_step, scene_sha256
+//   /data/demo_<k>             attrs: num_samples, layout (JSON), layout_id, seed,
+//                                     success_step, scene_sha256 (single-skill also: split,
+//                                     cell, index, factors)
 //     obs/<field>              (N, dim)  one dataset per schema field
-//     actions                  (N, 4)    native actions
+//     actions                  (N, A)    the policy's action space: the native 4-D
+//                                        command (single-skill), the reached TCP pose
+//                                        and gripper, 10-D (long-horizon)
+//     joint_commands           (N, 8)    long-horizon only: the native joint targets and
+//                                        gripper command the simulator received
+//     tcp_targets              (N, 10)   long-horizon only: the planner's TCP targets
 //     states                   (N, S)    simulator state before each action
 //     final_state              (S,)      state after the last action
 //     metrics                  (N, M)    task metrics after each action
@@ -18,27 +24,34 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "appl/core/schema.h"
 #include "appl/data/hdf5.h"
 #include "appl/tasks/episode.h"
+#include "appl/tasks/panda/episode.h"
+#include "appl/tasks/panda/task.h"
 #include "appl/tasks/task.h"
 
 namespace appl::data {
 
 /// Format identifier and version written to /data attrs.
 inline constexpr const char* kDemoFormat = "appl-demos";
-inline constexpr int kDemoFormatVersion = 1;
+inline constexpr int kDemoFormatVersion = 2;
+inline constexpr const char* kSingleSkillSuite = "single-skill";
+inline constexpr const char* kLongHorizonSuite = "long-horizon";
 
 /// File-level description of a demonstration file.
 struct DemoFileInfo {
   std::string path;
+  std::string suite;  ///< kSingleSkillSuite or kLongHorizonSuite
   std::string task;
   int version = 0;
   ObservationSchema schema;
   std::vector<std::string> metric_names;
+  std::vector<std::string> action_names;
   int num_demos = 0;
   int64_t total_samples = 0;
   std::string created_by;
@@ -48,22 +61,30 @@ struct DemoFileInfo {
 /// One stored episode, read back.
 struct DemoEpisode {
   int index = 0;
-  tasks::Layout layout;
+  std::string layout_id;          ///< "demo/LL/00" or "demo/03"
+  nlohmann::json layout_json;     ///< the layout as stored
+  tasks::Layout layout;           ///< single-skill files
+  tasks::panda::PandaLayout panda_layout;  ///< long-horizon files
   std::string scene_sha256;
   int success_step = -1;
   h5::Matrix obs;      ///< (N, D), assembled from obs/<field> in schema order
-  h5::Matrix actions;  ///< (N, 4)
+  h5::Matrix actions;  ///< (N, A)
   h5::Matrix states;   ///< (N, S)
   std::vector<double> final_state;
   h5::Matrix metrics;  ///< (N, M)
+  std::map<std::string, h5::Matrix> extra;  ///< joint_commands, tcp_targets (long-horizon)
   int steps() const { return static_cast<int>(actions.rows); }
 };
 
-/// Writes successful episodes of `task` to `path` atomically (temp file + rename).
-/// Throws appl::Error — and leaves no file — when an episode is unsuccessful, lacks
-/// per-step rows, or does not belong to the task.
+/// Writes successful single-skill episodes atomically (temp file + rename).  Throws
+/// appl::Error — and leaves no file — when an episode is unsuccessful, lacks per-step
+/// rows, or does not belong to the task.
 void WriteDemos(const std::filesystem::path& path, const tasks::Task& task,
                 const std::vector<tasks::EpisodeRecord>& episodes, const std::string& created_by);
+/// The same for long-horizon episodes (recorded with states: PandaRunOptions::record_states).
+void WritePandaDemos(const std::filesystem::path& path, const tasks::panda::LongHorizonTask& task,
+                     const std::vector<tasks::panda::PandaEpisodeRecord>& episodes,
+                     const std::string& created_by);
 
 /// A demonstration file opened for reading; validates the format on open.
 class DemoReader {
@@ -74,7 +95,10 @@ class DemoReader {
   explicit DemoReader(const std::filesystem::path& path);
 
   const DemoFileInfo& info() const { return info_; }
-  const tasks::Task& task() const { return *task_; }
+  bool long_horizon() const { return lh_task_ != nullptr; }
+  /// The task of a single-skill / long-horizon file (appl::Error for the other suite).
+  const tasks::Task& task() const;
+  const tasks::panda::LongHorizonTask& long_horizon_task() const;
   /// Reads episode `k` (0-based); throws appl::Error when out of range or unreadable.
   DemoEpisode Read(int k) const;
 
@@ -82,6 +106,7 @@ class DemoReader {
   h5::File file_;
   DemoFileInfo info_;
   const tasks::Task* task_ = nullptr;
+  const tasks::panda::LongHorizonTask* lh_task_ = nullptr;
 };
 
 }  // namespace appl::data

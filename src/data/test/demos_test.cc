@@ -134,6 +134,7 @@ TEST_F(DemosTest, SchemaMismatchIsRejected) {
     const h5::Group data = f.root().CreateGroup("data");
     data.SetAttr("appl_format", kDemoFormat);
     data.SetAttr("appl_version", static_cast<int64_t>(kDemoFormatVersion));
+    data.SetAttr("suite", kSingleSkillSuite);
     data.SetAttr("task", "pick-place-wall");
     ObservationSchema wrong("pick-place-wall", {{"hand_pos", 3, FieldKind::kPoint, "world", "m", "x"}});
     data.SetAttr("schema", wrong.ToJson().dump());
@@ -141,6 +142,54 @@ TEST_F(DemosTest, SchemaMismatchIsRejected) {
   }
   APPL_EXPECT_THROWS_MESSAGE(DemoReader{p}, Error,
                              "differs from this build's schema (stored D = 3, expected D = 45)");
+}
+
+}  // namespace
+}  // namespace appl::data
+
+#include "appl/tasks/panda/episode.h"
+#include "appl/tasks/panda/registry.h"
+
+namespace appl::data {
+namespace {
+
+TEST(PandaDemosTest, LongHorizonRoundTripAndExactReplay) {
+  const auto& task = tasks::panda::FindLongHorizonTask("drawer-exchange");
+  std::vector<tasks::panda::PandaEpisodeRecord> eps;
+  for (const auto& layout : task.DemoLayouts(2)) {
+    tasks::panda::PandaEnv env(task, layout);
+    auto planner = task.MakePlanner();
+    tasks::panda::PandaRunOptions opt;
+    opt.record_states = true;
+    eps.push_back(tasks::panda::RunPandaEpisode(env, *planner, opt));
+    ASSERT_TRUE(eps.back().success);
+  }
+  const fs::path p = Tmp("panda.h5");
+  WritePandaDemos(p, task, eps, "demos_test");
+  DemoReader r(p);
+  EXPECT_TRUE(r.long_horizon());
+  EXPECT_EQ(r.info().suite, kLongHorizonSuite);
+  EXPECT_EQ(r.info().action_names.size(), 10u);
+  APPL_EXPECT_THROWS_MESSAGE(r.task(), Error, "holds demonstrations of the long-horizon task 'drawer-exchange'");
+  for (int k = 0; k < 2; ++k) {
+    const DemoEpisode e = r.Read(k);
+    ASSERT_EQ(e.steps(), eps[k].steps);
+    EXPECT_EQ(e.layout_id, eps[k].layout.id);
+    EXPECT_EQ(e.panda_layout.offsets, eps[k].layout.offsets);
+    EXPECT_EQ(e.extra.at("joint_commands").cols, 8);
+    EXPECT_EQ(e.extra.at("tcp_targets").cols, 10);
+    // actions are the reached TCP poses; joint commands the IK's output
+    for (int i = 0; i < 10; ++i) EXPECT_EQ(e.actions.Row(7)[i], eps[k].reached[7].ToArray()[i]);
+    for (int i = 0; i < 7; ++i) EXPECT_EQ(e.extra.at("joint_commands").Row(7)[i], eps[k].joint_commands[7][i]);
+    const ReplayResult res = Replay(r, e);
+    EXPECT_TRUE(res.exact()) << "episode " << k << " state dev " << res.max_state_dev;
+    EXPECT_EQ(res.success_step, eps[k].success_step);
+  }
+  // an episode recorded without states is refused
+  auto no_states = eps;
+  no_states[0].states.clear();
+  APPL_EXPECT_THROWS_MESSAGE(WritePandaDemos(Tmp("panda_bad.h5"), task, no_states, "t"), Error,
+                             "was run without recording per-step rows and states");
 }
 
 }  // namespace

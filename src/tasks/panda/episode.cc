@@ -25,6 +25,8 @@ PandaEpisodeRecord RunPandaEpisode(PandaEnv& env, PandaController& controller,
       rec.joint_commands.push_back(q);
       const Eigen::Isometry3d tcp = kin.Tcp(q);
       rec.reached.push_back(PandaAction::FromPose(tcp.translation(), tcp.linear(), a.gripper));
+      rec.metrics.push_back(env.metrics());
+      rec.predicates.push_back(env.predicates());
     }
   }
   if (options.record) rec.final_state = env.GetState();

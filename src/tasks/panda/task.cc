@@ -3,6 +3,7 @@
 #include "appl/tasks/panda/cases.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include "appl/core/error.h"
 #include "appl/core/rng.h"
@@ -106,6 +107,16 @@ void LongHorizonTask::ValidateLayout(const PandaLayout& layout) const {
     APPL_CHECK(std::isfinite(layout.offsets[i]), "layout '", layout.id, "': offset ",
                vars[i].name, " = ", layout.offsets[i], "; expected a finite value");
   }
+}
+
+std::vector<PandaLayout> LongHorizonTask::DemoLayouts(int n) const {
+  std::vector<PandaLayout> out;
+  for (int i = 0; i < n; ++i) {
+    char id[32];
+    std::snprintf(id, sizeof(id), "demo/%02d", i);
+    out.push_back(SampleLayout(DeriveSeed(name() + "/demo", i), id));
+  }
+  return out;
 }
 
 std::vector<CaseSpec> LongHorizonTask::TaskLevelCases() const { return {}; }

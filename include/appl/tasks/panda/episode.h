@@ -20,6 +20,8 @@ struct PandaEpisodeRecord {
   /// The TCP pose each joint command reaches (forward kinematics), with its gripper command.
   std::vector<PandaAction> reached;
   std::vector<std::vector<double>> obs;      ///< observation before each action
+  std::vector<std::vector<double>> metrics;  ///< metrics after each action
+  std::vector<std::vector<uint8_t>> predicates;  ///< predicates after each action
   std::vector<std::vector<double>> states;   ///< simulator state before each action (record_states)
   std::vector<double> final_state;           ///< state after the last action
   bool success = false;

@@ -148,6 +148,9 @@ class LongHorizonTask {
   /// Offsets drawn uniformly from the demonstrated ranges with APPL's Rng seeded by
   /// `seed` (deterministic), id `id`.
   PandaLayout SampleLayout(uint64_t seed, const std::string& id) const;
+  /// The demonstration layouts: SampleLayout with seeds derived from the task name and
+  /// the index, ids "demo/00", "demo/01", ... (deterministic; D_n is the first n).
+  std::vector<PandaLayout> DemoLayouts(int n) const;
   /// Throws appl::Error when the layout belongs to another task, has the wrong number of
   /// offsets or a non-finite one.  Offsets outside the demonstrated range are allowed
   /// (out-of-distribution layouts).
