@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.25)
 project(appl VERSION 0.1.0 LANGUAGES C CXX)
 
 # APPL: Agent Priors-guided Policy Learning.  One CMake target per module, in the
-# dependency order written in docs/architecture.md: core -> sim -> tasks -> data.
+# dependency order written in docs/architecture.md: core -> sim -> tasks -> data -> prior -> policy.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -48,6 +48,7 @@ add_subdirectory(src/core)
 add_subdirectory(src/sim)
 add_subdirectory(src/tasks)
 add_subdirectory(src/data)
+add_subdirectory(src/prior)
 add_subdirectory(src/policy)
 add_subdirectory(apps/appl)
 

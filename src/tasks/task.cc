@@ -40,4 +40,14 @@ ObservationSchema SingleSkillSchema(const std::string& task, const ObjectSlot& o
   return ObservationSchema(task, std::move(fields));
 }
 
+const ObservationSchema& SingleSkillActionSchema() {
+  static const ObservationSchema schema(
+      "single-skill-action",
+      {{"move", 3, FieldKind::kVector, "world", "0.01 m",
+        "(dx, dy, dz): displacement of the mocap target this control step, 0.01 m per unit, "
+        "each axis clipped to [-1, 1]"},
+       {"grip", 1, FieldKind::kScalar, "", "1", "g: finger command, > 0 closes, < 0 opens, clipped to [-1, 1]"}});
+  return schema;
+}
+
 }  // namespace appl::tasks

@@ -113,4 +113,9 @@ ObservationSchema SingleSkillSchema(const std::string& task, const ObjectSlot& o
                                     const ObjectSlot& obj2, const std::string& goal_meaning,
                                     std::vector<FieldSpec> extras);
 
+/// The single-skill action (dx, dy, dz, g) described as a schema, so prior programs can
+/// name and transform its parts: `move` (3, a world-frame displacement of the mocap
+/// target, 0.01 m per unit) and `grip` (1).
+const ObservationSchema& SingleSkillActionSchema();
+
 }  // namespace appl::tasks

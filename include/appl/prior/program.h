@@ -1,0 +1,219 @@
+// Structural prior programs: a declarative JSON description of what a policy's inputs
+// are computed from, which coordinates its actions live in, what is gated, encoded,
+// auxiliarily supervised and augmented.  Agents write programs; Program::Compile checks
+// one against a task's observation and action schemas and turns it into evaluators that
+// training and acting share.  The language is documented in docs/prior-language.md.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "appl/core/error.h"
+#include "appl/core/schema.h"
+
+namespace appl::prior {
+
+namespace detail {
+struct Impl;
+}
+
+/// One problem found in a program, as data (for agents) and as a line (for people).
+struct Diagnostic {
+  std::string program;  ///< the program's id, or its file name when the id is unreadable
+  std::string path;     ///< JSON pointer into the program, e.g. "/inputs/2/expr"
+  std::string value;    ///< the offending value as text (may be empty)
+  std::string rule;     ///< rule id: "syntax", "unknown-key", "missing-key", "type",
+                        ///< "unknown-field", "unknown-name", "dimension-mismatch",
+                        ///< "frame-mismatch", "non-causal", "not-invertible", "cycle",
+                        ///< "range", "duplicate", "budget-exceeded", "not-invariant"
+  std::string message;  ///< one sentence
+
+  nlohmann::json ToJson() const;
+  /// "<program>: <path>: <message> [rule <rule>; value <value>]"
+  std::string ToString() const;
+};
+
+/// A program that does not compile.  what() joins the diagnostics' lines.
+class ProgramError : public Error {
+ public:
+  explicit ProgramError(std::vector<Diagnostic> diagnostics);
+  const std::vector<Diagnostic>& diagnostics() const { return diagnostics_; }
+  nlohmann::json ToJson() const;
+
+ private:
+  std::vector<Diagnostic> diagnostics_;
+};
+
+/// Read-only view of the observations of one policy call: row 0 is the observation at
+/// which the call started, row `length - 1` the newest.  Reads before row 0 or after the
+/// last row repeat the edge row (the same rule as the environments' prev_ fields and the
+/// training windows).  `shift`, when set, is added to every row (augmentation).
+struct Timeline {
+  const double* obs = nullptr;
+  int length = 0;
+  int dim = 0;
+  const double* shift = nullptr;
+};
+
+/// An observation trajectory with its actions (training data, in double precision).
+struct Trajectory {
+  int length = 0;
+  std::vector<double> obs;      ///< length × obs_dim
+  std::vector<double> actions;  ///< length × action_dim
+  Timeline timeline(int obs_dim) const { return Timeline{obs.data(), length, obs_dim, nullptr}; }
+};
+
+/// A named input: one block of the policy's input vector phi(o).
+struct InputSpec {
+  std::string name;
+  std::string expr;                 ///< as written
+  std::string canonical;            ///< parsed and re-printed (lets expanded)
+  std::string note;                 ///< optional author's note
+  int dim = 0;
+  int offset = 0;                   ///< first index in the input vector
+  std::vector<std::string> fields;  ///< schema fields read (sorted)
+  int lookback = 0;                 ///< deepest prev() nesting, in control steps
+  bool latched = false;             ///< reads latch(...)
+  std::vector<std::string> frames;  ///< frames used (sorted)
+};
+
+/// Attenuates inputs until a condition holds: multiplier g + (1 - g)·factor with
+/// g = when (1/0 for a condition, or a smooth value in [0, 1]).
+struct GateSpec {
+  std::string name;
+  std::string when;
+  std::vector<std::string> apply_to;  ///< input names
+  std::string mode;                   ///< "zero" (factor 0) or "scale"
+  double factor = 0;
+  bool smooth = false;                ///< `when` is a number, not a condition
+};
+
+/// A learned encoder over chosen inputs; its output joins the U-Net's global condition.
+struct EncoderSpec {
+  std::string name;
+  std::string type;                   ///< "mlp" or "relation"
+  std::vector<std::string> inputs;    ///< mlp: concatenated; relation: the set's members
+  std::vector<int> input_offsets;     ///< offsets of those inputs in the input vector
+  int in_dim = 0;                     ///< mlp: sum of dims; relation: each member's dim
+  std::vector<int> hidden;
+  int out = 0;
+  std::string pool;                   ///< relation only: "max", "mean" or "attention"
+  /// Number of learned parameters (weights and biases).
+  int64_t Params() const;
+};
+
+/// An auxiliary prediction head on a learned encoder (training only).
+struct AuxSpec {
+  std::string name;
+  std::string from;                   ///< encoder name
+  int from_index = -1;
+  std::string target;                 ///< expression; may read future(...)
+  std::string mask;                   ///< optional condition; empty = always valid
+  std::string loss;                   ///< "mse", "l1" or "bce"
+  double weight = 0;
+  std::vector<int> hidden;
+  int dim = 0;
+  int64_t Params(int from_dim) const;
+};
+
+/// How one action field is represented for the network (z) and back (a).
+struct CodecSpec {
+  std::string field;       ///< action schema field
+  int offset = 0, dim = 0;
+  FieldKind kind = FieldKind::kScalar;
+  std::string codec;       ///< "native", "frame", "target" or "residual"
+  std::string frame;       ///< frame name ("world" when absent)
+  std::string origin;      ///< target codec on a displacement: the point it displaces
+  double scale = 1;        ///< target codec on a displacement: metres per action unit
+  std::string base;        ///< residual codec: the linear term's expression
+  double gain = 0;         ///< residual codec: k in z = T(a) + k·base
+  bool fit_gain = false;   ///< gain "fit": least squares on the training data
+  std::string at;          ///< "chunk" (observation the chunk is predicted from) or "step"
+};
+
+/// A label-preserving training-time transformation.
+struct AugmentSpec {
+  std::string type;                 ///< "translate"
+  std::vector<std::string> fields;  ///< point fields moved together (resolved)
+  double range[3] = {0, 0, 0};      ///< offsets drawn uniformly from [-range, range]
+};
+
+class Program {
+ public:
+  /// Compiles `program` against the task's schemas.  `source` names the program in
+  /// diagnostics when its id is missing (e.g. the file name).  Throws ProgramError.
+  static Program Compile(const nlohmann::json& program, const ObservationSchema& obs,
+                         const ObservationSchema& actions, const std::string& source = "");
+  /// Reads and compiles a program file; JSON syntax errors become a "syntax" diagnostic
+  /// with the byte offset.
+  static Program Load(const std::filesystem::path& path, const ObservationSchema& obs,
+                      const ObservationSchema& actions);
+
+  Program(const Program&);
+  Program& operator=(const Program&);
+  Program(Program&&) noexcept;
+  Program& operator=(Program&&) noexcept;
+  ~Program();
+
+  const std::string& id() const;
+  const std::string& task() const;
+  const std::string& summary() const;
+  /// The program as written (plus fitted gains, see FitGains).
+  const nlohmann::json& json() const;
+  /// SHA-256 of the canonical JSON text (sorted keys, no whitespace).
+  std::string Sha256() const;
+
+  const ObservationSchema& obs_schema() const;
+  const ObservationSchema& action_schema() const;
+  const std::vector<InputSpec>& inputs() const;
+  const std::vector<GateSpec>& gates() const;
+  const std::vector<EncoderSpec>& encoders() const;
+  const std::vector<AuxSpec>& aux() const;
+  const std::vector<CodecSpec>& codecs() const;
+  const std::vector<AugmentSpec>& augment() const;
+
+  int input_dim() const;
+  int action_dim() const;
+  /// Inputs that no encoder consumes: they enter the global condition directly.
+  std::vector<int> passthrough_inputs() const;
+  /// Width of the global condition: passthrough input dims plus encoder outputs.
+  int cond_dim() const;
+  /// Deepest prev() lookback over inputs, gates and codecs.
+  int lookback() const;
+  /// Schema fields read by inputs, gates or codecs (sorted); the others are ignored.
+  std::vector<std::string> fields_read() const;
+  /// Whether any codec decodes with the observation of the step it executes at.
+  bool decodes_per_step() const;
+  /// Whether fitted gains are still to be computed (FitGains has not run).
+  bool needs_fit() const;
+
+  /// Input vector phi at row t (length input_dim) and the gate multiplier of every input
+  /// component (1 when ungated).
+  void Inputs(const Timeline& tl, int t, double* phi, double* gate) const;
+  /// Action encoding z = E(a) and decoding a = D(z) for the action executed at row
+  /// `step_t` of a chunk predicted at row `chunk_t`.
+  void Encode(const Timeline& tl, int chunk_t, int step_t, const double* a, double* z) const;
+  void Decode(const Timeline& tl, int chunk_t, int step_t, const double* z, double* a) const;
+  /// Target of auxiliary head `head` at row t; false when masked (future beyond the
+  /// trajectory's end, or the mask condition is false).
+  bool AuxTarget(const Timeline& tl, int t, int head, double* target) const;
+
+  /// Fits every "fit" gain by least squares over all steps of `data` (z ≈ 0 on the
+  /// demonstrations: k = -Σ T(a)·b / Σ b·b) and records it in json() under
+  /// /action/<field>/fitted_gain.  Throws Error when a base term is zero everywhere.
+  void FitGains(const std::vector<Trajectory>& data);
+
+ private:
+  Program();
+  std::unique_ptr<detail::Impl> impl_;
+};
+
+/// Names of the standard translation group: every point field in the world frame.
+std::vector<std::string> WorldPointFields(const ObservationSchema& obs);
+
+}  // namespace appl::prior
