@@ -1,4 +1,4 @@
-// appl policy info DIR — what a policy package holds.
+// appl policy info|freeze DIR — what a policy package holds; make it read-only.
 #include <cstdio>
 
 #include "appl/core/error.h"
@@ -11,7 +11,13 @@ namespace {
 
 int Run(const Args& args) {
   const std::string action = args.Get("ACTION");
-  APPL_CHECK(action == "info", "appl policy: unknown action '", action, "' (known: info)");
+  APPL_CHECK(action == "info" || action == "freeze", "appl policy: unknown action '", action,
+             "' (known: info, freeze)");
+  if (action == "freeze") {
+    policy::FreezePackage(args.Get("DIR"));
+    std::printf("froze %s: every file verified against manifest.json and made read-only\n", args.Get("DIR").c_str());
+    return 0;
+  }
   const policy::Manifest m = policy::ReadManifest(args.Get("DIR"));
   if (args.Has("json")) {
     std::printf("%s\n", m.ToJson().dump(2).c_str());
@@ -25,10 +31,14 @@ int Run(const Args& args) {
               args.Get("DIR").c_str(), m.task.c_str(), m.network_kind.c_str(), Join(dims, ", ").c_str(),
               r.network.step_embed_dim, r.network.kernel_size, r.network.n_groups,
               r.network.cond_predict_scale ? "scale+bias" : "bias");
-  std::printf("parameters  %lld\nMACs        %.2f M per sample per denoiser pass (horizon %d)\n",
-              static_cast<long long>(m.parameters), m.macs_per_sample / 1e6, r.horizon);
-  std::printf("inputs      %d observation steps of D = %d (schema '%s') -> condition %d; actions %d\n",
-              r.n_obs_steps, m.obs_dim, m.schema.name().c_str(), r.n_obs_steps * m.obs_dim, m.action_dim);
+  std::printf("parameters  %lld (U-Net %lld, prior encoders and heads %lld)\nMACs        %.2f M per sample per "
+              "denoiser pass (horizon %d)\n",
+              static_cast<long long>(m.parameters), static_cast<long long>(m.unet_parameters),
+              static_cast<long long>(m.parameters - m.unet_parameters), m.macs_per_sample / 1e6, r.horizon);
+  std::printf("prior       %s (sha256 %s): phi %d values -> condition %d; observations D = %d (schema '%s'), "
+              "actions %d\n",
+              m.prior_id.c_str(), m.prior_sha256.substr(0, 16).c_str(), m.input_dim, m.cond_dim, m.obs_dim,
+              m.schema.name().c_str(), m.action_dim);
   std::printf("chunks      horizon %d, execute %d from index %d; sampler %s, %d steps (of %d, %s)\n",
               r.horizon, r.n_action_steps, r.n_obs_steps - 1, r.sampler.c_str(), r.sampling_steps,
               r.train_diffusion_steps, r.beta_schedule.c_str());
@@ -42,7 +52,9 @@ int Run(const Args& args) {
               m.demo_indices.size(), static_cast<long long>(m.data_steps), m.data_sha256.c_str());
   std::printf("training    %d updates, final loss %s, %.1f s on %d thread(s)\nweights     sha256 %s\n",
               m.updates, FormatFixed(m.final_loss, 5).c_str(), m.train_seconds, m.train_threads,
-              m.weights_sha256.c_str());
+              m.files.at("weights.pt").c_str());
+  std::printf("package     %s; description in PRIOR.md, support in SUPPORT.json\n",
+              m.frozen ? "frozen (read-only)" : "not frozen");
   return 0;
 }
 
@@ -51,10 +63,11 @@ int Run(const Args& args) {
 Command MakePolicyCommand() {
   Command c;
   c.name = "policy";
-  c.summary = "inspect a policy package (appl policy info DIR)";
-  c.positionals = {{"ACTION", "info: print architecture, parameter count, recipe, seeds and data hash"},
+  c.summary = "inspect or freeze a policy package (appl policy info|freeze DIR)";
+  c.positionals = {{"ACTION", "info: print architecture, prior, parameter count, recipe, seeds and data hash; "
+                              "freeze: verify every file's hash and make the package read-only"},
                    {"DIR", "policy package directory written by appl train"}};
-  c.examples = {"appl policy info runs/policies/drawer-q5"};
+  c.examples = {"appl policy info runs/policies/drawer-q5", "appl policy freeze runs/policies/drawer-q5"};
   c.flags = {{"json", "", "print the manifest as JSON", "", false}};
   c.run = Run;
   return c;

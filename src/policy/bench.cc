@@ -63,8 +63,8 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
   const Recipe& rec = o.recipe;
   const int to = rec.n_obs_steps, h = rec.horizon;
   torch::manual_seed(0);
-  StateHistoryNetwork net(o.obs_dim, o.action_dim, to, rec.network);
-  auto& unet = net->unet();
+  // The plain policy's network: its condition is the flattened history (To x D).
+  ConditionalUnet1D unet(o.action_dim, to * o.obs_dim, rec.network);
   r.parameters = unet->ParameterCount();
   r.macs_per_sample = static_cast<double>(unet->MacsPerSample(h));
   const double fwd_flop = 2.0 * r.macs_per_sample;
@@ -72,17 +72,17 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
   // Training updates on random data.
   {
     NoiseSchedule schedule(rec.train_diffusion_steps, rec.beta_schedule);
-    FlatAdamW opt(net->parameters(), {rec.beta1, rec.beta2, rec.adam_eps, rec.weight_decay});
+    FlatAdamW opt(unet->parameters(), {rec.beta1, rec.beta2, rec.adam_eps, rec.weight_decay});
     torch::Tensor ema = opt.params().clone();
     const int b = o.update_batch;
-    auto obs = torch::randn({b, to, o.obs_dim});
+    auto cond = torch::randn({b, to * o.obs_dim});
     auto traj = torch::randn({b, h, o.action_dim}).clamp(-1, 1);
     Rng rng(1);
     auto update = [&] {
       auto t = torch::randint(0, rec.train_diffusion_steps, {b}, torch::kInt64);
       auto eps = NormalTensor({b, h, o.action_dim}, rng);
       opt.ZeroGrad();
-      auto pred = unet->forward(schedule.AddNoise(traj, eps, t), t, net->Encode(obs));
+      auto pred = unet->forward(schedule.AddNoise(traj, eps, t), t, cond);
       auto loss = (pred - eps).pow(2).mean();
       loss.backward();
       opt.ClipGradNorm(rec.grad_clip);
@@ -96,13 +96,13 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
   }
 
   // Action chunks: the sampling path of Policy::PredictChunk, without normalization.
-  net->eval();
+  unet->eval();
   NoiseSchedule schedule(rec.train_diffusion_steps, rec.beta_schedule);
   Sampler sampler(schedule, rec.sampler, rec.sampling_steps, rec.clip_sample);
   auto chunk = [&](const std::vector<Rng*>& rngs) {
     torch::InferenceMode guard;
     const int b = static_cast<int>(rngs.size());
-    auto cond = net->Encode(torch::randn({b, to, o.obs_dim}));
+    auto cond = torch::randn({b, to * o.obs_dim});
     const PreparedCondition prepared = unet->PrepareCondition(cond);
     auto x = NormalTensor({b, h, o.action_dim}, rngs);
     for (int64_t t : sampler.timesteps()) x = sampler.Step(unet->Denoise(x, t, prepared), t, x, rngs);

@@ -24,6 +24,18 @@ void HashTrainingSet(TrainingSet& set) {
   set.data_sha256 = Sha256Hex(bytes);
 }
 
+std::vector<prior::Trajectory> ToTrajectories(const TrainingSet& set) {
+  std::vector<prior::Trajectory> out;
+  for (const Episode& e : set.episodes) {
+    prior::Trajectory t;
+    t.length = e.length;
+    t.obs.assign(e.obs.begin(), e.obs.end());
+    t.actions.assign(e.actions.begin(), e.actions.end());
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
 TrainingSet LoadTrainingSet(const std::filesystem::path& demos, int n_demos) {
   data::DemoReader reader(demos);
   const auto& info = reader.info();
@@ -33,6 +45,8 @@ TrainingSet LoadTrainingSet(const std::filesystem::path& demos, int n_demos) {
   set.task = info.task;
   set.schema = info.schema;
   set.obs_dim = info.schema.dim();
+  set.action_schema = info.suite == data::kLongHorizonSuite ? tasks::panda::PandaActionSchema()
+                                                             : tasks::SingleSkillActionSchema();
   set.source = info.path;
   for (int k = 0; k < n_demos; ++k) {
     const data::DemoEpisode e = reader.Read(k);
@@ -46,6 +60,8 @@ TrainingSet LoadTrainingSet(const std::filesystem::path& demos, int n_demos) {
     set.episodes.push_back(std::move(ep));
     set.demo_indices.push_back(k);
   }
+  APPL_CHECK(set.action_dim == set.action_schema.dim(), "'", info.path, "': actions have ", set.action_dim,
+             " columns; the ", info.suite, " action layout has ", set.action_schema.dim());
   HashTrainingSet(set);
   return set;
 }

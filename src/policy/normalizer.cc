@@ -49,6 +49,12 @@ Normalizer Normalizer::Fit(const std::string& mode, const std::vector<float>& da
   return n;
 }
 
+void Normalizer::SetIdentity(int c) {
+  APPL_DEMAND(c >= 0 && c < dim(), "normalizer column ", c);
+  scale_[c] = 1.0f;
+  offset_[c] = 0.0f;
+}
+
 void Normalizer::Normalize(float* x, size_t n) const {
   const size_t d = scale_.size();
   for (size_t i = 0; i < n; ++i)

@@ -15,32 +15,36 @@ void CheckCompatible(const Policy& policy, const tasks::Task& task) {
   APPL_CHECK(m.schema == task.info().schema, "policy was trained on task '", m.task, "' (schema '",
              m.schema.name(), "', D = ", m.schema.dim(), "); task '", task.name(),
              "' has schema '", task.info().schema.name(), "', D = ", task.info().schema.dim());
-  APPL_CHECK(m.action_dim == 4, "policy predicts ", m.action_dim,
-             "-dimensional actions; the single-skill tasks take 4 (dx, dy, dz, g)");
+  APPL_CHECK(m.action_schema == tasks::SingleSkillActionSchema(), "policy predicts ", m.action_dim,
+             "-dimensional actions of layout '", m.action_schema.name(),
+             "'; the single-skill tasks take 4 (dx, dy, dz, g)");
 }
 
 std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::Task& task,
                                                  const std::vector<tasks::Layout>& layouts,
                                                  const RolloutOptions& options, ProgressBar* progress) {
   CheckCompatible(policy, task);
-  const int to = policy.n_obs_steps(), d = policy.obs_dim(), ta = policy.n_action_steps();
+  const int d = policy.obs_dim(), ta = policy.n_action_steps(), a = policy.action_dim();
   const int cap = task.info().max_steps;
   struct Slot {
     std::unique_ptr<tasks::Env> env;
-    std::deque<std::vector<double>> history;
-    std::deque<tasks::Action> queue;
+    std::vector<double> rows;  // every observation of the episode so far
+    std::deque<std::vector<double>> queue;  // action coordinates z still to execute
+    int chunk_t = 0;                        // row the queued chunk was predicted from
     Rng rng{0};
     bool done = false;
+    prior::Timeline timeline(int dim) const {
+      return prior::Timeline{rows.data(), static_cast<int>(rows.size() / dim), dim, nullptr};
+    }
   };
   std::vector<Slot> slots(layouts.size());
   for (size_t i = 0; i < layouts.size(); ++i) {
     slots[i].env = std::make_unique<tasks::Env>(task, layouts[i]);
-    for (int k = 0; k < to; ++k) slots[i].history.push_back(slots[i].env->observation());
+    slots[i].rows = slots[i].env->observation();
     // each episode's sampling noise has its own stream, fixed by the seed and its layout
     slots[i].rng = Rng(DeriveSeed("rollout", options.seed, layouts[i].seed, layouts[i].index));
   }
   size_t remaining = slots.size();
-  std::vector<double> histories;
   while (remaining > 0) {
     // Replan for every active environment whose queue ran out, in batches.
     std::vector<size_t> need;
@@ -48,28 +52,32 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
       if (!slots[i].done && slots[i].queue.empty()) need.push_back(i);
     for (size_t first = 0; first < need.size(); first += options.max_batch) {
       const size_t n = std::min<size_t>(options.max_batch, need.size() - first);
-      histories.clear();
+      std::vector<prior::Timeline> timelines;
       std::vector<Rng*> rngs;
       for (size_t j = 0; j < n; ++j) {
         Slot& slot = slots[need[first + j]];
-        for (const auto& o : slot.history) histories.insert(histories.end(), o.begin(), o.end());
+        timelines.push_back(slot.timeline(d));
         rngs.push_back(&slot.rng);
       }
-      const std::vector<double> chunk = policy.PredictChunk(histories, rngs);
+      const std::vector<double> chunk = policy.PredictChunk(timelines, rngs);
       for (size_t j = 0; j < n; ++j) {
-        auto& q = slots[need[first + j]].queue;
+        Slot& slot = slots[need[first + j]];
+        slot.chunk_t = timelines[j].length - 1;
         for (int k = 0; k < ta; ++k) {
-          const double* a = &chunk[(j * ta + k) * 4];
-          q.push_back({a[0], a[1], a[2], a[3]});
+          const double* z = &chunk[(j * ta + k) * a];
+          slot.queue.emplace_back(z, z + a);
         }
       }
     }
     for (auto& s : slots) {
       if (s.done) continue;
-      s.env->Step(s.queue.front());
+      const prior::Timeline tl = s.timeline(d);
+      double act[4];
+      policy.Decode(tl, s.chunk_t, tl.length - 1, s.queue.front().data(), act);
+      s.env->Step({act[0], act[1], act[2], act[3]});
       s.queue.pop_front();
-      s.history.pop_front();
-      s.history.push_back(s.env->observation());
+      const auto& o = s.env->observation();
+      s.rows.insert(s.rows.end(), o.begin(), o.end());
       if (s.env->success() || s.env->step_count() >= cap) {
         s.done = true;
         --remaining;
@@ -87,7 +95,6 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
     out[i].warnings = env.warning_count();
     out[i].final_metrics = env.metrics();
   }
-  (void)d;
   return out;
 }
 

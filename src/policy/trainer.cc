@@ -17,6 +17,9 @@
 #include "appl/policy/normalizer.h"
 #include "appl/policy/optimizer.h"
 #include "appl/policy/package.h"
+#include "appl/policy/prior_data.h"
+#include "appl/prior/describe.h"
+#include "appl/prior/support.h"
 #include "appl/policy/scheduler.h"
 #include "appl/policy/serialize.h"
 
@@ -52,10 +55,11 @@ double EmaDecay(const Recipe& r, int step) {
   return std::clamp(v, 0.0, r.ema_max_decay);
 }
 
-nlohmann::json RunDescription(const TrainingSet& data, const Recipe& recipe) {
+nlohmann::json RunDescription(const TrainingSet& data, const prior::Program& program, const Recipe& recipe) {
   return {{"task", data.task},         {"data_sha256", data.data_sha256},
           {"obs_dim", data.obs_dim},   {"action_dim", data.action_dim},
-          {"recipe", recipe.ToJson()}, {"network_kind", "state-history"}};
+          {"recipe", recipe.ToJson()}, {"network_kind", "prior"},
+          {"prior", {{"id", program.id()}, {"sha256", program.Sha256()}}}};
 }
 
 torch::Tensor RngTensor(const Rng& rng) {
@@ -75,7 +79,7 @@ void RestoreRng(Rng& rng, const torch::Tensor& t) {
 
 // Everything needed to continue a run bit-exactly.
 struct Checkpoint {
-  static void Save(const fs::path& path, PolicyNetworkImpl& net, const torch::Tensor& ema,
+  static void Save(const fs::path& path, PriorNetworkImpl& net, const torch::Tensor& ema,
                    const FlatAdamW& opt, const Rng& loader, const Rng& noise, int update) {
     torch::serialize::OutputArchive archive;
     torch::serialize::OutputArchive model;
@@ -93,7 +97,7 @@ struct Checkpoint {
     out.Commit();
   }
 
-  static int Load(const fs::path& path, PolicyNetworkImpl& net, torch::Tensor& ema, FlatAdamW& opt,
+  static int Load(const fs::path& path, PriorNetworkImpl& net, torch::Tensor& ema, FlatAdamW& opt,
                   Rng& loader, Rng& noise) {
     torch::serialize::InputArchive archive;
     try {
@@ -144,7 +148,28 @@ std::string FirstDifference(const nlohmann::json& a, const nlohmann::json& b, co
 
 }  // namespace
 
+prior::Program StateHistoryPrior(const TrainingSet& data, int n_obs_steps) {
+  return prior::Program::Compile(prior::StateHistoryProgram(data.schema.name(), n_obs_steps), data.schema,
+                                 data.action_schema);
+}
+
+void CheckBudget(const prior::Program& program, const TrainingSet& data, const Recipe& recipe) {
+  const int64_t n = NetworkParameterCount(program, data.action_dim, recipe.network);
+  const int64_t b0 = NetworkParameterCount(StateHistoryPrior(data, recipe.n_obs_steps), data.action_dim, recipe.network);
+  if (n > 3 * b0) {
+    throw prior::ProgramError({prior::Diagnostic{
+        program.id(), "/encoders", std::to_string(n), "budget-exceeded",
+        "the network has " + std::to_string(n) + " parameters; the budget is 3 x B0 = " + std::to_string(3 * b0) +
+            " for this task and recipe (the U-Net's condition width is " + std::to_string(program.cond_dim()) + ")"}});
+  }
+}
+
 TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOptions& options) {
+  return Train(data, StateHistoryPrior(data, recipe.n_obs_steps), recipe, options);
+}
+
+TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, const Recipe& recipe,
+                   const TrainOptions& options) {
   const auto t_start = std::chrono::steady_clock::now();
   recipe.Validate();
   APPL_CHECK(!data.episodes.empty() && data.total_steps() > 0,
@@ -155,15 +180,22 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
   const fs::path dir = options.out_dir;
   APPL_CHECK(!dir.empty(), "--out: an output directory is required");
   const fs::path ckpt_path = dir / "checkpoints" / "latest.pt";
-  const nlohmann::json run = RunDescription(data, recipe);
+  // The program as trained: gains fitted on this data.
+  const std::vector<prior::Trajectory> trajectories = ToTrajectories(data);
+  prior::Program program = program_in;
+  if (program.needs_fit()) program.FitGains(trajectories);
+  CheckBudget(program, data, recipe);
+  const nlohmann::json run = RunDescription(data, program, recipe);
 
   // What is already in the directory decides between a fresh start and a resume.
   std::error_code ec;
   if (fs::exists(dir / "manifest.json", ec)) {
     APPL_CHECK(options.force, "'", dir.string(),
                "' already holds a trained policy; use --force to train it again");
-    for (const char* f : {"manifest.json", "weights.pt", "normalizer.json", "train_log.csv", "run.json"})
-      fs::remove(dir / f, ec);
+    APPL_CHECK(!ReadManifest(dir).frozen, "'", dir.string(), "' holds a frozen policy package; it cannot be retrained");
+    fs::remove(dir / "manifest.json", ec);
+    for (const auto& f : PackageFiles()) fs::remove(dir / f, ec);
+    for (const char* f : {"train_log.csv", "run.json"}) fs::remove(dir / f, ec);
     fs::remove_all(dir / "checkpoints", ec);
   }
   bool resume = false;
@@ -186,27 +218,39 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
 
   const int threads = ConfigureTorch(options.threads);
   LogInfo("training '", dir.string(), "' on ", data.episodes.size(), " demonstrations of ", data.task,
-          " (", data.total_steps(), " steps), recipe ", recipe.name, ", ", recipe.updates,
+          " (", data.total_steps(), " steps), prior ", program.id(), ", recipe ", recipe.name, ", ", recipe.updates,
           " updates, ", threads, " thread(s)");
-  const int to = recipe.n_obs_steps, h = recipe.horizon, d = data.obs_dim, a = data.action_dim;
-  WindowSampler windows(data, to, h, recipe.n_action_steps);
+  const int h = recipe.horizon, a = data.action_dim;
+  const PriorSampler windows(data, trajectories, program, recipe.n_obs_steps, h, recipe.n_action_steps);
+  const int d = windows.input_dim(), ad = windows.aux_dim(), heads = windows.aux_heads();
 
-  // Normalizers from all training rows.
-  std::vector<float> all_obs, all_act;
-  for (const auto& e : data.episodes) {
-    all_obs.insert(all_obs.end(), e.obs.begin(), e.obs.end());
-    all_act.insert(all_act.end(), e.actions.begin(), e.actions.end());
+  // Normalizers from the training data only: phi over every row, z over every window.
+  const Normalizer in_norm = Normalizer::Fit(recipe.normalizer, windows.InputRows(), d);
+  const Normalizer act_norm = Normalizer::Fit(recipe.normalizer, windows.ActionRows(), a);
+  std::vector<Normalizer> aux_norms;
+  {
+    const auto rows = windows.AuxRows();
+    for (int k = 0; k < heads; ++k) {
+      const auto& spec = program.aux()[k];
+      APPL_CHECK(!rows[k].empty(), "prior '", program.id(), "': auxiliary head '", spec.name,
+                 "' has no valid target on the training data (mask or future window never holds)");
+      Normalizer n = Normalizer::Fit("gaussian", rows[k], spec.dim);
+      if (spec.loss == "bce") {
+        for (float v : rows[k])
+          APPL_CHECK(v >= 0 && v <= 1, "prior '", program.id(), "': bce head '", spec.name, "' has target ", v,
+                     " outside [0, 1] on the training data");
+        for (int c = 0; c < spec.dim; ++c) n.SetIdentity(c);
+      }
+      aux_norms.push_back(n);
+    }
   }
-  const Normalizer obs_norm = Normalizer::Fit(recipe.normalizer, all_obs, d);
-  const Normalizer act_norm = Normalizer::Fit(recipe.normalizer, all_act, a);
 
   torch::manual_seed(recipe.train_seed);
-  StateHistoryNetwork net(d, a, to, recipe.network);
+  PriorNetwork net(program, a, recipe.network);
   FlatAdamW optimizer(net->parameters(), {recipe.beta1, recipe.beta2, recipe.adam_eps, recipe.weight_decay});
   torch::Tensor ema = optimizer.params().clone();
   Rng loader(recipe.loader_seed), noise(recipe.diffusion_seed);
   const NoiseSchedule schedule(recipe.train_diffusion_steps, recipe.beta_schedule);
-  const torch::Tensor mask = net->LossMask().view({1, 1, -1});
 
   int start = 0;
   if (resume) {
@@ -237,35 +281,48 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
   }
 
   net->train();
-  std::vector<float> obs_buf(static_cast<size_t>(recipe.batch_size) * to * d);
-  std::vector<float> act_buf(static_cast<size_t>(recipe.batch_size) * h * a);
+  const size_t B = static_cast<size_t>(recipe.batch_size);
+  std::vector<float> phi_buf(B * d), gate_buf(B * d), act_buf(B * h * a), aux_buf(B * ad), mask_buf(B * heads);
+  std::vector<double> shift;
   double loss_sum = 0, last_mean = 0;
   int loss_count = 0, last_ckpt = start;
   auto interval_start = std::chrono::steady_clock::now();
   int step = start;
   for (; step < recipe.updates; ++step) {
     if (options.stop_after >= 0 && step - start >= options.stop_after) break;
-    // Batch: windows drawn uniformly with replacement.
-    for (int b = 0; b < recipe.batch_size; ++b) {
+    // Batch: windows drawn uniformly with replacement, each with its own augmentation.
+    for (size_t b = 0; b < B; ++b) {
       const size_t w = loader.UniformInt(windows.size());
-      windows.Fill(w, &obs_buf[static_cast<size_t>(b) * to * d], &act_buf[static_cast<size_t>(b) * h * a]);
+      const bool shifted = windows.DrawShift(loader, shift);
+      windows.Fill(w, shifted ? shift.data() : nullptr, &phi_buf[b * d], &gate_buf[b * d], &act_buf[b * h * a],
+                   &aux_buf[b * ad], &mask_buf[b * heads]);
     }
-    obs_norm.Normalize(obs_buf.data(), static_cast<size_t>(recipe.batch_size) * to);
-    act_norm.Normalize(act_buf.data(), static_cast<size_t>(recipe.batch_size) * h);
-    TrainBatch batch;
-    batch.obs = torch::from_blob(obs_buf.data(), {recipe.batch_size, to, d}, torch::kFloat32);
-    batch.trajectory = torch::from_blob(act_buf.data(), {recipe.batch_size, h, a}, torch::kFloat32);
+    in_norm.Normalize(phi_buf.data(), B);
+    for (size_t i = 0; i < phi_buf.size(); ++i) phi_buf[i] *= gate_buf[i];
+    act_norm.Normalize(act_buf.data(), B * h);
+    for (size_t b = 0; b < B; ++b) {
+      int col = 0;
+      for (int k = 0; k < heads; ++k) {
+        aux_norms[k].Normalize(&aux_buf[b * ad + col], 1);
+        col += program.aux()[k].dim;
+      }
+    }
+    const torch::Tensor phi = torch::from_blob(phi_buf.data(), {recipe.batch_size, d}, torch::kFloat32);
+    const torch::Tensor trajectory = torch::from_blob(act_buf.data(), {recipe.batch_size, h, a}, torch::kFloat32);
     auto t = torch::empty({recipe.batch_size}, torch::kInt64);
     for (int b = 0; b < recipe.batch_size; ++b)
       t.data_ptr<int64_t>()[b] = static_cast<int64_t>(noise.UniformInt(recipe.train_diffusion_steps));
     auto eps = NormalTensor({recipe.batch_size, h, a}, noise);
 
     optimizer.ZeroGrad();
-    auto noisy = schedule.AddNoise(batch.trajectory, eps, t);
-    auto cond = net->Encode(batch.obs);
-    auto pred = net->unet()->forward(noisy, t, cond);
-    auto loss = ((pred - eps).pow(2) * mask).mean();
-    if (auto aux = net->AuxiliaryLoss(batch, cond); aux.defined()) loss = loss + aux;
+    auto noisy = schedule.AddNoise(trajectory, eps, t);
+    const Encoded enc = net->Encode(phi);
+    auto pred = net->unet()->forward(noisy, t, enc.cond);
+    auto loss = (pred - eps).pow(2).mean();
+    if (heads > 0) {
+      loss = loss + net->AuxiliaryLoss(enc, torch::from_blob(aux_buf.data(), {recipe.batch_size, ad}, torch::kFloat32),
+                                       torch::from_blob(mask_buf.data(), {recipe.batch_size, heads}, torch::kFloat32));
+    }
     const double loss_value = loss.item<double>();
     if (!std::isfinite(loss_value)) {
       throw Error(internal::Concat("update ", step, ": the loss is ", loss_value,
@@ -325,15 +382,42 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
     archive.save_to(out.temp_path().string());
     out.Commit();
   }
-  WriteFileAtomic(dir / "normalizer.json",
-                  nlohmann::json({{"obs", obs_norm.ToJson()}, {"action", act_norm.ToJson()}}).dump(2) + "\n");
+  nlohmann::json norm = {{"input", in_norm.ToJson()}, {"action", act_norm.ToJson()}};
+  if (heads > 0) {
+    nlohmann::json aux = nlohmann::json::object();
+    for (int k = 0; k < heads; ++k) aux[program.aux()[k].name] = aux_norms[k].ToJson();
+    norm["aux"] = aux;
+  }
+  WriteFileAtomic(dir / "normalizer.json", norm.dump(2) + "\n");
+  WriteFileAtomic(dir / "prior.json", program.json().dump(2) + "\n");
+  // The interface: support, description and call arguments.
+  const prior::Support support = prior::Support::Fit(program, trajectories);
+  WriteFileAtomic(dir / "SUPPORT.json", support.ToJson().dump(2) + "\n");
+  const auto invariances = prior::MeasureInvariances(program, trajectories);
+  const std::string provenance = "Trained on " + std::to_string(data.episodes.size()) + " demonstrations (" +
+                                 std::to_string(data.total_steps()) + " steps) of " + data.source + ".";
+  WriteFileAtomic(dir / "PRIOR.md", prior::DescribeMarkdown(program, support, invariances, provenance));
+  WriteFileAtomic(dir / "args.schema.json",
+                  nlohmann::json({{"$schema", "https://json-schema.org/draft/2020-12/schema"},
+                                  {"title", program.id() + " call arguments"},
+                                  {"description", "single-skill policies take no call arguments"},
+                                  {"type", "object"},
+                                  {"properties", nlohmann::json::object()},
+                                  {"additionalProperties", false}})
+                          .dump(2) + "\n");
   Manifest m;
   m.task = data.task;
   m.schema = data.schema;
-  m.obs_dim = d;
+  m.action_schema = data.action_schema;
+  m.obs_dim = data.obs_dim;
   m.action_dim = a;
-  m.parameters = net->unet()->ParameterCount();
+  m.unet_parameters = net->unet()->ParameterCount();
+  m.parameters = m.unet_parameters + net->PriorParameterCount();
   m.macs_per_sample = net->unet()->MacsPerSample(h);
+  m.prior_id = program.id();
+  m.prior_sha256 = program.Sha256();
+  m.input_dim = d;
+  m.cond_dim = net->cond_dim();
   m.recipe = recipe;
   m.data_source = data.source;
   m.data_sha256 = data.data_sha256;
@@ -342,7 +426,7 @@ TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOpt
   m.updates = step;
   m.final_loss = last_mean;
   m.train_threads = threads;
-  m.weights_sha256 = Sha256Hex(ReadFile(dir / "weights.pt"));
+  for (const auto& f : PackageFiles()) m.files[f] = Sha256Hex(ReadFile(dir / f));
   m.created_by = options.created_by;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   m.train_seconds = summary.seconds;

@@ -47,6 +47,22 @@ nlohmann::json ProgramError::ToJson() const {
   return out;
 }
 
+nlohmann::json StateHistoryProgram(const std::string& task, int n_obs_steps) {
+  APPL_CHECK(n_obs_steps >= 1 && n_obs_steps <= 16, "state-history program: n_obs_steps ", n_obs_steps,
+             " is outside [1, 16]");
+  nlohmann::json inputs = nlohmann::json::array();
+  for (int k = n_obs_steps - 1; k >= 1; --k) {
+    inputs.push_back({{"name", "obs_" + std::to_string(k) + "_back"},
+                      {"expr", k == 1 ? std::string("prev(obs)") : "prev(obs, " + std::to_string(k) + ")"}});
+  }
+  inputs.push_back({{"name", "obs_now"}, {"expr", "obs"}});
+  return {{"id", task + ".B0"},
+          {"task", task},
+          {"summary", "the standardized history of the last " + std::to_string(n_obs_steps) +
+                          " observations, every field, native actions (vanilla Diffusion Policy)"},
+          {"inputs", inputs}};
+}
+
 std::vector<std::string> WorldPointFields(const ObservationSchema& obs) {
   std::vector<std::string> out;
   for (const auto& f : obs.fields())

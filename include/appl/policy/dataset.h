@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "appl/core/schema.h"
+#include "appl/prior/program.h"
 
 namespace appl::policy {
 
@@ -23,6 +24,7 @@ struct Episode {
 struct TrainingSet {
   std::string task;
   ObservationSchema schema;
+  ObservationSchema action_schema;  ///< what the action columns are (prior programs name them)
   int obs_dim = 0;
   int action_dim = 0;
   std::vector<Episode> episodes;
@@ -32,6 +34,9 @@ struct TrainingSet {
 
   int64_t total_steps() const;
 };
+
+/// The episodes in double precision, as prior programs evaluate them.
+std::vector<prior::Trajectory> ToTrajectories(const TrainingSet& set);
 
 /// Reads the first `n_demos` episodes of a demonstration file (the nested set D_n).
 /// Throws appl::Error when the file holds fewer.
@@ -48,15 +53,17 @@ class WindowSampler {
  public:
   WindowSampler(const TrainingSet& set, int n_obs_steps, int horizon, int n_action_steps);
 
+  struct Window {
+    int episode;
+    int start;  ///< row of the first observation of the history (may be negative)
+  };
+
   size_t size() const { return windows_.size(); }
+  const Window& window(size_t w) const { return windows_[w]; }
   /// Writes window `w`: To×D observations (oldest first) and H×A actions.
   void Fill(size_t w, float* obs, float* actions) const;
 
  private:
-  struct Window {
-    int episode;
-    int start;
-  };
   const TrainingSet& set_;
   int n_obs_, horizon_;
   std::vector<Window> windows_;

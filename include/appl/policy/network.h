@@ -1,49 +1,88 @@
-// The network a diffusion policy trains: an observation encoder producing the U-Net's
-// global condition, and the conditional U-Net.  The plain state-history network flattens
-// the normalized history time-major (B, To·D); prior programs (a later module) supply
-// other encoders, extra trajectory channels and auxiliary losses through this interface.
+// The network a diffusion policy trains, built from a compiled prior program: the
+// program's learned encoders turn the normalized, gated input vector phi into the U-Net's
+// global condition (inputs no encoder consumes pass straight through), auxiliary heads
+// attach to encoders, and the conditional U-Net denoises the action coordinates z.
+// The plain policy (B0) is the program whose inputs are the observation history and
+// that has no encoders: its condition is phi itself.
 #pragma once
+
+#include <string>
+#include <vector>
 
 #include <torch/torch.h>
 
 #include "appl/policy/recipe.h"
 #include "appl/policy/unet.h"
+#include "appl/prior/program.h"
 
 namespace appl::policy {
 
-/// A training batch (normalized): observations (B, To, D) and trajectories (B, H, C).
-struct TrainBatch {
-  torch::Tensor obs;
-  torch::Tensor trajectory;
-};
-
-class PolicyNetworkImpl : public torch::nn::Module {
+/// Linear layers with Mish between them (none after the last).
+class MlpImpl : public torch::nn::Module {
  public:
-  ~PolicyNetworkImpl() override = default;
-  /// (B, To, D) normalized history -> (B, global_cond_dim).
-  virtual torch::Tensor Encode(const torch::Tensor& obs) = 0;
-  /// An extra loss term for the batch (already weighted), or an undefined tensor.
-  virtual torch::Tensor AuxiliaryLoss(const TrainBatch& batch, const torch::Tensor& cond) {
-    return {};
-  }
-  /// Mask over trajectory channels that enter the epsilon loss (C,), 1 = included.
-  virtual torch::Tensor LossMask() const = 0;
-  virtual ConditionalUnet1D& unet() = 0;
-};
-
-/// The plain policy (baseline B0): the whole observation history as the condition, the
-/// native actions as the trajectory.
-class StateHistoryNetworkImpl : public PolicyNetworkImpl {
- public:
-  StateHistoryNetworkImpl(int obs_dim, int action_dim, int n_obs_steps, const NetworkConfig& net);
-  torch::Tensor Encode(const torch::Tensor& obs) override;
-  torch::Tensor LossMask() const override { return loss_mask_; }
-  ConditionalUnet1D& unet() override { return unet_; }
+  MlpImpl(int in, const std::vector<int>& hidden, int out);
+  torch::Tensor forward(torch::Tensor x);
 
  private:
-  ConditionalUnet1D unet_{nullptr};
-  torch::Tensor loss_mask_;
+  std::vector<torch::nn::Linear> layers_;
 };
-TORCH_MODULE(StateHistoryNetwork);
+TORCH_MODULE(Mlp);
+
+/// One learned encoder of a program (mlp or relation).
+class EncoderImpl : public torch::nn::Module {
+ public:
+  /// `columns`: the columns of phi it reads (mlp: in listed order; relation: member after
+  /// member, each member's in_dim columns).
+  EncoderImpl(const prior::EncoderSpec& spec, const std::vector<int64_t>& columns);
+  /// (B, input_dim) -> (B, out).
+  torch::Tensor forward(const torch::Tensor& phi);
+
+ private:
+  prior::EncoderSpec spec_;
+  torch::Tensor columns_;  ///< mlp: (in_dim,) input columns; relation: (M, member dim)
+  Mlp mlp_{nullptr};
+  torch::nn::Linear key_{nullptr}, value_{nullptr};
+  torch::Tensor query_;
+};
+TORCH_MODULE(Encoder);
+
+/// The outputs of one encoding pass: the global condition and every encoder's output.
+struct Encoded {
+  torch::Tensor cond;
+  std::vector<torch::Tensor> features;
+};
+
+class PriorNetworkImpl : public torch::nn::Module {
+ public:
+  PriorNetworkImpl(const prior::Program& program, int action_dim, const NetworkConfig& net);
+
+  /// (B, input_dim) normalized and gated phi -> condition and encoder outputs.
+  Encoded Encode(const torch::Tensor& phi);
+  /// Sum over heads of weight · masked mean loss.  `targets` (B, sum of head dims),
+  /// normalized for mse / l1 heads; `mask` (B, heads), 1 where the target is valid.
+  /// Undefined when the program has no heads.
+  torch::Tensor AuxiliaryLoss(const Encoded& enc, const torch::Tensor& targets, const torch::Tensor& mask);
+  ConditionalUnet1D& unet() { return unet_; }
+  int cond_dim() const { return cond_dim_; }
+  /// Parameters of the encoders and auxiliary heads (the U-Net has its own count).
+  int64_t PriorParameterCount() const;
+  /// Every learned module by name ("unet", "encoder:<name>", "aux:<name>") with its
+  /// parameters, for the interface check's gradient test.
+  std::vector<std::pair<std::string, std::vector<torch::Tensor>>> LearnedModules();
+
+ private:
+  std::vector<prior::AuxSpec> aux_specs_;
+  torch::Tensor passthrough_;  ///< columns of phi that enter the condition directly
+  std::vector<Encoder> encoders_;
+  std::vector<std::string> encoder_names_;
+  std::vector<Mlp> heads_;
+  ConditionalUnet1D unet_{nullptr};
+  int cond_dim_ = 0;
+};
+TORCH_MODULE(PriorNetwork);
+
+/// Parameter count of the whole network a program would train (U-Net + encoders + heads),
+/// without building it.
+int64_t NetworkParameterCount(const prior::Program& program, int action_dim, const NetworkConfig& net);
 
 }  // namespace appl::policy

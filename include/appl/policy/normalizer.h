@@ -22,6 +22,9 @@ class Normalizer {
   /// an unknown mode, no samples, or a non-finite value (naming its row and column).
   static Normalizer Fit(const std::string& mode, const std::vector<float>& data, int dim);
 
+  /// Makes column c pass through unchanged (scale 1, offset 0), e.g. a probability target.
+  void SetIdentity(int c);
+
   int dim() const { return static_cast<int>(scale_.size()); }
   const std::string& mode() const { return mode_; }
   const std::vector<float>& scale() const { return scale_; }

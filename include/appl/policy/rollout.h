@@ -21,15 +21,15 @@ struct RolloutOptions {
   int max_batch = 256;  ///< at most this many environments per network call
 };
 
-/// Runs one episode per layout.  The observation history starts as n_obs_steps copies of
-/// the first observation.  Throws appl::Error when the policy was trained for another task
+/// Runs one episode per layout; every action is decoded through the policy's prior
+/// program with the episode's observations so far.  Throws appl::Error when the policy was trained for another task
 /// or schema, or predicts actions of another dimension.
 std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::Task& task,
                                                  const std::vector<tasks::Layout>& layouts,
                                                  const RolloutOptions& options = {},
                                                  ProgressBar* progress = nullptr);
 
-/// Checks that `policy` can act in `task` (same schema, 4-D native actions).
+/// Checks that `policy` can act in `task` (same schema, the single-skill action layout).
 void CheckCompatible(const Policy& policy, const tasks::Task& task);
 
 }  // namespace appl::policy

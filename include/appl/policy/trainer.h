@@ -1,14 +1,13 @@
-// Training a diffusion policy into a policy package directory:
+// Training a diffusion policy through a prior program into a policy package directory
+// (package.h lists the package's files).  While it runs:
 //
-//   DIR/run.json               what is being trained (recipe, data hash, dimensions);
-//                              written first, checked on resume
+//   DIR/run.json               what is being trained (recipe, data hash, prior hash,
+//                              dimensions); written first, checked on resume
 //   DIR/checkpoints/latest.pt  every recipe.checkpoint_every updates: network, EMA,
 //                              optimizer, both RNG states, update count (atomic)
 //   DIR/train_log.csv          update, loss, lr, updates/s
-//   DIR/normalizer.json        observation and action normalizers
-//   DIR/weights.pt             the final EMA weights (the exported model)
-//   DIR/manifest.json          written last: the package is complete when it exists
 //
+// and at the end the package files, manifest.json last.
 // A killed run restarts from its latest checkpoint and ends with bitwise the same weights
 // as an uninterrupted run (same seeds, data, thread count).
 #pragma once
@@ -18,6 +17,7 @@
 
 #include "appl/policy/dataset.h"
 #include "appl/policy/recipe.h"
+#include "appl/prior/program.h"
 
 namespace appl {
 class ProgressBar;
@@ -44,10 +44,21 @@ struct TrainSummary {
   bool complete = false;    ///< the package was finalized (manifest written)
 };
 
-/// Trains (or resumes) and writes the package.  Throws appl::Error for bad input (empty
-/// data, dimension mismatch, an out_dir holding another run) and when the loss becomes
-/// NaN or infinite (the last good checkpoint is kept).
+/// Trains (or resumes) and writes the package.  Fits the program's "fit" gains on `data`
+/// first.  Throws appl::Error for bad input (empty data, dimension mismatch, an out_dir
+/// holding another run, a frozen package), prior::ProgramError when the network exceeds
+/// the parameter budget (3 x B0), and appl::Error when the loss becomes NaN or infinite
+/// (the last good checkpoint is kept).
+TrainSummary Train(const TrainingSet& data, const prior::Program& program, const Recipe& recipe,
+                   const TrainOptions& options);
+/// The same with the plain state-history program (B0).
 TrainSummary Train(const TrainingSet& data, const Recipe& recipe, const TrainOptions& options);
+
+/// B0 for a training set: the last n_obs_steps observations, native actions.
+prior::Program StateHistoryPrior(const TrainingSet& data, int n_obs_steps);
+/// Throws prior::ProgramError (rule budget-exceeded) when the program's network has more
+/// than 3 x the parameters of B0's for the same data and recipe.
+void CheckBudget(const prior::Program& program, const TrainingSet& data, const Recipe& recipe);
 
 /// Sets LibTorch's intra-op thread count (0 = all hardware threads) and deterministic
 /// algorithms; returns the count in effect.

@@ -213,6 +213,10 @@ class Program {
   std::unique_ptr<detail::Impl> impl_;
 };
 
+/// The plain state-history program (baseline B0): inputs prev(obs, k) for k = To-1 .. 1,
+/// then obs; native actions.  `task` is the schema name.
+nlohmann::json StateHistoryProgram(const std::string& task, int n_obs_steps);
+
 /// Names of the standard translation group: every point field in the world frame.
 std::vector<std::string> WorldPointFields(const ObservationSchema& obs);
 

@@ -83,7 +83,7 @@ TEST(RolloutTest, DamagedPackagesAreClearErrors) {
     std::fputs("x", f);
     std::fclose(f);
   }
-  APPL_EXPECT_THROWS_MESSAGE(Policy::Load(copy), Error, "does not match the manifest's weights_sha256");
+  APPL_EXPECT_THROWS_MESSAGE(Policy::Load(copy), Error, "weights.pt' does not match its SHA-256 in manifest.json");
   fs::remove(copy / "manifest.json");
   APPL_EXPECT_THROWS_MESSAGE(Policy::Load(copy), Error, "is not a complete policy package");
 }

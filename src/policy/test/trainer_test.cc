@@ -22,6 +22,7 @@ TrainingSet Synthetic(int episodes, int length) {
   TrainingSet set;
   set.task = "synthetic";
   set.schema = ObservationSchema("synthetic", {{"p", 3, FieldKind::kPoint, "world", "m", "a point"}});
+  set.action_schema = ObservationSchema("synthetic-action", {{"u", 2, FieldKind::kScalar, "", "1", "an action"}});
   set.obs_dim = 3;
   set.action_dim = 2;
   Rng rng(5);
@@ -95,7 +96,9 @@ TEST(TrainerTest, SameSeedsGiveBitwiseIdenticalWeights) {
   const Manifest m = ReadManifest(a);
   EXPECT_EQ(m.updates, 20);
   EXPECT_EQ(m.data_sha256, data.data_sha256);
-  EXPECT_EQ(m.weights_sha256, WeightsHash(a));
+  EXPECT_EQ(m.files.at("weights.pt"), WeightsHash(a));
+  EXPECT_EQ(m.prior_id, "synthetic.B0");
+  EXPECT_EQ(m.input_dim, 6);
 }
 
 TEST(TrainerTest, KilledAndResumedRunEndsBitwiseEqual) {
@@ -201,15 +204,16 @@ TEST(TrainerTest, LossFallsAndThePolicyPredictsDemonstratedActions) {
   const Policy policy = Policy::Load(dir);
   const Episode& e = data.episodes[1];
   const int t = 20;
-  std::vector<double> hist;
-  for (int k = t - 1; k <= t; ++k)
-    for (int c = 0; c < 3; ++c) hist.push_back(e.obs[k * 3 + c]);
+  const std::vector<double> rows(e.obs.begin(), e.obs.begin() + (t + 1) * 3);  // the call so far
+  const prior::Timeline tl{rows.data(), t + 1, 3, nullptr};
   Rng rng(3);
-  const std::vector<double> chunk = policy.PredictChunk(hist, {&rng});
+  const std::vector<double> chunk = policy.PredictChunk({tl}, {&rng});
   ASSERT_EQ(chunk.size(), static_cast<size_t>(r.n_action_steps * 2));
   for (int k = 0; k < r.n_action_steps; ++k) {
-    EXPECT_NEAR(chunk[2 * k], e.actions[(t + k) * 2], 0.15) << k;
-    EXPECT_NEAR(chunk[2 * k + 1], e.actions[(t + k) * 2 + 1], 0.15) << k;
+    double act[2];
+    policy.Decode(tl, t, t, &chunk[2 * k], act);  // native codec: z is the action
+    EXPECT_NEAR(act[0], e.actions[(t + k) * 2], 0.15) << k;
+    EXPECT_NEAR(act[1], e.actions[(t + k) * 2 + 1], 0.15) << k;
   }
 }
 

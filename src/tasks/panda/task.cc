@@ -46,6 +46,16 @@ std::vector<FieldSpec> RobotFields() {
   };
 }
 
+const ObservationSchema& PandaActionSchema() {
+  static const ObservationSchema schema(
+      "long-horizon-action",
+      {{"tcp_pos", 3, FieldKind::kPoint, "world", "m", "TCP position the joint command reaches"},
+       {"tcp_rot", 6, FieldKind::kScalar, "", "1",
+        "first two columns of the TCP rotation matrix (r11, r21, r31, r12, r22, r32)"},
+       {"gripper", 1, FieldKind::kScalar, "", "1", "gripper command in [-1, 1]: +1 closes, -1 opens"}});
+  return schema;
+}
+
 ObservationSchema LongHorizonSchema(const std::string& task, std::vector<FieldSpec> task_fields) {
   std::vector<FieldSpec> fields = RobotFields();
   for (auto& f : task_fields) fields.push_back(std::move(f));

@@ -70,6 +70,11 @@ inline constexpr int kRobotObsDim = 23;
 /// The schema "<task>": RobotFields() followed by `task_fields`.
 ObservationSchema LongHorizonSchema(const std::string& task, std::vector<FieldSpec> task_fields);
 
+/// The long-horizon action (the TCP pose a joint command reaches, 10 values) described as
+/// a schema for prior programs: tcp_pos (3, world point), tcp_rot (6: the first two
+/// columns of the rotation matrix), gripper (1).
+const ObservationSchema& PandaActionSchema();
+
 /// One initial arrangement of a task: offsets of its objects from the nominal layout, in
 /// LongHorizonInfo::layout_vars order.
 struct PandaLayout {
