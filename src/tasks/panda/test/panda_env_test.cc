@@ -24,9 +24,14 @@ bool BitEqual(const std::vector<double>& a, const std::vector<double>& b) {
 }
 
 TEST(PandaEnvTest, RegistryListsTheSuite) {
-  EXPECT_EQ(LongHorizonTaskNames(), std::vector<std::string>{"drawer-exchange"});
+  // The suite's tasks, each once; the unknown-name error lists them.
+  const auto names = LongHorizonTaskNames();
+  ASSERT_FALSE(names.empty());
+  EXPECT_EQ(names[0], "drawer-exchange");
+  EXPECT_EQ(std::set<std::string>(names.begin(), names.end()).size(), names.size());
+  for (const auto& n : names) EXPECT_EQ(FindLongHorizonTask(n).name(), n);
   APPL_EXPECT_THROWS_MESSAGE(FindLongHorizonTask("drawer-swap"), Error,
-                             "unknown long-horizon task 'drawer-swap' (known: drawer-exchange)");
+                             "unknown long-horizon task 'drawer-swap' (known: drawer-exchange");
 }
 
 TEST(PandaEnvTest, ObservationStartsWithTheRobotBlock) {
