@@ -1,0 +1,265 @@
+// retrieve-and-store: the initial state, a blocked top-down grasp under the tunnel roof, the
+// sub-goal predicates and metrics on hand-made states, the goal-conditioned planner on the
+// demonstration layouts and on task-level and composition cases, grasp hold, and IK replay.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "appl/tasks/panda/cases.h"
+#include "appl/tasks/panda/env.h"
+#include "appl/tasks/panda/episode.h"
+#include "appl/tasks/panda/registry.h"
+#include "appl/testing/expect_throws.h"
+
+namespace appl::tasks::panda {
+namespace {
+
+const LongHorizonTask& T() { return FindLongHorizonTask("retrieve-and-store"); }
+
+const Eigen::Vector3d kTunnel(-0.10, 0.28, 0.0);
+const Eigen::Vector3d kNominalBlock(-0.11, 0.28, 0.02);
+
+// World centre of the tray floor for drawer displacement `disp`.
+Eigen::Vector3d TrayCentre(double disp) { return {0.112 - disp + 0.136, 0.0, 0.016}; }
+
+// Hand-made state: drawer at `disp`, the block's centre at `block` turned by `yaw` about z,
+// everything at rest, the arm where it is.
+void Arrange(PandaEnv& env, double disp, const Eigen::Vector3d& block, double yaw = 0) {
+  env.EditState([&](const mjModel* m, mjData* d, const PandaArm&) {
+    for (int i = 0; i < m->nv; ++i) d->qvel[i] = 0;
+    d->qpos[env.model().JointQposAdr("drawer_slide")] = disp;
+    const int adr = env.model().JointQposAdr("block_free");
+    const double pose[7] = {block.x(), block.y(), block.z(), std::cos(yaw / 2), 0, 0,
+                            std::sin(yaw / 2)};
+    std::copy(pose, pose + 7, d->qpos + adr);
+  });
+}
+
+TEST(PandaRetrieveAndStoreTest, StartsWithTheBlockInTheTunnelAndTheDrawerClosed) {
+  const auto layouts = T().DemoLayouts(3);
+  for (const auto& l : layouts) {
+    PandaEnv env(T(), l);
+    EXPECT_EQ(env.settle_warnings(), 0);
+    EXPECT_TRUE(env.Predicate("drawer_closed"));
+    EXPECT_TRUE(env.Predicate("block_in_tunnel"));
+    for (const char* p : {"drawer_open", "handle_grasped", "block_grasped", "block_out_of_tunnel",
+                          "block_on_table", "block_held", "block_in_drawer", "success"}) {
+      EXPECT_FALSE(env.Predicate(p)) << p;
+    }
+    const Eigen::Vector3d block = env.FieldVec3("block_pos");
+    EXPECT_LT((block - (kNominalBlock + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0))).norm(), 5e-4);
+    EXPECT_NEAR(env.Metric("block_height"), 0.0, 5e-4);
+    // 4 cm (minus the axial offset) stick out of the near mouth, 2 cm (plus it) out of the far
+    // one: the clearance is minus the part under and beyond the roof on the side of each mouth
+    const double dx = l.offsets[0];
+    EXPECT_NEAR(env.Metric("block_tunnel_clearance"), std::max(-0.11 + dx, -0.09 - dx), 5e-4);
+    EXPECT_LT((env.FieldVec3("tunnel_pos") - kTunnel).norm(), 1e-12);
+    EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(0.07, 0, 0.06)).norm(), 1e-4);
+    // nothing moves while the robot holds still for 5 s
+    for (int i = 0; i < 100; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
+    EXPECT_LT((env.FieldVec3("block_pos") - block).norm(), 1e-4);
+    EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4);
+    EXPECT_EQ(env.warning_count(), 0);
+  }
+}
+
+// A top-down grasp over the block's middle: the fingers come down on the roof, never reach
+// the block, and closing grasps nothing.
+TEST(PandaRetrieveAndStoreTest, TopDownGraspOverTheMiddleIsBlockedByTheRoof) {
+  PandaEnv env(T(), T().NominalLayout());
+  const Eigen::Vector3d block = env.FieldVec3("block_pos");
+  Eigen::Vector3d target = env.FieldVec3("tcp_pos");
+  auto move_to = [&](const Eigen::Vector3d& goal, double gripper, int steps) {
+    for (int i = 0; i < steps; ++i) {
+      const Eigen::Vector3d d = goal - target;
+      target += d.norm() > 0.004 ? Eigen::Vector3d(d.normalized() * 0.004) : d;  // 0.08 m/s
+      env.Step(PandaAction::FromPose(target, TcpDown(0), gripper));
+    }
+  };
+  move_to(Eigen::Vector3d(block.x(), block.y(), 0.15), -1, 80);
+  move_to(block, -1, 60);
+  const double lowest = env.FieldVec3("tcp_pos").z();
+  move_to(block, 1, 10);
+  EXPECT_GT(lowest, 0.053 + 0.0095 - 0.003);  // pad bottoms rest on the roof top (0.053)
+  EXPECT_FALSE(env.Predicate("block_grasped"));
+  EXPECT_TRUE(env.Predicate("block_in_tunnel"));
+  EXPECT_LT((env.FieldVec3("block_pos") - block).norm(), 1e-3);
+  EXPECT_EQ(env.warning_count(), 0);
+}
+
+TEST(PandaRetrieveAndStoreTest, PredicatesAndMetricsOnHandMadeStates) {
+  PandaEnv env(T(), T().NominalLayout());
+  // the goal arrangement: the block resting in the tray of the closed drawer
+  const Eigen::Vector3d in_closed = TrayCentre(0) + Eigen::Vector3d(0.02, -0.03, 0.02);
+  Arrange(env, 0.0, in_closed);
+  EXPECT_TRUE(env.Predicate("drawer_closed"));
+  EXPECT_TRUE(env.Predicate("block_in_drawer"));
+  EXPECT_TRUE(env.Predicate("block_out_of_tunnel"));
+  EXPECT_FALSE(env.Predicate("block_on_table"));
+  EXPECT_FALSE(env.Predicate("block_in_tunnel"));
+  EXPECT_TRUE(env.success());
+  EXPECT_EQ(env.success_step(), 0);
+  EXPECT_NEAR(env.Metric("block_tray_dist"), std::hypot(0.02, 0.03), 1e-9);
+  EXPECT_NEAR(env.Metric("block_height"), 0.016, 1e-9);
+  for (int i = 0; i < 20; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
+  EXPECT_TRUE(env.success());
+  EXPECT_EQ(env.warning_count(), 0);
+  // in the open drawer: stored but not closed
+  Arrange(env, 0.29, TrayCentre(0.29) + Eigen::Vector3d(0, 0, 0.02));
+  EXPECT_TRUE(env.Predicate("drawer_open"));
+  EXPECT_TRUE(env.Predicate("block_in_drawer"));
+  EXPECT_FALSE(env.Predicate("drawer_closed"));
+  EXPECT_FALSE(env.success());
+  EXPECT_LT((env.FieldVec3("drawer_tray_pos") - TrayCentre(0.29)).norm(), 1e-9);
+  // turned 90° the bar still fits the tray
+  Arrange(env, 0.0, TrayCentre(0) + Eigen::Vector3d(0, 0, 0.02), M_PI / 2);
+  EXPECT_TRUE(env.Predicate("block_in_drawer"));
+  // footprint over the back wall, or above the floor (falling), is not in the drawer
+  Arrange(env, 0.0, TrayCentre(0) + Eigen::Vector3d(0.08, 0, 0.02));
+  EXPECT_FALSE(env.Predicate("block_in_drawer"));
+  Arrange(env, 0.0, TrayCentre(0) + Eigen::Vector3d(0, 0, 0.03));
+  EXPECT_FALSE(env.Predicate("block_in_drawer"));
+  EXPECT_FALSE(env.success());
+  // the tunnel: barely under the roof (1 mm) is still in it; 1 mm past the mouth is out
+  const double roof_near = kTunnel.x() - 0.035;
+  Arrange(env, 0.0, Eigen::Vector3d(roof_near - 0.065 + 0.001, 0.28, 0.02));
+  EXPECT_TRUE(env.Predicate("block_in_tunnel"));
+  EXPECT_FALSE(env.Predicate("block_out_of_tunnel"));
+  EXPECT_NEAR(env.Metric("block_tunnel_clearance"), -0.001, 1e-9);
+  Arrange(env, 0.0, Eigen::Vector3d(roof_near - 0.065 - 0.001, 0.28, 0.02));
+  EXPECT_FALSE(env.Predicate("block_in_tunnel"));
+  EXPECT_TRUE(env.Predicate("block_out_of_tunnel"));
+  EXPECT_TRUE(env.Predicate("block_on_table"));
+  EXPECT_NEAR(env.Metric("block_tunnel_clearance"), 0.001, 1e-9);
+  // beside the tunnel (past its outer wall) is out of it too, even level with the roof
+  Arrange(env, 0.0, Eigen::Vector3d(kTunnel.x(), 0.28 - 0.063 - 0.021, 0.02));
+  EXPECT_TRUE(env.Predicate("block_on_table"));
+  EXPECT_FALSE(env.Predicate("block_in_tunnel"));
+  // out of the tunnel but in the air is neither on the table nor held (not grasped)
+  Arrange(env, 0.0, Eigen::Vector3d(-0.25, 0.28, 0.08));
+  EXPECT_TRUE(env.Predicate("block_out_of_tunnel"));
+  EXPECT_FALSE(env.Predicate("block_on_table"));
+  EXPECT_FALSE(env.Predicate("block_held"));
+  EXPECT_NEAR(env.Metric("block_lift"), 0.0, 1e-12);  // episode memory restarts with the edit
+  // drawer thresholds
+  Arrange(env, 0.25, kNominalBlock);
+  EXPECT_FALSE(env.Predicate("drawer_open"));
+  EXPECT_FALSE(env.Predicate("drawer_closed"));
+  EXPECT_TRUE(env.Predicate("block_in_tunnel"));
+  Arrange(env, 0.009, kNominalBlock);
+  EXPECT_TRUE(env.Predicate("drawer_closed"));
+}
+
+TEST(PandaRetrieveAndStoreTest, PlannerRejectsGoalsItCannotPursue) {
+  EXPECT_NO_THROW(T().MakePlanner({"drawer_closed", "block_in_tunnel"}));
+  EXPECT_NO_THROW(T().MakePlanner({"drawer_open", "block_out_of_tunnel"}));
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"handle_grasped"}), Error, "is not pursued");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"block_in_tunnel", "block_in_drawer"}), Error,
+                             "contradicts another goal predicate about the block");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"success", "drawer_open"}), Error,
+                             "contradicts another goal predicate about the drawer");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"block_held", "drawer_closed"}), Error,
+                             "cannot hold the block with the drawer closed");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"block_in_tunnel", "block_out_of_tunnel"}), Error,
+                             "contradicts");
+}
+
+// The demonstration layouts, each run to success with the TCP-frame slip of the carried block
+// measured: while the end is gripped and slid out of the tunnel, and while the block is
+// carried lifted (grasped, more than 2 cm up).
+TEST(PandaRetrieveAndStoreTest, PlannerSolvesTheDemonstrationLayoutsAndTheBlockDoesNotSlip) {
+  const auto layouts = T().DemoLayouts(8);
+  for (const auto& l : layouts) {
+    PandaEnv env(T(), l);
+    auto planner = T().MakePlanner();
+    planner->Reset(env);
+    double slip[2] = {0, 0};  // sliding, carrying
+    bool was[2] = {false, false};
+    int ik_unconverged = 0;
+    Eigen::Vector3d ref[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    while (!env.done()) {
+      env.Step(planner->Act(env));
+      ik_unconverged += !env.last_ik().converged;
+      const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
+      const Eigen::Vector3d in_tcp = r.transpose() * (env.FieldVec3("block_pos") - env.FieldVec3("tcp_pos"));
+      const bool grasped = env.Predicate("block_grasped");
+      const bool now[2] = {grasped && env.Predicate("block_in_tunnel"),
+                           grasped && env.Metric("block_lift") > 0.02};
+      for (int k = 0; k < 2; ++k) {
+        if (now[k] && !was[k]) ref[k] = in_tcp;
+        if (now[k]) slip[k] = std::max(slip[k], (in_tcp - ref[k]).norm());
+        was[k] = now[k];
+      }
+    }
+    EXPECT_TRUE(env.success()) << l.id;
+    EXPECT_LT(env.success_step(), 1400) << l.id;
+    EXPECT_EQ(env.warning_count(), 0) << l.id << ": " << env.warning_summary();
+    EXPECT_EQ(ik_unconverged, 0) << l.id;
+    EXPECT_LT(slip[0], 2e-3) << l.id << " sliding";
+    EXPECT_LT(slip[1], 2e-3) << l.id << " carrying";
+    std::printf("%s: success at step %d, slip sliding %.2f mm, carrying %.2f mm\n", l.id.c_str(),
+                env.success_step(), 1e3 * slip[0], 1e3 * slip[1]);
+  }
+}
+
+TEST(PandaRetrieveAndStoreTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds) {
+  for (int i : {0, 5}) {
+    const PandaLayout l = T().DemoLayouts(6)[i];
+    PandaEnv env(T(), l);
+    auto planner = T().MakePlanner();
+    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
+    ASSERT_TRUE(rec.success) << l.id;
+    // the commanded targets, replayed: the same episode, bit for bit
+    ActionReplay targets(rec.actions);
+    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
+    EXPECT_TRUE(again.success);
+    EXPECT_EQ(again.success_step, rec.success_step);
+    EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
+                             sizeof(double) * rec.final_state.size()));
+    // the TCP poses the joint commands reach, replayed through the IK with the recorded
+    // joint commands as its posture set (how demonstrations are replayed)
+    PandaEnv fresh(T(), l);
+    fresh.set_postures(PostureSet(rec.joint_commands));
+    ActionReplay reached(rec.reached);
+    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
+    EXPECT_TRUE(rep.success) << l.id;
+    EXPECT_EQ(rep.warnings, 0);
+    EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10) << l.id;
+  }
+}
+
+TEST(PandaRetrieveAndStoreTest, PlannerSolvesTaskLevelAndCompositionCases) {
+  for (const char* id : {"task/resume-block-held", "task/retrieve-and-hold",
+                         "composition/close-drawer-block-stays", "composition/store-leave-open"}) {
+    bool found = false;
+    for (const auto& c : GenerateCases(T())) {
+      if (c.id != id) continue;
+      found = true;
+      const CaseOutcome o = RunPlannerOnCase(T(), c);
+      EXPECT_TRUE(o.success) << id << " after " << o.steps << " steps";
+      EXPECT_EQ(o.warnings, 0) << id;
+    }
+    EXPECT_TRUE(found) << id;
+  }
+}
+
+// The drawer is closed while the block stays in the tunnel, untouched.
+TEST(PandaRetrieveAndStoreTest, ClosingOnlyLeavesTheBlockInPlace) {
+  for (const auto& c : CasesOf(T(), "composition")) {
+    if (c.id != "composition/close-drawer-block-stays") continue;
+    PandaEnv env(T(), c.layout);
+    PrepareCase(env, c);
+    EXPECT_TRUE(env.Predicate("drawer_open"));
+    const Eigen::Vector3d block = env.FieldVec3("block_pos");
+    auto planner = T().MakePlanner(c.goal);
+    planner->Reset(env);
+    while (!GoalHolds(env, c.goal) && env.step_count() < 1000) env.Step(planner->Act(env));
+    EXPECT_TRUE(GoalHolds(env, c.goal));
+    EXPECT_LT((env.FieldVec3("block_pos") - block).norm(), 1e-4);
+    EXPECT_LT(env.step_count(), 400);
+  }
+}
+
+}  // namespace
+}  // namespace appl::tasks::panda
