@@ -12,8 +12,8 @@
 // The tunnel, on the robot's left, is a static arch centred at (-0.10, 0.28), open at both
 // ends along world x: a roof 7 cm long (x), underside at z = 0.047, 6 mm thick, on two
 // walls 8 mm thick whose inner faces are 0.055 m from the centre line.  The block is a
-// 13 x 4 x 4 cm bar (0.2 kg) lying along the tunnel axis, its centre 1 cm toward the
-// robot from the tunnel centre, so 4 cm of it stick out of the near (-x) mouth and 2 cm
+// 15 x 4 x 4 cm bar (0.2 kg) lying along the tunnel axis, its centre 15 mm toward the
+// robot from the tunnel centre, so 55 mm of it stick out of the near (-x) mouth and 25 mm
 // out of the far one.  Its middle lies under the roof, 7 mm below it: no top-down grasp
 // reaches it there and the open gripper cannot pass under the roof.  The planner grasps
 // the end sticking out of a mouth (fingers just clear of the roof edge), slides the bar
@@ -59,10 +59,10 @@ constexpr double kRoofThick = 0.006;
 constexpr double kRoofTop = kRoofUnder + kRoofThick;  // 0.053
 
 // ---- block: a bar along x ----------------------------------------------------------------
-const Eigen::Vector3d kBlockHalf{0.065, 0.02, 0.02};
+const Eigen::Vector3d kBlockHalf{0.075, 0.02, 0.02};
 constexpr double kBlockMass = 0.2;
-// nominal centre: 1 cm toward the robot from the tunnel centre, resting on the table
-const Eigen::Vector3d kBlockStart{kTunnelCentre.x() - 0.01, kTunnelCentre.y(), kBlockHalf.z()};
+// nominal centre: 15 mm toward the robot from the tunnel centre, resting on the table
+const Eigen::Vector3d kBlockStart{kTunnelCentre.x() - 0.015, kTunnelCentre.y(), kBlockHalf.z()};
 constexpr double kAxialHalfWidth = 0.012;
 constexpr double kLateralHalfWidth = 0.010;
 
@@ -141,8 +141,8 @@ LongHorizonInfo MakeInfo() {
   info.name = kName;
   info.summary =
       "A cabinet in front of the robot has a closed, empty drawer that opens toward the robot; "
-      "on the robot's left a 13 cm bar (the block) lies in a low tunnel open at both ends, its "
-      "middle under a roof 7 mm above it, 4 cm of it sticking out of the near mouth.  Open the "
+      "on the robot's left a 15 cm bar (the block) lies in a low tunnel open at both ends, its "
+      "middle under a roof 7 mm above it, 55 mm of it sticking out of the near mouth.  Open the "
       "drawer by pulling its T-handle, grasp the block's end at the tunnel mouth and slide it "
       "out, grasp it again at its centre, put it into the drawer and push the drawer closed.";
   info.success_rule =
@@ -434,6 +434,9 @@ class Planner : public PandaController {
 
     if (goal_holds) {
       seq_ = {Ph::kHold};
+    } else if (held && in_tunnel) {  // gripped at a mouth: finish sliding it out first
+      side_ = env.FieldVec3("tcp_pos").x() < env.FieldVec3("tunnel_pos").x() ? -1.0 : 1.0;
+      seq_ = {Ph::kSlide, Ph::kLetGoEnd, Ph::kUpFromEnd};
     } else if (held) {
       if (dest == Dest::kHeld) {
         seq_ = {Ph::kLift, Ph::kHold};
@@ -442,7 +445,8 @@ class Planner : public PandaController {
       } else {  // set it down on the table beside the tunnel, then go on from there
         seq_ = {Ph::kLift, Ph::kAboveSpot, Ph::kDownPlace, Ph::kLetGoBlock, Ph::kUpFromPlace};
       }
-    } else if (!open && (want_open || (dest == Dest::kDrawer && !in_drawer))) {
+    } else if (!open && (want_open || (dest == Dest::kDrawer && !in_drawer) ||
+                         ((dest == Dest::kHeld || dest == Dest::kTable) && in_drawer))) {
       Prologue(env);
       for (Ph p : {Ph::kAboveHandle, Ph::kDownHandle, Ph::kGripHandle, Ph::kPull,
                    Ph::kLetGoHandle, Ph::kUpFromHandle})
@@ -452,7 +456,8 @@ class Planner : public PandaController {
       for (Ph p : {Ph::kAboveMouth, Ph::kDownMouth, Ph::kGripEnd, Ph::kSlide, Ph::kLetGoEnd,
                    Ph::kUpFromEnd})
         seq_.push_back(p);
-    } else if ((dest == Dest::kHeld || (dest == Dest::kDrawer && !in_drawer)) &&
+    } else if ((dest == Dest::kHeld || (dest == Dest::kDrawer && !in_drawer) ||
+                (dest == Dest::kTable && in_drawer)) &&
                holds("block_out_of_tunnel")) {
       Prologue(env);
       for (Ph p : {Ph::kAboveBlock, Ph::kDownBlock, Ph::kGripBlock, Ph::kLift}) seq_.push_back(p);
@@ -568,7 +573,8 @@ class Planner : public PandaController {
         place_support_ = tray.z();
         break;
       case Ph::kAboveSpot: {
-        const Eigen::Vector3d spot = tunnel + Eigen::Vector3d(-0.17, 0, 0);
+        // where a retrieval through the near mouth leaves the block
+        const Eigen::Vector3d spot = tunnel + Eigen::Vector3d(-0.125, 0, 0);
         Go(Eigen::Vector3d(spot.x(), spot.y(), kTravelZ), 0.0, kCarrySpeed, kFreeTol);
         place_support_ = 0.0;
         break;

@@ -18,7 +18,7 @@ namespace {
 const LongHorizonTask& T() { return FindLongHorizonTask("retrieve-and-store"); }
 
 const Eigen::Vector3d kTunnel(-0.10, 0.28, 0.0);
-const Eigen::Vector3d kNominalBlock(-0.11, 0.28, 0.02);
+const Eigen::Vector3d kNominalBlock(-0.115, 0.28, 0.02);
 
 // World centre of the tray floor for drawer displacement `disp`.
 Eigen::Vector3d TrayCentre(double disp) { return {0.112 - disp + 0.136, 0.0, 0.016}; }
@@ -50,10 +50,10 @@ TEST(PandaRetrieveAndStoreTest, StartsWithTheBlockInTheTunnelAndTheDrawerClosed)
     const Eigen::Vector3d block = env.FieldVec3("block_pos");
     EXPECT_LT((block - (kNominalBlock + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0))).norm(), 5e-4);
     EXPECT_NEAR(env.Metric("block_height"), 0.0, 5e-4);
-    // 4 cm (minus the axial offset) stick out of the near mouth, 2 cm (plus it) out of the far
-    // one: the clearance is minus the part under and beyond the roof on the side of each mouth
+    // 55 mm (minus the axial offset) stick out of the near mouth, 25 mm (plus it) out of the
+    // far one: the clearance is minus the part under and beyond the roof on the other side
     const double dx = l.offsets[0];
-    EXPECT_NEAR(env.Metric("block_tunnel_clearance"), std::max(-0.11 + dx, -0.09 - dx), 5e-4);
+    EXPECT_NEAR(env.Metric("block_tunnel_clearance"), std::max(-0.125 + dx, -0.095 - dx), 5e-4);
     EXPECT_LT((env.FieldVec3("tunnel_pos") - kTunnel).norm(), 1e-12);
     EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(0.07, 0, 0.06)).norm(), 1e-4);
     // nothing moves while the robot holds still for 5 s
@@ -123,11 +123,11 @@ TEST(PandaRetrieveAndStoreTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_FALSE(env.success());
   // the tunnel: barely under the roof (1 mm) is still in it; 1 mm past the mouth is out
   const double roof_near = kTunnel.x() - 0.035;
-  Arrange(env, 0.0, Eigen::Vector3d(roof_near - 0.065 + 0.001, 0.28, 0.02));
+  Arrange(env, 0.0, Eigen::Vector3d(roof_near - 0.075 + 0.001, 0.28, 0.02));
   EXPECT_TRUE(env.Predicate("block_in_tunnel"));
   EXPECT_FALSE(env.Predicate("block_out_of_tunnel"));
   EXPECT_NEAR(env.Metric("block_tunnel_clearance"), -0.001, 1e-9);
-  Arrange(env, 0.0, Eigen::Vector3d(roof_near - 0.065 - 0.001, 0.28, 0.02));
+  Arrange(env, 0.0, Eigen::Vector3d(roof_near - 0.075 - 0.001, 0.28, 0.02));
   EXPECT_FALSE(env.Predicate("block_in_tunnel"));
   EXPECT_TRUE(env.Predicate("block_out_of_tunnel"));
   EXPECT_TRUE(env.Predicate("block_on_table"));
@@ -165,67 +165,113 @@ TEST(PandaRetrieveAndStoreTest, PlannerRejectsGoalsItCannotPursue) {
                              "contradicts");
 }
 
-// The demonstration layouts, each run to success with the TCP-frame slip of the carried block
-// measured: while the end is gripped and slid out of the tunnel, and while the block is
-// carried lifted (grasped, more than 2 cm up).
-TEST(PandaRetrieveAndStoreTest, PlannerSolvesTheDemonstrationLayoutsAndTheBlockDoesNotSlip) {
-  const auto layouts = T().DemoLayouts(8);
-  for (const auto& l : layouts) {
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    planner->Reset(env);
-    double slip[2] = {0, 0};  // sliding, carrying
-    bool was[2] = {false, false};
-    int ik_unconverged = 0;
-    Eigen::Vector3d ref[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-    while (!env.done()) {
-      env.Step(planner->Act(env));
-      ik_unconverged += !env.last_ik().converged;
-      const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
-      const Eigen::Vector3d in_tcp = r.transpose() * (env.FieldVec3("block_pos") - env.FieldVec3("tcp_pos"));
-      const bool grasped = env.Predicate("block_grasped");
-      const bool now[2] = {grasped && env.Predicate("block_in_tunnel"),
-                           grasped && env.Metric("block_lift") > 0.02};
-      for (int k = 0; k < 2; ++k) {
-        if (now[k] && !was[k]) ref[k] = in_tcp;
-        if (now[k]) slip[k] = std::max(slip[k], (in_tcp - ref[k]).norm());
-        was[k] = now[k];
-      }
-    }
-    EXPECT_TRUE(env.success()) << l.id;
-    EXPECT_LT(env.success_step(), 1400) << l.id;
-    EXPECT_EQ(env.warning_count(), 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(ik_unconverged, 0) << l.id;
-    EXPECT_LT(slip[0], 2e-3) << l.id << " sliding";
-    EXPECT_LT(slip[1], 2e-3) << l.id << " carrying";
-    std::printf("%s: success at step %d, slip sliding %.2f mm, carrying %.2f mm\n", l.id.c_str(),
-                env.success_step(), 1e3 * slip[0], 1e3 * slip[1]);
-  }
-}
-
-TEST(PandaRetrieveAndStoreTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds) {
-  for (int i : {0, 5}) {
-    const PandaLayout l = T().DemoLayouts(6)[i];
+// The twelve demonstration layouts (those of appl demos --n 12): the planner succeeds
+// without warnings and with every IK solve converged; the carried block does not slip in
+// the grasp (TCP frame) while its end is gripped and slid out of the tunnel, nor while it is
+// carried lifted (grasped, more than 2 cm up); and the TCP poses the joint commands reach,
+// replayed through the IK with the recorded joint commands as its posture set (how
+// demonstrations are replayed), succeed too.  The first episode is also replayed from its
+// commanded targets, bit for bit.
+TEST(PandaRetrieveAndStoreTest, PlannerSolvesTheDemonstrationLayoutsAndItsTcpPosesReplayThroughTheIk) {
+  const auto& schema = T().info().schema;
+  const int tcp = schema.OffsetOf("tcp_pos"), quat = schema.OffsetOf("tcp_quat"),
+            block = schema.OffsetOf("block_pos");
+  const int grasped = T().info().PredicateIndex("block_grasped"),
+            in_tunnel = T().info().PredicateIndex("block_in_tunnel");
+  const auto layouts = T().DemoLayouts(12);
+  for (size_t i = 0; i < layouts.size(); ++i) {
+    const PandaLayout& l = layouts[i];
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
     const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
     ASSERT_TRUE(rec.success) << l.id;
-    // the commanded targets, replayed: the same episode, bit for bit
-    ActionReplay targets(rec.actions);
-    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
-    EXPECT_TRUE(again.success);
-    EXPECT_EQ(again.success_step, rec.success_step);
-    EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
-                             sizeof(double) * rec.final_state.size()));
-    // the TCP poses the joint commands reach, replayed through the IK with the recorded
-    // joint commands as its posture set (how demonstrations are replayed)
+    EXPECT_LT(rec.success_step, 700) << l.id;
+    EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
+    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
+
+    // slip: the block centre in the TCP frame after step t is in obs[t + 1]
+    double slip[2] = {0, 0};  // sliding, carrying
+    bool was[2] = {false, false};
+    Eigen::Vector3d ref[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    const double z0 = rec.obs[0][block + 2];
+    for (size_t t = 0; t + 1 < rec.obs.size(); ++t) {
+      const auto& o = rec.obs[t + 1];
+      const Eigen::Quaterniond q(o[quat], o[quat + 1], o[quat + 2], o[quat + 3]);
+      const Eigen::Vector3d p_block(o[block], o[block + 1], o[block + 2]);
+      const Eigen::Vector3d p_tcp(o[tcp], o[tcp + 1], o[tcp + 2]);
+      const Eigen::Vector3d in_tcp = q.toRotationMatrix().transpose() * (p_block - p_tcp);
+      const bool g = rec.predicates[t][grasped];
+      const bool now[2] = {g && rec.predicates[t][in_tunnel], g && p_block.z() - z0 > 0.02};
+      for (int k = 0; k < 2; ++k) {
+        if (now[k] && !was[k]) ref[k] = in_tcp;
+        if (now[k]) slip[k] = std::max(slip[k], (in_tcp - ref[k]).norm());
+        was[k] = was[k] || now[k];
+      }
+    }
+    EXPECT_TRUE(was[0] && was[1]) << l.id;
+    EXPECT_LT(slip[0], 2e-3) << l.id << " sliding";
+    EXPECT_LT(slip[1], 2e-3) << l.id << " carrying";
+
+    if (i == 0) {
+      ActionReplay targets(rec.actions);
+      const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
+      EXPECT_TRUE(again.success);
+      EXPECT_EQ(again.success_step, rec.success_step);
+      EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
+                               sizeof(double) * rec.final_state.size()));
+    }
     PandaEnv fresh(T(), l);
     fresh.set_postures(PostureSet(rec.joint_commands));
     ActionReplay reached(rec.reached);
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
+    PandaRunOptions replay;
+    replay.record = false;
+    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached, replay);
     EXPECT_TRUE(rep.success) << l.id;
-    EXPECT_EQ(rep.warnings, 0);
+    EXPECT_EQ(rep.warnings, 0) << l.id;
     EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10) << l.id;
+    std::printf("%s: success at step %d (IK replay %d), slip sliding %.2f mm, carrying %.2f mm\n",
+                l.id.c_str(), rec.success_step, rep.success_step, 1e3 * slip[0], 1e3 * slip[1]);
+  }
+}
+
+// Beyond the suites: pushed 35 mm away from the robot, only 20 mm of the block stick out of
+// the near mouth, too little for the fingers; the planner grasps the 60 mm sticking out of
+// the far mouth instead and slides the block out that way.
+TEST(PandaRetrieveAndStoreTest, PlannerUsesTheFarMouthWhenTheNearEndIsTooShort) {
+  PandaLayout l = T().NominalLayout();
+  l.id = "far-mouth";
+  l.offsets = {0.035, 0.0};
+  PandaEnv env(T(), l);
+  auto planner = T().MakePlanner();
+  planner->Reset(env);
+  double x_out = 0;
+  while (!env.done()) {
+    env.Step(planner->Act(env));
+    if (x_out == 0 && env.Predicate("block_on_table")) x_out = env.FieldVec3("block_pos").x();
+  }
+  EXPECT_TRUE(env.success());
+  EXPECT_EQ(env.warning_count(), 0);
+  EXPECT_GT(x_out, kTunnel.x() + 0.035 + 0.075);  // slid out of the far (+x) mouth
+}
+
+// State-driven: a fresh planner takes over from the state where another one stopped at each
+// demonstrated stage (including mid-skill: the handle or the block's end just gripped) and
+// completes the task.
+TEST(PandaRetrieveAndStoreTest, AFreshPlannerTakesOverAtEveryStage) {
+  const PandaLayout l = T().DemoLayouts(4)[3];
+  for (const char* stage : {"handle_grasped", "drawer_open", "block_grasped", "block_on_table",
+                            "block_held", "block_in_drawer"}) {
+    PandaEnv env(T(), l);
+    auto first = T().MakePlanner();
+    first->Reset(env);
+    while (!env.Predicate(stage) && env.step_count() < 1000) env.Step(first->Act(env));
+    ASSERT_TRUE(env.Predicate(stage)) << stage;
+    const int handover = env.step_count();
+    auto second = T().MakePlanner();
+    second->Reset(env);
+    while (!env.success() && env.step_count() < 2000) env.Step(second->Act(env));
+    EXPECT_TRUE(env.success()) << "taken over at " << stage << " (step " << handover << ")";
+    EXPECT_EQ(env.warning_count(), 0) << stage;
   }
 }
 
