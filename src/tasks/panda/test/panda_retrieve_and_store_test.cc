@@ -82,6 +82,7 @@ TEST(PandaRetrieveAndStoreTest, TopDownGraspOverTheMiddleIsBlockedByTheRoof) {
   const double lowest = env.FieldVec3("tcp_pos").z();
   move_to(block, 1, 10);
   EXPECT_GT(lowest, 0.053 + 0.0095 - 0.003);  // pad bottoms rest on the roof top (0.053)
+  std::printf("top-down attempt: lowest TCP height %.4f m (block centre %.4f m)\n", lowest, block.z());
   EXPECT_FALSE(env.Predicate("block_grasped"));
   EXPECT_TRUE(env.Predicate("block_in_tunnel"));
   EXPECT_LT((env.FieldVec3("block_pos") - block).norm(), 1e-3);
