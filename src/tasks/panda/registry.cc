@@ -6,7 +6,11 @@
 namespace appl::tasks::panda {
 
 const std::vector<const LongHorizonTask*>& LongHorizonTasks() {
-  static const std::vector<const LongHorizonTask*> kTasks = {&DrawerExchange(), &BufferExchange()};
+  static const std::vector<const LongHorizonTask*> kTasks = {
+      &DrawerExchange(),
+      &BufferExchange(),
+      &RetrieveAndStore(),
+  };
   return kTasks;
 }
 
