@@ -12,8 +12,15 @@
 // blue block starts at (-0.06, -0.24).  Blocks: 4 cm cubes of 0.2 kg.
 // Layout: the red block's offset (x, y) in the tray and the blue block's on the table,
 // each demonstrated within ±12 mm.
+//
+// The planner is goal-conditioned and state-driven (see "the goal-conditioned planner"
+// below).
 #include <algorithm>
 #include <cmath>
+#include <deque>
+#include <initializer_list>
+#include <string>
+#include <vector>
 
 #include "appl/core/error.h"
 #include "long_horizon.h"
@@ -34,6 +41,7 @@ const Eigen::Vector3d kBlueStart{-0.06, -0.24, 0.02};
 constexpr double kBlockHalf = 0.02;
 constexpr double kBlockMass = 0.2;
 constexpr double kOffsetHalfWidth = 0.012;
+constexpr double kLiftedZ = 0.10;  // red_lifted / blue_lifted: centre height above this
 
 // ---- drawer (drawer frame: x into the cabinet, origin at the face back, z from the table)
 constexpr double kFaceThick = 0.012;
@@ -76,7 +84,7 @@ enum MetricIdx {
 };
 enum PredicateIdx {
   kPDrawerOpen, kPDrawerClosed, kPHandleGrasped, kPRedGrasped, kPBlueGrasped, kPRedInDrawer,
-  kPBlueInDrawer, kPRedOnPad, kPBlueOnPad, kPSuccess, kNumPredicates
+  kPBlueInDrawer, kPRedOnPad, kPBlueOnPad, kPRedLifted, kPBlueLifted, kPSuccess, kNumPredicates
 };
 
 LongHorizonInfo MakeInfo() {
@@ -131,6 +139,10 @@ LongHorizonInfo MakeInfo() {
        "the red block's centre is over the pad (within 0.045 m per axis), it rests on the "
        "table (centre height 0.01-0.03 m) and is not grasped"},
       {"blue_on_pad", "as red_on_pad, for the blue block"},
+      {"red_lifted",
+       "the red block is grasped and its centre is higher than 0.10 m (its bottom clears the "
+       "drawer walls)"},
+      {"blue_lifted", "as red_lifted, for the blue block"},
       {"success", "drawer_open and red_on_pad and blue_in_drawer"},
   };
   info.layout_vars = {
@@ -198,6 +210,8 @@ class Instance : public LongHorizonInstance {
     pred[kPBlueInDrawer] = InTray(blue - drawer) && !blue_grasped;
     pred[kPRedOnPad] = OnPad(red) && !red_grasped;
     pred[kPBlueOnPad] = OnPad(blue) && !blue_grasped;
+    pred[kPRedLifted] = red_grasped && red.z() > kLiftedZ;
+    pred[kPBlueLifted] = blue_grasped && blue.z() > kLiftedZ;
     pred[kPSuccess] = pred[kPDrawerOpen] && pred[kPRedOnPad] && pred[kPBlueInDrawer];
     return pred[kPSuccess] != 0;
   }
@@ -208,36 +222,165 @@ class Instance : public LongHorizonInstance {
   double red_z0_ = 0, blue_z0_ = 0;
 };
 
-// Scripted planner, acting only through TCP pose targets (TcpCarrot) and the binary
-// gripper.  Phases: over the handle, down, close, pull the drawer to 0.29 m, open, up;
-// over the red block (grasp yaw from its orientation), down, close, lift, over the pad,
-// down, open, up; the same for the blue block into the tray centre; retreat.
+// ---- the goal-conditioned planner -------------------------------------------------------
+//
+// A goal is a conjunction of predicates.  The planner turns it into wishes — drawer open
+// or closed, the handle held, and a destination for each block (the pad, the tray, held
+// in the hand, or no wish) — and, whenever a sub-task ends (and at Reset), decides the
+// next sub-task from these wishes and the current state:
+//   holding the handle  -> keep pulling (access still needed), push it shut (closing
+//                          wished and the blocks are placed) or let go;
+//   holding a block     -> carry it to its destination (lift and hold it when that is
+//                          the wish; set it down at its parking spot when it has none);
+//   otherwise, in order -> each block with an unmet pad/tray wish: open the drawer when
+//                          the block lies in it or must go into it and the drawer is not
+//                          open, else transfer it (red first, as demonstrated); open the
+//                          drawer; close it; pick up a block that is to be held; grip
+//                          the handle; nothing left: retreat and hold.
+// A block going into the tray goes to the tray centre, or — when the other block lies in
+// the tray — to the free end of the tray (drawer frame x 0.05 or 0.222).  Sub-tasks are
+// sequences of phases on a TcpCarrot target; a lost grasp (3 steps) while pulling,
+// pushing or carrying ends the sub-task and the planner decides again.  Once the goal
+// holds the planner holds still (the case runner stops at first attainment anyway).
+
+enum Block { kRed = 0, kBlue = 1 };
+const char* const kBlockName[2] = {"red", "blue"};
+
+enum class Dest { kNone, kPad, kTray, kHold, kPark };
+const char* DestName(Dest d) {
+  switch (d) {
+    case Dest::kPad: return "on the pad";
+    case Dest::kTray: return "in the drawer";
+    case Dest::kHold: return "held in the gripper";
+    default: return "nowhere in particular";
+  }
+}
+
+// Tray spots (drawer frame x) for a block stored beside the other one.
+constexpr double kTrayFrontX = 0.05, kTrayBackX = 0.222;
+
+struct GoalWishes {
+  bool open = false, closed = false, handle = false;
+  Dest dest[2] = {Dest::kNone, Dest::kNone};
+  std::vector<std::string> block_preds[2];  // goal predicates about each block
+};
+
+std::string JoinGoal(const std::vector<std::string>& goal) {
+  std::string s;
+  for (const auto& g : goal) s += (s.empty() ? "" : ", ") + g;
+  return "{" + s + "}";
+}
+
+// Parses a goal; throws appl::Error naming the predicate or the conflict it cannot pursue.
+GoalWishes ParseGoal(const LongHorizonInfo& info, const std::vector<std::string>& goal) {
+  const std::string what = "drawer-exchange planner: goal " + JoinGoal(goal);
+  APPL_CHECK(!goal.empty(), what, ": needs at least one predicate");
+  GoalWishes w;
+  std::string dest_pred[2];
+  auto set_dest = [&](int b, Dest d, const std::string& pred) {
+    APPL_CHECK(w.dest[b] == Dest::kNone || w.dest[b] == d, what, " cannot be pursued: '",
+               dest_pred[b], "' and '", pred, "' want the ", kBlockName[b], " block ",
+               DestName(w.dest[b]), " and ", DestName(d));
+    w.dest[b] = d;
+    dest_pred[b] = pred;
+    w.block_preds[b].push_back(pred);
+  };
+  for (const auto& g : goal) {
+    info.PredicateIndex(g);  // throws for an unknown name, listing the known ones
+    if (g == "success") {
+      w.open = true;
+      set_dest(kRed, Dest::kPad, "red_on_pad");
+      set_dest(kBlue, Dest::kTray, "blue_in_drawer");
+    } else if (g == "drawer_open") {
+      w.open = true;
+    } else if (g == "drawer_closed") {
+      w.closed = true;
+    } else if (g == "handle_grasped") {
+      w.handle = true;
+    } else {
+      const int b = g.rfind("red_", 0) == 0 ? kRed : kBlue;
+      const std::string rest = g.substr(b == kRed ? 4 : 5);
+      if (rest == "grasped" || rest == "lifted") set_dest(b, Dest::kHold, g);
+      else if (rest == "in_drawer") set_dest(b, Dest::kTray, g);
+      else if (rest == "on_pad") set_dest(b, Dest::kPad, g);
+      else APPL_CHECK(false, what, ": the planner has no sub-task for '", g, "'");
+    }
+  }
+  APPL_CHECK(!(w.open && w.closed), what,
+             " cannot be pursued: the drawer cannot be open and closed at once");
+  const int held = w.handle + (w.dest[kRed] == Dest::kHold) + (w.dest[kBlue] == Dest::kHold);
+  APPL_CHECK(held <= 1, what, " cannot be pursued: the gripper holds one thing at a time");
+  APPL_CHECK(!(w.closed && (w.dest[kRed] == Dest::kHold || w.dest[kBlue] == Dest::kHold)), what,
+             " cannot be pursued: the drawer is closed by its handle, so no block can be held "
+             "when it is closed");
+  APPL_CHECK(!(w.dest[kRed] == Dest::kPad && w.dest[kBlue] == Dest::kPad), what,
+             " cannot be pursued: the planner puts one block on the pad");
+  return w;
+}
+
 class Planner : public PandaController {
  public:
+  explicit Planner(std::vector<std::string> goal, GoalWishes wishes)
+      : task_goal_(std::move(goal)), want_(std::move(wishes)) {}
+
   void Reset(const PandaEnv& env) override {
     const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
     carrot_.Reset(env.FieldVec3("tcp_pos"), YawOf(r));
-    Enter(env, Phase::kAboveHandle);
+    gripper_ = env.arm().GripperCommand(env.d()) > 0 ? 1.0 : -1.0;
+    goal_held_ = false;
+    queue_.clear();
+    Decide(env);
+    NextPhase(env);
   }
 
   PandaAction Act(const PandaEnv& env) override {
+    // The goal holds: stop pursuing and hold still; decide afresh if it is lost again.
+    if (GoalHolds(env)) {
+      goal_held_ = true;
+      return carrot_.Action(gripper_);
+    }
+    if (goal_held_) {
+      goal_held_ = false;
+      Replan(env);
+    }
     ++phase_steps_;
     const Eigen::Vector3d tcp = env.FieldVec3("tcp_pos");
-    switch (phase_) {
-      case Phase::kPull: {
+    // Pulling, pushing and carrying need their grasp: 3 steps without it end the sub-task.
+    const char* needs = nullptr;
+    switch (step_.phase) {
+      case Phase::kPull: case Phase::kPush: needs = "handle_grasped"; break;
+      case Phase::kLift: case Phase::kAboveDest: case Phase::kDownDest:
+        needs = step_.block == kRed ? "red_grasped" : "blue_grasped";
+        break;
+      default: break;
+    }
+    lost_steps_ = needs && !env.Predicate(needs) ? lost_steps_ + 1 : 0;
+    if (lost_steps_ >= kLostSteps) {
+      Replan(env);
+      return carrot_.Action(gripper_);
+    }
+    switch (step_.phase) {
+      case Phase::kPull:
         carrot_.Advance(goal_, goal_yaw_, kPullSpeed, kYawSpeed);
-        if (env.Metric("drawer_disp") >= kPullTo || Timeout()) Enter(env, Next(phase_));
+        if (env.Metric("drawer_disp") >= kPullTo || Timeout()) NextPhase(env);
+        break;
+      case Phase::kPush: {
+        const bool at = carrot_.Advance(goal_, goal_yaw_, kPullSpeed, kYawSpeed);
+        if (env.Metric("drawer_disp") <= kPushTo || (at && (tcp - goal_).norm() <= tol_) ||
+            Timeout())
+          NextPhase(env);
         break;
       }
-      case Phase::kGripHandle: case Phase::kGripRed: case Phase::kGripBlue:
-      case Phase::kReleaseHandle: case Phase::kReleaseRed: case Phase::kReleaseBlue:
-        if (phase_steps_ >= kGripperSteps) Enter(env, Next(phase_));
+      case Phase::kGrip: case Phase::kRelease:
+        if (phase_steps_ >= kGripperSteps) NextPhase(env);
         break;
-      case Phase::kDone:
+      case Phase::kHold:
+        // Reached only while the goal does not hold: look again now and then.
+        if (phase_steps_ >= kHoldSteps) Replan(env);
         break;
       default: {
         const bool at = carrot_.Advance(goal_, goal_yaw_, speed_, kYawSpeed);
-        if ((at && (tcp - goal_).norm() <= tol_) || Timeout()) Enter(env, Next(phase_));
+        if ((at && (tcp - goal_).norm() <= tol_) || Timeout()) NextPhase(env);
       }
     }
     return carrot_.Action(gripper_);
@@ -245,34 +388,75 @@ class Planner : public PandaController {
 
  private:
   enum class Phase {
-    kAboveHandle, kDownHandle, kGripHandle, kPull, kReleaseHandle, kUpFromHandle,
-    kAboveRed, kDownRed, kGripRed, kLiftRed, kAbovePad, kDownPad, kReleaseRed, kUpFromPad,
-    kAboveBlue, kDownBlue, kGripBlue, kLiftBlue, kAboveTray, kDownTray, kReleaseBlue,
-    kRetreat, kDone
+    kUp, kAboveHandle, kDownHandle, kGrip, kPull, kPush, kRelease, kAboveBlock, kDownBlock,
+    kLift, kAboveDest, kDownDest, kRetreat, kHold
   };
-  static Phase Next(Phase p) {
-    return p == Phase::kDone ? p : static_cast<Phase>(static_cast<int>(p) + 1);
-  }
+  struct Step {
+    Phase phase = Phase::kHold;
+    int block = kRed;
+    Dest dest = Dest::kNone;
+  };
 
   static constexpr double kTravelZ = 0.15;     // TCP height between places
+  static constexpr double kLowZ = kTravelZ - 0.03;  // below this a sub-task starts by going up
   static constexpr double kAboveDz = 0.08;     // approach height over the handle
   static constexpr double kFastSpeed = 0.2;    // m/s in free space
   static constexpr double kCarrySpeed = 0.15;  // m/s with a block
   static constexpr double kSlowSpeed = 0.08;   // m/s for the last centimetres
-  static constexpr double kPullSpeed = 0.1;
+  static constexpr double kPullSpeed = 0.1;    // m/s pulling or pushing the drawer
   static constexpr double kYawSpeed = 1.0;     // rad/s
   static constexpr double kPullTo = 0.29;      // drawer displacement to pull to
+  static constexpr double kPushTarget = 0.002; // displacement the push aims at
+  static constexpr double kPushTo = 0.004;     // the push ends below this displacement
   static constexpr double kPlaceDz = 0.003;    // block bottom above the surface at release
   static constexpr double kFreeTol = 0.01, kFineTol = 0.003;
   static constexpr int kGripperSteps = 8;
   static constexpr int kTimeout = 300;
+  static constexpr int kLostSteps = 3;
+  static constexpr int kHoldSteps = 10;
 
   bool Timeout() const { return phase_steps_ >= kTimeout; }
 
-  static double BlockYaw(const PandaEnv& env, const char* field) {
-    const auto q = env.Field(field);
+  bool GoalHolds(const PandaEnv& env) const {
+    for (const auto& g : task_goal_)
+      if (!env.Predicate(g)) return false;
+    return true;
+  }
+  bool Satisfied(const PandaEnv& env, int b) const {
+    for (const auto& g : want_.block_preds[b])
+      if (!env.Predicate(g)) return false;
+    return true;
+  }
+  static const char* PosField(int b) { return b == kRed ? "red_pos" : "blue_pos"; }
+  static const char* QuatField(int b) { return b == kRed ? "red_quat" : "blue_quat"; }
+  // The drawer frame's origin (face back plane, table height) in the world.
+  static Eigen::Vector3d DrawerOrigin(const PandaEnv& env) {
+    return env.FieldVec3("drawer_tray_pos") - kTrayCentre;
+  }
+  // Whether block b lies in the tray (geometrically; grasped or not).
+  static bool InDrawer(const PandaEnv& env, int b) {
+    return InTray(env.FieldVec3(PosField(b)) - DrawerOrigin(env));
+  }
+
+  static double BlockYaw(const PandaEnv& env, int b) {
+    const auto q = env.Field(QuatField(b));
     const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
     return FoldQuarterTurn(YawOf(quat.toRotationMatrix()));
+  }
+
+  // Where block b is set down (its centre's xy; z = the supporting surface).
+  static Eigen::Vector3d DestPoint(const PandaEnv& env, int b, Dest d) {
+    if (d == Dest::kTray) {
+      const Eigen::Vector3d o = DrawerOrigin(env);
+      const Eigen::Vector3d other = env.FieldVec3(PosField(1 - b)) - o;
+      if (!InTray(other)) return env.FieldVec3("drawer_tray_pos");
+      const double x = std::abs(other.x() - kTrayFrontX) >= std::abs(other.x() - kTrayBackX)
+                           ? kTrayFrontX
+                           : kTrayBackX;
+      return o + Eigen::Vector3d(x, 0, kFloorTop);
+    }
+    if (d == Dest::kPark && b == kBlue) return Eigen::Vector3d(kBlueStart.x(), kBlueStart.y(), 0);
+    return env.FieldVec3("pad_pos");  // the pad; also the red block's parking spot
   }
 
   void Go(const Eigen::Vector3d& goal, double yaw, double speed, double tol) {
@@ -282,67 +466,152 @@ class Planner : public PandaController {
     tol_ = tol;
   }
 
-  void Enter(const PandaEnv& env, Phase p) {
-    phase_ = p;
+  void Plan(std::initializer_list<Phase> phases, int block = kRed, Dest dest = Dest::kNone) {
+    for (Phase p : phases) queue_.push_back({p, block, dest});
+  }
+  void OpenDrawer() {
+    Plan({Phase::kAboveHandle, Phase::kDownHandle, Phase::kGrip, Phase::kPull, Phase::kRelease,
+          Phase::kUp});
+  }
+  void Transfer(int b, Dest d) {
+    Plan({Phase::kAboveBlock, Phase::kDownBlock, Phase::kGrip, Phase::kLift}, b, d);
+    if (d == Dest::kHold) Plan({Phase::kHold}, b, d);
+    else Plan({Phase::kAboveDest, Phase::kDownDest, Phase::kRelease, Phase::kUp}, b, d);
+  }
+
+  // Chooses the next sub-task from the wishes and the current state (fills queue_).
+  void Decide(const PandaEnv& env) {
+    queue_.clear();
+    const bool open = env.Predicate("drawer_open"), closed = env.Predicate("drawer_closed");
+    const double disp = env.Metric("drawer_disp");
+    bool placed = true;  // every pad/tray wish met
+    bool access = want_.open && !open;  // something needs the drawer opened
+    for (int b : {kRed, kBlue}) {
+      const Dest d = want_.dest[b];
+      if (d == Dest::kNone || Satisfied(env, b)) continue;
+      if (d != Dest::kHold) placed = false;
+      if (InDrawer(env, b) || d == Dest::kTray) access = true;
+    }
+    // 1. holding the handle
+    if (env.Predicate("handle_grasped")) {
+      if (access && disp < kPullTo) Plan({Phase::kPull, Phase::kRelease, Phase::kUp});
+      else if (want_.closed && !closed && placed && !want_.handle)
+        Plan({Phase::kPush, Phase::kRelease, Phase::kUp});
+      else if (want_.closed && !closed && placed) Plan({Phase::kPush, Phase::kHold});
+      else if (want_.handle && placed && !access) Plan({Phase::kHold});
+      else Plan({Phase::kRelease, Phase::kUp});
+      return;
+    }
+    // 2. holding a block
+    for (int b : {kRed, kBlue}) {
+      if (!env.Predicate(b == kRed ? "red_grasped" : "blue_grasped")) continue;
+      Dest d = want_.dest[b];
+      if (d == Dest::kNone || Satisfied(env, b) || (d == Dest::kTray && !open)) d = Dest::kPark;
+      if (d == Dest::kHold) {
+        Plan({Phase::kGrip, Phase::kLift, Phase::kHold}, b, d);
+      } else {
+        Plan({Phase::kGrip, Phase::kLift, Phase::kAboveDest, Phase::kDownDest, Phase::kRelease,
+              Phase::kUp}, b, d);
+      }
+      return;
+    }
+    // 3. hands free: start from the travel height
+    if (env.FieldVec3("tcp_pos").z() < kLowZ) Plan({Phase::kUp});
+    for (int b : {kRed, kBlue}) {
+      const Dest d = want_.dest[b];
+      if (d == Dest::kNone || d == Dest::kHold || Satisfied(env, b)) continue;
+      if ((InDrawer(env, b) || d == Dest::kTray) && !open) OpenDrawer();
+      else Transfer(b, d);
+      return;
+    }
+    if (want_.open && !open) return OpenDrawer();
+    if (want_.closed && !closed) {
+      Plan({Phase::kAboveHandle, Phase::kDownHandle, Phase::kGrip, Phase::kPush});
+      if (want_.handle) Plan({Phase::kHold});
+      else Plan({Phase::kRelease, Phase::kUp});
+      return;
+    }
+    for (int b : {kRed, kBlue}) {
+      if (want_.dest[b] != Dest::kHold || Satisfied(env, b)) continue;
+      if (InDrawer(env, b) && !open) OpenDrawer();
+      else Transfer(b, Dest::kHold);
+      return;
+    }
+    if (want_.handle) return Plan({Phase::kAboveHandle, Phase::kDownHandle, Phase::kGrip,
+                                   Phase::kHold});
+    Plan({Phase::kRetreat, Phase::kHold});
+  }
+
+  void Replan(const PandaEnv& env) {
+    Decide(env);
+    NextPhase(env);
+  }
+
+  void NextPhase(const PandaEnv& env) {
+    if (queue_.empty()) Decide(env);
+    step_ = queue_.front();
+    queue_.pop_front();
+    Enter(env);
+  }
+
+  void Enter(const PandaEnv& env) {
     phase_steps_ = 0;
-    const Eigen::Vector3d handle = env.FieldVec3("handle_pos"), red = env.FieldVec3("red_pos"),
-                          blue = env.FieldVec3("blue_pos"), pad = env.FieldVec3("pad_pos"),
-                          tray = env.FieldVec3("drawer_tray_pos");
+    lost_steps_ = 0;
+    const int b = step_.block;
+    const Eigen::Vector3d handle = env.FieldVec3("handle_pos");
     const Eigen::Vector3d up(carrot_.pos().x(), carrot_.pos().y(), kTravelZ);
-    switch (p) {
+    switch (step_.phase) {
+      case Phase::kUp: Go(up, carrot_.yaw(), kFastSpeed, kFreeTol); break;
       case Phase::kAboveHandle:
         gripper_ = -1;
         Go(handle + Eigen::Vector3d(0, 0, kAboveDz), 0.0, kFastSpeed, kFreeTol);
         break;
       case Phase::kDownHandle: Go(handle, 0.0, kSlowSpeed, kFineTol); break;
-      case Phase::kGripHandle: case Phase::kGripRed: case Phase::kGripBlue: gripper_ = 1; break;
-      case Phase::kReleaseHandle: case Phase::kReleaseRed: case Phase::kReleaseBlue:
-        gripper_ = -1;
-        break;
+      case Phase::kGrip: gripper_ = 1; break;
+      case Phase::kRelease: gripper_ = -1; break;
       case Phase::kPull:
         Go(carrot_.pos() - Eigen::Vector3d(kTravel, 0, 0), carrot_.yaw(), kPullSpeed, kFineTol);
         break;
-      case Phase::kUpFromHandle: case Phase::kUpFromPad:
-        Go(up, carrot_.yaw(), kFastSpeed, kFreeTol);
+      case Phase::kPush:
+        Go(carrot_.pos() + Eigen::Vector3d(env.Metric("drawer_disp") - kPushTarget, 0, 0),
+           carrot_.yaw(), kPullSpeed, kFineTol);
         break;
-      case Phase::kAboveRed:
-        Go(Eigen::Vector3d(red.x(), red.y(), kTravelZ), BlockYaw(env, "red_quat"), kFastSpeed,
-           kFreeTol);
+      case Phase::kAboveBlock: {
+        gripper_ = -1;
+        const Eigen::Vector3d p = env.FieldVec3(PosField(b));
+        Go(Eigen::Vector3d(p.x(), p.y(), kTravelZ), BlockYaw(env, b), kFastSpeed, kFreeTol);
         break;
-      case Phase::kDownRed: Go(red, goal_yaw_, kSlowSpeed, kFineTol); break;
-      case Phase::kLiftRed: case Phase::kLiftBlue:
-        Go(up, carrot_.yaw(), kSlowSpeed, kFreeTol);
+      }
+      case Phase::kDownBlock:
+        Go(env.FieldVec3(PosField(b)), goal_yaw_, kSlowSpeed, kFineTol);
         break;
-      case Phase::kAbovePad:
-        Go(Eigen::Vector3d(pad.x(), pad.y(), kTravelZ), 0.0, kCarrySpeed, kFreeTol);
+      case Phase::kLift: Go(up, carrot_.yaw(), kSlowSpeed, kFreeTol); break;
+      case Phase::kAboveDest: {
+        const Eigen::Vector3d p = DestPoint(env, b, step_.dest);
+        Go(Eigen::Vector3d(p.x(), p.y(), kTravelZ), 0.0, kCarrySpeed, kFreeTol);
         break;
-      case Phase::kDownPad:
-        Go(Eigen::Vector3d(pad.x(), pad.y(), kBlockHalf + kPlaceDz), carrot_.yaw(), kSlowSpeed,
-           kFineTol);
-        break;
-      case Phase::kAboveBlue:
-        Go(Eigen::Vector3d(blue.x(), blue.y(), kTravelZ), BlockYaw(env, "blue_quat"), kFastSpeed,
-           kFreeTol);
-        break;
-      case Phase::kDownBlue: Go(blue, goal_yaw_, kSlowSpeed, kFineTol); break;
-      case Phase::kAboveTray:
-        Go(Eigen::Vector3d(tray.x(), tray.y(), kTravelZ), 0.0, kCarrySpeed, kFreeTol);
-        break;
-      case Phase::kDownTray:
-        Go(Eigen::Vector3d(tray.x(), tray.y(), tray.z() + kBlockHalf + kPlaceDz), carrot_.yaw(),
+      }
+      case Phase::kDownDest: {
+        const Eigen::Vector3d p = DestPoint(env, b, step_.dest);
+        Go(Eigen::Vector3d(p.x(), p.y(), p.z() + kBlockHalf + kPlaceDz), carrot_.yaw(),
            kSlowSpeed, kFineTol);
         break;
+      }
       case Phase::kRetreat:
         Go(Eigen::Vector3d(carrot_.pos().x(), carrot_.pos().y(), 0.2), carrot_.yaw(), kFastSpeed,
            kFreeTol);
         break;
-      case Phase::kDone: break;
+      case Phase::kHold: break;
     }
   }
 
+  std::vector<std::string> task_goal_;
+  GoalWishes want_;
   TcpCarrot carrot_;
-  Phase phase_ = Phase::kAboveHandle;
-  int phase_steps_ = 0;
+  std::deque<Step> queue_;
+  Step step_;
+  int phase_steps_ = 0, lost_steps_ = 0;
+  bool goal_held_ = false;
   Eigen::Vector3d goal_ = Eigen::Vector3d::Zero();
   double goal_yaw_ = 0, speed_ = 0, tol_ = 0, gripper_ = -1;
 };
@@ -409,16 +678,9 @@ class DrawerExchangeTask : public LongHorizonTaskBase {
     return std::make_unique<Instance>(model);
   }
 
-  // The planner runs the demonstrated sequence (drawer, red to the pad, blue to the tray)
-  // from the start; a goal is accepted when its predicates are reached along the way.
+  // The goal-conditioned planner (above): throws appl::Error for a goal it cannot pursue.
   std::unique_ptr<PandaController> MakePlanner(const std::vector<std::string>& goal) const override {
-    for (const auto& g : goal) {
-      APPL_CHECK(g == "success" || g == "drawer_open" || g == "red_on_pad" || g == "blue_in_drawer",
-                 "drawer-exchange planner: goal predicate '", g,
-                 "' is not reached along the demonstrated sequence (drawer_open, red_on_pad, "
-                 "blue_in_drawer, success)");
-    }
-    return std::make_unique<Planner>();
+    return std::make_unique<Planner>(goal, ParseGoal(info(), goal));
   }
 };
 

@@ -1,5 +1,6 @@
 // drawer-exchange: geometry of the initial state, the sub-goal predicates and metrics on
-// hand-made states, the scripted planner on seeded layouts, and IK replay of its targets.
+// hand-made states, the goal-conditioned planner on demonstration layouts, prefix goals,
+// goals it rejects, and IK replay of its targets.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +10,7 @@
 #include "appl/tasks/panda/env.h"
 #include "appl/tasks/panda/episode.h"
 #include "appl/tasks/panda/registry.h"
+#include "appl/testing/expect_throws.h"
 
 namespace appl::tasks::panda {
 namespace {
@@ -48,7 +50,8 @@ TEST(PandaDrawerExchangeTest, StartsClosedWithTheRedBlockInside) {
   EXPECT_TRUE(env.Predicate("drawer_closed"));
   EXPECT_TRUE(env.Predicate("red_in_drawer"));
   for (const char* p : {"drawer_open", "handle_grasped", "red_grasped", "blue_grasped",
-                        "blue_in_drawer", "red_on_pad", "blue_on_pad", "success"}) {
+                        "blue_in_drawer", "red_on_pad", "blue_on_pad", "red_lifted", "blue_lifted",
+                        "success"}) {
     EXPECT_FALSE(env.Predicate(p)) << p;
   }
   // blocks where the layout put them, resting (red on the tray floor, blue on the table)
@@ -109,11 +112,10 @@ TEST(PandaDrawerExchangeTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_TRUE(env.Predicate("drawer_closed"));
 }
 
-TEST(PandaDrawerExchangeTest, PlannerSolvesSeededLayouts) {
+TEST(PandaDrawerExchangeTest, PlannerSolvesDemonstrationLayouts) {
   int solved = 0;
-  const int n = 10;
-  for (int i = 0; i < n; ++i) {
-    const PandaLayout l = Seeded(i);
+  const auto layouts = T().DemoLayouts(8);
+  for (const PandaLayout& l : layouts) {
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
     PandaRunOptions run;
@@ -122,10 +124,10 @@ TEST(PandaDrawerExchangeTest, PlannerSolvesSeededLayouts) {
     EXPECT_TRUE(rec.success) << l.id;
     EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
     EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
-    EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 486-492
+    EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 484-494
     solved += rec.success;
   }
-  EXPECT_EQ(solved, n);
+  EXPECT_EQ(solved, static_cast<int>(layouts.size()));
 }
 
 TEST(PandaDrawerExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
@@ -136,8 +138,11 @@ TEST(PandaDrawerExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
   double slip[2] = {0, 0};
   bool carried[2] = {false, false};
   Eigen::Vector3d held[2];
+  bool lifted[2] = {false, false};
   while (!env.done()) {
     env.Step(planner->Act(env));
+    lifted[0] = lifted[0] || env.Predicate("red_lifted");
+    lifted[1] = lifted[1] || env.Predicate("blue_lifted");
     const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
     const Eigen::Vector3d tcp = env.FieldVec3("tcp_pos");
     for (int b = 0; b < 2; ++b) {
@@ -153,6 +158,7 @@ TEST(PandaDrawerExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
   }
   ASSERT_TRUE(env.success());
   EXPECT_TRUE(carried[0] && carried[1]);
+  EXPECT_TRUE(lifted[0] && lifted[1]);
   EXPECT_LT(slip[0], 2e-3);
   EXPECT_LT(slip[1], 2e-3);
 }
@@ -181,6 +187,71 @@ TEST(PandaDrawerExchangeTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds
     EXPECT_EQ(rep.warnings, 0);
     EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10);
   }
+}
+
+TEST(PandaDrawerExchangeTest, LiftedNeedsAGraspAndHeight) {
+  PandaEnv env(T(), T().NominalLayout());
+  // a block in the air but not held is not lifted
+  Arrange(env, 0.0, Eigen::Vector3d(-0.06, 0.0, 0.15), Eigen::Vector3d(-0.06, -0.24, 0.15));
+  EXPECT_FALSE(env.Predicate("red_lifted"));
+  EXPECT_FALSE(env.Predicate("blue_lifted"));
+  // held and carried: lifted above 0.10 m only
+  auto planner = T().MakePlanner({"drawer_open", "red_lifted"});
+  env.Reset();
+  planner->Reset(env);
+  bool grasped_low = false;
+  while (!env.Predicate("red_lifted") && env.step_count() < 1000) {
+    env.Step(planner->Act(env));
+    if (env.Predicate("red_grasped") && env.FieldVec3("red_pos").z() < 0.09) grasped_low = true;
+  }
+  EXPECT_TRUE(grasped_low);
+  ASSERT_TRUE(env.Predicate("red_lifted"));
+  EXPECT_GT(env.FieldVec3("red_pos").z(), 0.10);
+  EXPECT_TRUE(env.Predicate("red_grasped"));
+  EXPECT_TRUE(env.Predicate("red_in_drawer") == false);
+}
+
+TEST(PandaDrawerExchangeTest, PlannerRejectsGoalsItCannotPursue) {
+  EXPECT_NO_THROW(T().MakePlanner({"drawer_closed", "red_in_drawer", "blue_in_drawer"}));
+  EXPECT_NO_THROW(T().MakePlanner({"blue_on_pad"}));
+  EXPECT_NO_THROW(T().MakePlanner({"handle_grasped", "drawer_open"}));
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"drawer_opened"}), Error,
+                             "has no predicate 'drawer_opened'");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({}), Error, "needs at least one predicate");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"drawer_open", "drawer_closed"}), Error,
+                             "cannot be open and closed at once");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_on_pad", "red_in_drawer"}), Error,
+                             "'red_on_pad' and 'red_in_drawer' want the red block on the pad and "
+                             "in the drawer");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"success", "blue_on_pad"}), Error,
+                             "want the blue block in the drawer and on the pad");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_lifted", "blue_grasped"}), Error,
+                             "holds one thing at a time");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"handle_grasped", "red_grasped"}), Error,
+                             "holds one thing at a time");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"drawer_closed", "blue_lifted"}), Error,
+                             "no block can be held when it is closed");
+  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_on_pad", "blue_on_pad"}), Error,
+                             "one block on the pad");
+}
+
+TEST(PandaDrawerExchangeTest, PlannerStopsPursuingOnceThePrefixGoalHolds) {
+  const PandaLayout l = T().DemoLayouts(1)[0];
+  PandaEnv env(T(), l);
+  const Eigen::Vector3d blue0 = env.FieldVec3("blue_pos");
+  auto planner = T().MakePlanner({"drawer_open", "red_on_pad"});
+  planner->Reset(env);
+  while (!(env.Predicate("drawer_open") && env.Predicate("red_on_pad")) && env.step_count() < 1000)
+    env.Step(planner->Act(env));
+  ASSERT_TRUE(env.Predicate("red_on_pad"));
+  const int reached = env.step_count();
+  // it keeps holding: the goal stays, the blue block is never touched
+  for (int i = 0; i < 60; ++i) env.Step(planner->Act(env));
+  EXPECT_TRUE(env.Predicate("drawer_open"));
+  EXPECT_TRUE(env.Predicate("red_on_pad"));
+  EXPECT_LT((env.FieldVec3("blue_pos") - blue0).norm(), 1e-4);
+  EXPECT_LT(reached, 400);
+  EXPECT_EQ(env.warning_count(), 0);
 }
 
 }  // namespace
