@@ -14,7 +14,8 @@
 // each demonstrated within ±12 mm.
 //
 // The planner is goal-conditioned and state-driven (see "the goal-conditioned planner"
-// below).
+// below); the task-level and composition cases are at the end of the file and documented
+// in docs/panda/drawer_exchange.md.
 #include <algorithm>
 #include <cmath>
 #include <deque>
@@ -23,6 +24,7 @@
 #include <vector>
 
 #include "appl/core/error.h"
+#include "appl/tasks/panda/cases.h"
 #include "long_horizon.h"
 
 namespace appl::tasks::panda {
@@ -681,6 +683,114 @@ class DrawerExchangeTask : public LongHorizonTaskBase {
   // The goal-conditioned planner (above): throws appl::Error for a goal it cannot pursue.
   std::unique_ptr<PandaController> MakePlanner(const std::vector<std::string>& goal) const override {
     return std::make_unique<Planner>(goal, ParseGoal(info(), goal));
+  }
+
+  // Task-level OOD: four starts near a demonstrated stage (full goal), four demonstrated
+  // prefix goals (from the demonstrated start).  Layouts: demonstration layouts 0-7.
+  std::vector<CaseSpec> TaskLevelCases() const override {
+    const auto l = DemoLayouts(kCaseLayouts);
+    std::vector<CaseSpec> out;
+    out.push_back(MakeCase("task", "task/resume-drawer-open",
+                           "complete the task from the drawer already open (0.29 m, the end of the "
+                           "demonstrated pull) with the red block inside, arm at home",
+                           l[0], OpenDrawerStart(l[0]), {"success"}));
+    CaseStart on_pad;
+    on_pad.prefix_until = "red_on_pad";
+    out.push_back(MakeCase("task", "task/resume-red-on-pad",
+                           "complete the task from the demonstrated stage where the red block has "
+                           "just been set on its pad (drawer open), arm sent home",
+                           l[1], on_pad, {"success"}));
+    CaseStart red_lifted;
+    red_lifted.prefix_until = "red_lifted";
+    red_lifted.robot_home = false;
+    out.push_back(MakeCase("task", "task/resume-red-lifted",
+                           "complete the task from the demonstrated stage where the red block is "
+                           "held and lifted out of the open drawer",
+                           l[2], red_lifted, {"success"}));
+    CaseStart blue_grasped;
+    blue_grasped.prefix_until = "blue_grasped";
+    blue_grasped.robot_home = false;
+    out.push_back(MakeCase("task", "task/resume-blue-grasped",
+                           "complete the task from the demonstrated stage where the red block lies "
+                           "on its pad and the gripper has just closed on the blue block",
+                           l[3], blue_grasped, {"success"}));
+    out.push_back(MakeCase("task", "task/open-drawer", "only open the drawer", l[4], CaseStart(),
+                           {"drawer_open"}));
+    out.push_back(MakeCase("task", "task/lift-red",
+                           "open the drawer and lift the red block out of it, holding it",
+                           l[5], CaseStart(), {"drawer_open", "red_lifted"}));
+    out.push_back(MakeCase("task", "task/red-to-pad",
+                           "open the drawer and move the red block onto its pad; leave the blue "
+                           "block where it is", l[6], CaseStart(), {"drawer_open", "red_on_pad"}));
+    out.push_back(MakeCase("task", "task/red-to-pad-lift-blue",
+                           "open the drawer, move the red block onto its pad, then pick up the "
+                           "blue block and hold it", l[7], CaseStart(),
+                           {"drawer_open", "red_on_pad", "blue_lifted"}));
+    return out;
+  }
+
+  // Compositions (appendix B.3): skipped, added and reordered sub-tasks and entry states
+  // the demonstrations never hand over.  Layouts: demonstration layouts 8-11.
+  std::vector<CaseSpec> CompositionCases() const override {
+    const auto l = DemoLayouts(kCaseLayouts);
+    std::vector<CaseSpec> out;
+    out.push_back(MakeCase("composition", "composition/store-blue-keep-red",
+                           "open the drawer and store the blue block in it beside the red block, "
+                           "which stays in the drawer; the drawer stays open",
+                           l[8], CaseStart(), {"drawer_open", "red_in_drawer", "blue_in_drawer"}));
+    out.push_back(MakeCase("composition", "composition/store-blue-keep-red-close",
+                           "from the open drawer with the red block inside, store the blue block "
+                           "beside it and close the drawer",
+                           l[9], OpenDrawerStart(l[9]),
+                           {"drawer_closed", "red_in_drawer", "blue_in_drawer"}));
+    CaseStart closed_both;
+    closed_both.placements = {{"blue", TrayPlacement(l[10], 0.0, kCaseBackX)}};
+    out.push_back(MakeCase("composition", "composition/both-in-closed-drawer",
+                           "complete the task with both blocks starting inside the closed drawer "
+                           "(blue behind red), arm at home",
+                           l[10], closed_both, {"success"}));
+    CaseStart open_both = OpenDrawerStart(l[11]);
+    open_both.prefix_until = "red_on_pad";
+    open_both.robot_home = false;
+    open_both.placements["blue"] = TrayPlacement(l[11], kCaseOpen, kTrayFrontX + 0.01);
+    out.push_back(MakeCase("composition", "composition/both-in-open-drawer",
+                           "complete the task with both blocks inside the open drawer (blue in "
+                           "front of red); the arm starts where the demonstration sets the red "
+                           "block on its pad",
+                           l[11], open_both, {"success"}));
+    return out;
+  }
+
+ private:
+  static constexpr int kCaseLayouts = 12;
+  static constexpr double kCaseOpen = 0.29;   // drawer displacement of "open" starts
+  static constexpr double kCaseBackX = 0.215; // drawer-frame x of a block stored at the back
+
+  CaseSpec MakeCase(const char* suite, const char* id, const char* description,
+                    const PandaLayout& layout, const CaseStart& start,
+                    std::vector<std::string> goal) const {
+    CaseSpec c;
+    c.task = name();
+    c.suite = suite;
+    c.id = id;
+    c.description = description;
+    c.layout = layout;
+    c.start = start;
+    c.goal = std::move(goal);
+    return c;
+  }
+  // The drawer open at kCaseOpen with the red block at its layout position in the tray.
+  static CaseStart OpenDrawerStart(const PandaLayout& l) {
+    CaseStart s;
+    s.joints = {{"drawer_slide", kCaseOpen}};
+    const Eigen::Vector3d red = RedStart(l) - Eigen::Vector3d(kCaseOpen, 0, 0);
+    s.placements = {{"red", {red.x(), red.y(), red.z()}}};
+    return s;
+  }
+  // The blue block resting in the tray at drawer-frame x `x` (its layout y offset kept)
+  // with the drawer at displacement `disp`.
+  static std::vector<double> TrayPlacement(const PandaLayout& l, double disp, double x) {
+    return {kDrawerX0 - disp + x, l.offsets[3], kFloorTop + kBlockHalf};
   }
 };
 

@@ -1,12 +1,13 @@
 // drawer-exchange: geometry of the initial state, the sub-goal predicates and metrics on
 // hand-made states, the goal-conditioned planner on demonstration layouts, prefix goals,
-// goals it rejects, and IK replay of its targets.
+// mid-task starts and compositions, goals it rejects, and IK replay of its targets.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
 
 #include "appl/core/rng.h"
+#include "appl/tasks/panda/cases.h"
 #include "appl/tasks/panda/env.h"
 #include "appl/tasks/panda/episode.h"
 #include "appl/tasks/panda/registry.h"
@@ -252,6 +253,44 @@ TEST(PandaDrawerExchangeTest, PlannerStopsPursuingOnceThePrefixGoalHolds) {
   EXPECT_LT((env.FieldVec3("blue_pos") - blue0).norm(), 1e-4);
   EXPECT_LT(reached, 400);
   EXPECT_EQ(env.warning_count(), 0);
+}
+
+// Mid-task starts and new compositions: a sample of the frozen cases (appl planner runs
+// them all).
+TEST(PandaDrawerExchangeTest, PlannerSolvesTaskLevelAndCompositionCases) {
+  const auto task_cases = CasesOf(T(), "task");
+  const auto comp_cases = CasesOf(T(), "composition");
+  ASSERT_EQ(task_cases.size(), 8u);
+  ASSERT_EQ(comp_cases.size(), 4u);
+  auto find = [](const std::vector<CaseSpec>& cases, const std::string& id) {
+    for (const auto& c : cases)
+      if (c.id == id) return c;
+    ADD_FAILURE() << "no case " << id;
+    return cases.front();
+  };
+  for (const auto& c :
+       {find(task_cases, "task/resume-red-lifted"), find(task_cases, "task/red-to-pad-lift-blue"),
+        find(comp_cases, "composition/store-blue-keep-red-close"),
+        find(comp_cases, "composition/both-in-open-drawer")}) {
+    PandaEnv env(T(), c.layout);
+    PrepareCase(env, c);
+    EXPECT_FALSE(GoalHolds(env, c.goal)) << c.id;
+    const Eigen::Vector3d red0 = env.FieldVec3("red_pos");
+    auto planner = T().MakePlanner(c.goal);
+    planner->Reset(env);
+    bool red_left_drawer = false;
+    while (!GoalHolds(env, c.goal) && env.step_count() < 2500) {
+      env.Step(planner->Act(env));
+      red_left_drawer = red_left_drawer || !env.Predicate("red_in_drawer");
+    }
+    EXPECT_TRUE(GoalHolds(env, c.goal)) << c.id << " after " << env.step_count() << " steps";
+    EXPECT_EQ(env.warning_count(), 0) << c.id << ": " << env.warning_summary();
+    if (c.id == "composition/store-blue-keep-red-close") {
+      // the red block rode along in the drawer: it never left the tray
+      EXPECT_FALSE(red_left_drawer);
+      EXPECT_NEAR(env.FieldVec3("red_pos").x() - red0.x(), 0.29, 0.01);
+    }
+  }
 }
 
 }  // namespace
