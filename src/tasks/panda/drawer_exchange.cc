@@ -241,9 +241,10 @@ class Instance : public LongHorizonInstance {
 //                          the handle; nothing left: retreat and hold.
 // A block going into the tray goes to the tray centre, or — when the other block lies in
 // the tray — to the free end of the tray (drawer frame x 0.05 or 0.222).  Sub-tasks are
-// sequences of phases on a TcpCarrot target; a lost grasp (3 steps) while pulling,
-// pushing or carrying ends the sub-task and the planner decides again.  Once the goal
-// holds the planner holds still (the case runner stops at first attainment anyway).
+// sequences of phases on a TcpCarrot target; a move ends at its goal, or when the TCP
+// stalls short of it for 10 steps.  A lost grasp (3 steps) while pulling, pushing or
+// carrying ends the sub-task and the planner decides again.  Once the goal holds the
+// planner holds still (the case runner stops at first attainment anyway).
 
 enum Block { kRed = 0, kBlue = 1 };
 const char* const kBlockName[2] = {"red", "blue"};
@@ -328,6 +329,7 @@ class Planner : public PandaController {
   void Reset(const PandaEnv& env) override {
     const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
     carrot_.Reset(env.FieldVec3("tcp_pos"), YawOf(r));
+    last_tcp_ = env.FieldVec3("tcp_pos");
     gripper_ = env.arm().GripperCommand(env.d()) > 0 ? 1.0 : -1.0;
     goal_held_ = false;
     queue_.clear();
@@ -381,10 +383,15 @@ class Planner : public PandaController {
         if (phase_steps_ >= kHoldSteps) Replan(env);
         break;
       default: {
+        // A move ends at its goal, or when the TCP has stalled short of it (e.g. a block
+        // held off-centre touches the table first), or at the timeout.
         const bool at = carrot_.Advance(goal_, goal_yaw_, speed_, kYawSpeed);
-        if ((at && (tcp - goal_).norm() <= tol_) || Timeout()) NextPhase(env);
+        stall_steps_ = at && (tcp - last_tcp_).norm() < kStallMove ? stall_steps_ + 1 : 0;
+        if ((at && (tcp - goal_).norm() <= tol_) || stall_steps_ >= kStallSteps || Timeout())
+          NextPhase(env);
       }
     }
+    last_tcp_ = tcp;
     return carrot_.Action(gripper_);
   }
 
@@ -416,6 +423,8 @@ class Planner : public PandaController {
   static constexpr int kTimeout = 300;
   static constexpr int kLostSteps = 3;
   static constexpr int kHoldSteps = 10;
+  static constexpr double kStallMove = 2e-4;  // m per step: the TCP counts as stalled
+  static constexpr int kStallSteps = 10;
 
   bool Timeout() const { return phase_steps_ >= kTimeout; }
 
@@ -559,6 +568,7 @@ class Planner : public PandaController {
   void Enter(const PandaEnv& env) {
     phase_steps_ = 0;
     lost_steps_ = 0;
+    stall_steps_ = 0;
     const int b = step_.block;
     const Eigen::Vector3d handle = env.FieldVec3("handle_pos");
     const Eigen::Vector3d up(carrot_.pos().x(), carrot_.pos().y(), kTravelZ);
@@ -612,7 +622,8 @@ class Planner : public PandaController {
   TcpCarrot carrot_;
   std::deque<Step> queue_;
   Step step_;
-  int phase_steps_ = 0, lost_steps_ = 0;
+  int phase_steps_ = 0, lost_steps_ = 0, stall_steps_ = 0;
+  Eigen::Vector3d last_tcp_ = Eigen::Vector3d::Zero();
   bool goal_held_ = false;
   Eigen::Vector3d goal_ = Eigen::Vector3d::Zero();
   double goal_yaw_ = 0, speed_ = 0, tol_ = 0, gripper_ = -1;

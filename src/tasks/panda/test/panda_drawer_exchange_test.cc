@@ -125,7 +125,7 @@ TEST(PandaDrawerExchangeTest, PlannerSolvesDemonstrationLayouts) {
     EXPECT_TRUE(rec.success) << l.id;
     EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
     EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
-    EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 484-494
+    EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 486-491
     solved += rec.success;
   }
   EXPECT_EQ(solved, static_cast<int>(layouts.size()));
@@ -165,8 +165,9 @@ TEST(PandaDrawerExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
 }
 
 TEST(PandaDrawerExchangeTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds) {
+  const auto layouts = T().DemoLayouts(8);
   for (int i : {1, 7}) {
-    const PandaLayout l = Seeded(i);
+    const PandaLayout& l = layouts[i];
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
     const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
@@ -252,6 +253,32 @@ TEST(PandaDrawerExchangeTest, PlannerStopsPursuingOnceThePrefixGoalHolds) {
   EXPECT_TRUE(env.Predicate("red_on_pad"));
   EXPECT_LT((env.FieldVec3("blue_pos") - blue0).norm(), 1e-4);
   EXPECT_LT(reached, 400);
+  EXPECT_EQ(env.warning_count(), 0);
+}
+
+TEST(PandaDrawerExchangeTest, PlannerPicksUpABlockLostDuringTheCarry) {
+  PandaEnv env(T(), T().DemoLayouts(1)[0]);
+  auto planner = T().MakePlanner();
+  planner->Reset(env);
+  int dropped_at = -1, regrasped_at = -1;
+  while (!env.success() && env.step_count() < 1500) {
+    env.Step(planner->Act(env));
+    if (dropped_at < 0 && env.Predicate("red_lifted") && env.FieldVec3("red_pos").z() > 0.14) {
+      // the carried red block suddenly lies on the table elsewhere (beside the pad)
+      std::vector<double> s = env.GetState();
+      const int adr = 1 + env.model().JointQposAdr("red_free");
+      const double pose[7] = {-0.16, 0.25, 0.02, 1, 0, 0, 0};
+      std::copy(pose, pose + 7, s.begin() + adr);
+      env.SetState(s);  // restarts the step counter
+      dropped_at = 0;
+    }
+    if (dropped_at >= 0 && regrasped_at < 0 && env.Predicate("red_lifted"))
+      regrasped_at = env.step_count();
+  }
+  ASSERT_GE(dropped_at, 0);
+  EXPECT_GT(regrasped_at, 0);
+  EXPECT_TRUE(env.success()) << "after " << env.step_count() << " steps";
+  EXPECT_LT(env.step_count(), 600);  // measured: 368 after the drop
   EXPECT_EQ(env.warning_count(), 0);
 }
 
