@@ -26,3 +26,12 @@ if(APPL_PCH)
   target_precompile_headers(dp_end_to_end_test REUSE_FROM appl_policy)
 endif()
 gtest_discover_tests(dp_end_to_end_test PROPERTIES LABELS slow TIMEOUT 1800 DISCOVERY_TIMEOUT 60)
+
+# The shipped prior programs (priors/): B0/B1 per task and the language examples.
+add_executable(prior_programs_test prior_programs_test.cc)
+target_link_libraries(prior_programs_test PRIVATE appl_policy GTest::gtest GTest::gtest_main)
+target_include_directories(prior_programs_test PRIVATE ${PROJECT_BINARY_DIR}/generated)
+if(APPL_PCH)
+  target_precompile_headers(prior_programs_test REUSE_FROM appl_policy)
+endif()
+gtest_discover_tests(prior_programs_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)

@@ -195,7 +195,7 @@ const std::vector<Command>& Commands() {
       MakeTasksCommand(),  MakeLayoutsCommand(), MakeExpertCommand(),
       MakeDemosCommand(),  MakeReplayCommand(), MakeRenderCommand(), MakeInspectCommand(),
       MakeCasesCommand(),  MakePlannerCommand(),
-      MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
+      MakePriorCommand(),  MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
       MakeHelpCommand(),
   };
   return commands;

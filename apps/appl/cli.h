@@ -78,6 +78,7 @@ Command MakeDemosCommand();
 Command MakeReplayCommand();
 Command MakeRenderCommand();
 Command MakeInspectCommand();
+Command MakePriorCommand();
 Command MakeTrainCommand();
 Command MakePolicyCommand();
 Command MakeRolloutCommand();

@@ -1,9 +1,11 @@
 // appl train — train a diffusion policy on demonstrations.
 #include <cstdio>
+#include <optional>
 
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/data/demos.h"
+#include "appl/core/atomic_file.h"
 #include "appl/policy/trainer.h"
 #include "common.h"
 
@@ -20,13 +22,27 @@ int Run(const Args& args) {
     n_demos = args.Has("demos") ? static_cast<int>(args.GetInt("demos")) : reader.info().num_demos;
   }
   const policy::TrainingSet set = policy::LoadTrainingSet(args.Get("data"), n_demos);
+  // The prior program: a file, or B0 (the plain state history).
+  std::optional<prior::Program> program;
+  if (args.Has("prior")) {
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(ReadFile(args.Get("prior")));
+    } catch (const std::exception& e) {
+      throw Error("--prior '" + args.Get("prior") + "': not a readable JSON file: " + e.what());
+    }
+    program = prior::Program::Compile(j, set.schema, set.action_schema, args.Get("prior"));
+  } else {
+    program = policy::StateHistoryPrior(set, recipe.n_obs_steps);
+  }
   policy::TrainOptions opt;
   opt.out_dir = args.Get("out");
   opt.threads = args.Get("threads") == "auto" ? 0 : ThreadsFlag(args);
   opt.force = args.Has("force");
   opt.progress = !args.Has("quiet");
-  opt.created_by = "appl train --data " + args.Get("data") + " --recipe " + recipe.name;
-  const policy::TrainSummary s = policy::Train(set, recipe, opt);
+  opt.created_by = "appl train --data " + args.Get("data") + " --recipe " + recipe.name +
+                   (args.Has("prior") ? " --prior " + args.Get("prior") : "");
+  const policy::TrainSummary s = policy::Train(set, *program, recipe, opt);
   std::printf("trained %s: %d updates%s, final loss %s, %.1f s (%.1f updates/s)\n",
               opt.out_dir.string().c_str(), s.updates,
               s.resumed_from > 0 ? (" (resumed from " + std::to_string(s.resumed_from) + ")").c_str() : "",
@@ -40,19 +56,24 @@ int Run(const Args& args) {
 Command MakeTrainCommand() {
   Command c;
   c.name = "train";
-  c.summary = "train a diffusion policy (plain state history) on demonstrations";
+  c.summary = "train a diffusion policy through a prior program on demonstrations";
   c.description =
       "Trains a conditional 1-D U-Net diffusion policy on the first --demos episodes of a "
       "demonstration file (the nested set D_N) with a named recipe (exp1: the seed's Table 7; "
       "exp2 / exp2-skill: Table 8; quick: a small network for CPU runs), any field of which can "
-      "be overridden with --set.  Writes a policy package to --out (see docs/formats.md).  An "
+      "be overridden with --set.  The policy's inputs, action coordinates, encoders, auxiliary losses and "
+      "augmentations come from the prior program given by --prior (docs/prior-language.md); without it, B0 "
+      "(the standardized observation history, native actions).  Writes a policy package to --out (see "
+      "docs/formats.md).  An "
       "interrupted run resumes from its latest checkpoint when started again with the same "
       "arguments, and ends with bitwise the same weights.";
   c.examples = {"appl train --data runs/demos/drawer-open.h5 --demos 5 --recipe quick --out runs/policies/drawer-q5",
+                "appl train --data runs/demos/drawer-open.h5 --demos 5 --prior priors/drawer-open/B1.json --out p/",
                 "appl train --data d.h5 --recipe exp1 --set batch_size=64 --set network.down_dims=[32,64,128] --out p/"};
   c.flags = {{"data", "FILE", "demonstration file written by appl demos", "", true},
              {"out", "DIR", "policy package directory", "", true},
              {"recipe", "NAME", "exp1, exp2, exp2-skill or quick", "quick", false},
+             {"prior", "FILE", "prior program (default: B0, the plain state history)", "", false},
              {"demos", "N", "train on the first N demonstrations (default: all)", "", false},
              {"set", "KEY=VALUE", "override a recipe field, e.g. lr=3e-4 or network.down_dims=[32,64,128]", "", false, true},
              {"updates", "N", "shorthand for --set updates=N", "", false},

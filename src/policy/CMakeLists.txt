@@ -1,7 +1,7 @@
 # LibTorch's headers are heavy: this module precompiles them in its own header, apart
 # from the shared one of the other modules.
 appl_add_module(policy
-  SOURCES recipe.cc normalizer.cc dataset.cc prior_data.cc unet.cc scheduler.cc network.cc package.cc serialize.cc optimizer.cc small_conv.cc
+  SOURCES recipe.cc normalizer.cc dataset.cc prior_data.cc prior_check.cc unet.cc scheduler.cc network.cc package.cc serialize.cc optimizer.cc small_conv.cc
           trainer.cc policy.cc rollout.cc bench.cc
   DEPS appl_data appl_prior ${TORCH_LIBRARIES}
   PCH ${PROJECT_SOURCE_DIR}/include/appl/policy/pch.h)

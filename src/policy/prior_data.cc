@@ -99,4 +99,75 @@ std::vector<std::vector<float>> PriorSampler::AuxRows() const {
   return out;
 }
 
+PriorNormalizers PriorNormalizers::Fit(const PriorSampler& sampler, const prior::Program& program,
+                                       const std::string& mode) {
+  PriorNormalizers n;
+  n.input = Normalizer::Fit(mode, sampler.InputRows(), sampler.input_dim());
+  n.action = Normalizer::Fit(mode, sampler.ActionRows(), sampler.action_dim());
+  const auto rows = sampler.AuxRows();
+  for (size_t k = 0; k < program.aux().size(); ++k) {
+    const auto& spec = program.aux()[k];
+    APPL_CHECK(!rows[k].empty(), "prior '", program.id(), "': auxiliary head '", spec.name,
+               "' has no valid target on the training data (its mask or future window never holds)");
+    Normalizer a = Normalizer::Fit("gaussian", rows[k], spec.dim);
+    if (spec.loss == "bce") {
+      for (float v : rows[k])
+        APPL_CHECK(v >= 0 && v <= 1, "prior '", program.id(), "': bce head '", spec.name, "' has target ", v,
+                   " outside [0, 1] on the training data");
+      for (int c = 0; c < spec.dim; ++c) a.SetIdentity(c);
+    }
+    n.aux.push_back(a);
+  }
+  return n;
+}
+
+nlohmann::json PriorNormalizers::ToJson(const prior::Program& program) const {
+  nlohmann::json j = {{"input", input.ToJson()}, {"action", action.ToJson()}};
+  if (!aux.empty()) {
+    nlohmann::json a = nlohmann::json::object();
+    for (size_t k = 0; k < aux.size(); ++k) a[program.aux()[k].name] = aux[k].ToJson();
+    j["aux"] = a;
+  }
+  return j;
+}
+
+PriorBatcher::PriorBatcher(const PriorSampler& sampler, const PriorNormalizers& norms, const prior::Program& program,
+                           int batch)
+    : s_(sampler), n_(norms), p_(program), batch_(batch) {
+  const size_t B = static_cast<size_t>(batch);
+  phi_.resize(B * s_.input_dim());
+  gate_.resize(phi_.size());
+  z_.resize(B * s_.horizon() * s_.action_dim());
+  aux_.resize(B * s_.aux_dim());
+  mask_.resize(B * s_.aux_heads());
+}
+
+void PriorBatcher::Set(int b, size_t w, const double* shift) {
+  const size_t i = static_cast<size_t>(b);
+  s_.Fill(w, shift, &phi_[i * s_.input_dim()], &gate_[i * s_.input_dim()],
+          &z_[i * s_.horizon() * s_.action_dim()], &aux_[i * s_.aux_dim()], &mask_[i * s_.aux_heads()]);
+}
+
+PriorBatch PriorBatcher::Finish() {
+  const size_t B = static_cast<size_t>(batch_);
+  n_.input.Normalize(phi_.data(), B);
+  for (size_t i = 0; i < phi_.size(); ++i) phi_[i] *= gate_[i];
+  n_.action.Normalize(z_.data(), B * s_.horizon());
+  for (size_t b = 0; b < B; ++b) {
+    int col = 0;
+    for (size_t k = 0; k < n_.aux.size(); ++k) {
+      n_.aux[k].Normalize(&aux_[b * s_.aux_dim() + col], 1);
+      col += p_.aux()[k].dim;
+    }
+  }
+  PriorBatch out;
+  out.phi = torch::from_blob(phi_.data(), {batch_, s_.input_dim()}, torch::kFloat32);
+  out.trajectory = torch::from_blob(z_.data(), {batch_, s_.horizon(), s_.action_dim()}, torch::kFloat32);
+  if (s_.aux_heads() > 0) {
+    out.aux = torch::from_blob(aux_.data(), {batch_, s_.aux_dim()}, torch::kFloat32);
+    out.aux_mask = torch::from_blob(mask_.data(), {batch_, s_.aux_heads()}, torch::kFloat32);
+  }
+  return out;
+}
+
 }  // namespace appl::policy

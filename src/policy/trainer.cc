@@ -222,28 +222,9 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
           " updates, ", threads, " thread(s)");
   const int h = recipe.horizon, a = data.action_dim;
   const PriorSampler windows(data, trajectories, program, recipe.n_obs_steps, h, recipe.n_action_steps);
-  const int d = windows.input_dim(), ad = windows.aux_dim(), heads = windows.aux_heads();
+  const int d = windows.input_dim(), heads = windows.aux_heads();
 
-  // Normalizers from the training data only: phi over every row, z over every window.
-  const Normalizer in_norm = Normalizer::Fit(recipe.normalizer, windows.InputRows(), d);
-  const Normalizer act_norm = Normalizer::Fit(recipe.normalizer, windows.ActionRows(), a);
-  std::vector<Normalizer> aux_norms;
-  {
-    const auto rows = windows.AuxRows();
-    for (int k = 0; k < heads; ++k) {
-      const auto& spec = program.aux()[k];
-      APPL_CHECK(!rows[k].empty(), "prior '", program.id(), "': auxiliary head '", spec.name,
-                 "' has no valid target on the training data (mask or future window never holds)");
-      Normalizer n = Normalizer::Fit("gaussian", rows[k], spec.dim);
-      if (spec.loss == "bce") {
-        for (float v : rows[k])
-          APPL_CHECK(v >= 0 && v <= 1, "prior '", program.id(), "': bce head '", spec.name, "' has target ", v,
-                     " outside [0, 1] on the training data");
-        for (int c = 0; c < spec.dim; ++c) n.SetIdentity(c);
-      }
-      aux_norms.push_back(n);
-    }
-  }
+  const PriorNormalizers norms = PriorNormalizers::Fit(windows, program, recipe.normalizer);
 
   torch::manual_seed(recipe.train_seed);
   PriorNetwork net(program, a, recipe.network);
@@ -281,8 +262,7 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
   }
 
   net->train();
-  const size_t B = static_cast<size_t>(recipe.batch_size);
-  std::vector<float> phi_buf(B * d), gate_buf(B * d), act_buf(B * h * a), aux_buf(B * ad), mask_buf(B * heads);
+  PriorBatcher batcher(windows, norms, program, recipe.batch_size);
   std::vector<double> shift;
   double loss_sum = 0, last_mean = 0;
   int loss_count = 0, last_ckpt = start;
@@ -291,38 +271,23 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
   for (; step < recipe.updates; ++step) {
     if (options.stop_after >= 0 && step - start >= options.stop_after) break;
     // Batch: windows drawn uniformly with replacement, each with its own augmentation.
-    for (size_t b = 0; b < B; ++b) {
+    for (int b = 0; b < recipe.batch_size; ++b) {
       const size_t w = loader.UniformInt(windows.size());
       const bool shifted = windows.DrawShift(loader, shift);
-      windows.Fill(w, shifted ? shift.data() : nullptr, &phi_buf[b * d], &gate_buf[b * d], &act_buf[b * h * a],
-                   &aux_buf[b * ad], &mask_buf[b * heads]);
+      batcher.Set(b, w, shifted ? shift.data() : nullptr);
     }
-    in_norm.Normalize(phi_buf.data(), B);
-    for (size_t i = 0; i < phi_buf.size(); ++i) phi_buf[i] *= gate_buf[i];
-    act_norm.Normalize(act_buf.data(), B * h);
-    for (size_t b = 0; b < B; ++b) {
-      int col = 0;
-      for (int k = 0; k < heads; ++k) {
-        aux_norms[k].Normalize(&aux_buf[b * ad + col], 1);
-        col += program.aux()[k].dim;
-      }
-    }
-    const torch::Tensor phi = torch::from_blob(phi_buf.data(), {recipe.batch_size, d}, torch::kFloat32);
-    const torch::Tensor trajectory = torch::from_blob(act_buf.data(), {recipe.batch_size, h, a}, torch::kFloat32);
+    const PriorBatch batch = batcher.Finish();
     auto t = torch::empty({recipe.batch_size}, torch::kInt64);
     for (int b = 0; b < recipe.batch_size; ++b)
       t.data_ptr<int64_t>()[b] = static_cast<int64_t>(noise.UniformInt(recipe.train_diffusion_steps));
     auto eps = NormalTensor({recipe.batch_size, h, a}, noise);
 
     optimizer.ZeroGrad();
-    auto noisy = schedule.AddNoise(trajectory, eps, t);
-    const Encoded enc = net->Encode(phi);
+    auto noisy = schedule.AddNoise(batch.trajectory, eps, t);
+    const Encoded enc = net->Encode(batch.phi);
     auto pred = net->unet()->forward(noisy, t, enc.cond);
     auto loss = (pred - eps).pow(2).mean();
-    if (heads > 0) {
-      loss = loss + net->AuxiliaryLoss(enc, torch::from_blob(aux_buf.data(), {recipe.batch_size, ad}, torch::kFloat32),
-                                       torch::from_blob(mask_buf.data(), {recipe.batch_size, heads}, torch::kFloat32));
-    }
+    if (heads > 0) loss = loss + net->AuxiliaryLoss(enc, batch.aux, batch.aux_mask);
     const double loss_value = loss.item<double>();
     if (!std::isfinite(loss_value)) {
       throw Error(internal::Concat("update ", step, ": the loss is ", loss_value,
@@ -382,13 +347,7 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
     archive.save_to(out.temp_path().string());
     out.Commit();
   }
-  nlohmann::json norm = {{"input", in_norm.ToJson()}, {"action", act_norm.ToJson()}};
-  if (heads > 0) {
-    nlohmann::json aux = nlohmann::json::object();
-    for (int k = 0; k < heads; ++k) aux[program.aux()[k].name] = aux_norms[k].ToJson();
-    norm["aux"] = aux;
-  }
-  WriteFileAtomic(dir / "normalizer.json", norm.dump(2) + "\n");
+  WriteFileAtomic(dir / "normalizer.json", norms.ToJson(program).dump(2) + "\n");
   WriteFileAtomic(dir / "prior.json", program.json().dump(2) + "\n");
   // The interface: support, description and call arguments.
   const prior::Support support = prior::Support::Fit(program, trajectories);

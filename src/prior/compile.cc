@@ -250,7 +250,8 @@ class Compiler {
 
   // --- sections --------------------------------------------------------------------
   void Frames(const nlohmann::json& j);
-  void Lets(const nlohmann::json& j);
+  void Lets(const nlohmann::json& j);  // registers (parses) the lets
+  void CheckLets();                    // type-checks them (after the frames exist)
   void Inputs(const nlohmann::json& j);
   void Gates(const nlohmann::json& j);
   void Encoders(const nlohmann::json& j);
@@ -825,8 +826,9 @@ void Compiler::Frames(const nlohmann::json& j) {
   for (auto it = j.begin(); it != j.end(); ++it) {
     Try("/frames/" + it.key(), it.key(), [&] {
       CheckName(it.key(), "frame name");
-      if (it.key() == "world" || it.key() == "obs" || p_.obs.Has(it.key()) || FunctionNames().count(it.key()))
-        Fail("duplicate", "frame name '" + it.key() + "' is already a field, function or built-in name");
+      if (it.key() == "world" || it.key() == "obs" || p_.obs.Has(it.key()) || FunctionNames().count(it.key()) ||
+          lets_.count(it.key()))
+        Fail("duplicate", "frame name '" + it.key() + "' is already a field, let, function or built-in name");
     });
     frame_json_[it.key()] = it.value();
   }
@@ -855,9 +857,8 @@ void Compiler::Lets(const nlohmann::json& j) {
     Let let;
     Try("/let/" + it.key(), it.value().dump(), [&] {
       CheckName(it.key(), "let name");
-      if (it.key() == "obs" || p_.obs.Has(it.key()) || FunctionNames().count(it.key()) || frame_json_.count(it.key()) ||
-          it.key() == "world")
-        Fail("duplicate", "let name '" + it.key() + "' is already a field, frame, function or built-in name");
+      if (it.key() == "obs" || p_.obs.Has(it.key()) || FunctionNames().count(it.key()) || it.key() == "world")
+        Fail("duplicate", "let name '" + it.key() + "' is already a field, function or built-in name");
       if (!it.value().is_string()) Fail("type", "a let's value must be an expression string");
       let.text = it.value().get<std::string>();
       try {
@@ -868,6 +869,9 @@ void Compiler::Lets(const nlohmann::json& j) {
     });
     lets_[it.key()] = std::move(let);
   }
+}
+
+void Compiler::CheckLets() {
   // Type-check every let once, so an unused broken let is still reported.
   for (auto& [name, let] : lets_) {
     if (!let.ast) continue;
@@ -1288,8 +1292,10 @@ void Compiler::Run(const nlohmann::json& j) {
   });
   p_.frames.push_back(FrameDef{});  // frames[0]: world
   p_.frames[0].name = "world";
-  if (j.contains("frames")) Frames(j["frames"]);
+  // Lets and frames may refer to each other: register the lets' names first.
   if (j.contains("let")) Lets(j["let"]);
+  if (j.contains("frames")) Frames(j["frames"]);
+  CheckLets();
   if (j.contains("inputs")) Inputs(j["inputs"]);
   p_.gate_of_component.assign(p_.input_dim, -1);
   if (j.contains("gates")) Gates(j["gates"]);

@@ -7,7 +7,11 @@
 
 #include <vector>
 
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
 #include "appl/policy/dataset.h"
+#include "appl/policy/normalizer.h"
 #include "appl/prior/program.h"
 
 namespace appl {
@@ -50,6 +54,44 @@ class PriorSampler {
   const std::vector<prior::Trajectory>& traj_;
   int obs_dim_, n_obs_, horizon_, aux_dim_ = 0;
   std::vector<WindowSampler::Window> windows_;
+};
+
+/// The normalizers of a prior policy, fit on its training data only: phi over every row,
+/// z over every window, each auxiliary head's valid targets (gaussian; bce heads pass
+/// through and must lie in [0, 1]).
+struct PriorNormalizers {
+  Normalizer input, action;
+  std::vector<Normalizer> aux;
+
+  static PriorNormalizers Fit(const PriorSampler& sampler, const prior::Program& program, const std::string& mode);
+  /// normalizer.json: {"input", "action", "aux": {head name: normalizer}}.
+  nlohmann::json ToJson(const prior::Program& program) const;
+};
+
+/// One normalized, gated training batch.
+struct PriorBatch {
+  torch::Tensor phi;         ///< (B, input_dim)
+  torch::Tensor trajectory;  ///< (B, H, action_dim)
+  torch::Tensor aux;         ///< (B, aux_dim), undefined without heads
+  torch::Tensor aux_mask;    ///< (B, heads), undefined without heads
+};
+
+/// Assembles batches from sampler windows into reused buffers.
+class PriorBatcher {
+ public:
+  PriorBatcher(const PriorSampler& sampler, const PriorNormalizers& norms, const prior::Program& program, int batch);
+  /// Row b of the next batch: window w, observations moved by `shift` (or nullptr).
+  void Set(int b, size_t w, const double* shift);
+  /// Normalizes and gates the rows set so far; the tensors view the buffers (valid until
+  /// the next Set).
+  PriorBatch Finish();
+
+ private:
+  const PriorSampler& s_;
+  const PriorNormalizers& n_;
+  const prior::Program& p_;
+  int batch_;
+  std::vector<float> phi_, gate_, z_, aux_, mask_;
 };
 
 }  // namespace appl::policy
