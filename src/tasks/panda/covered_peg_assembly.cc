@@ -181,8 +181,7 @@ LongHorizonInfo MakeInfo() {
 class Instance : public LongHorizonInstance {
  public:
   explicit Instance(const sim::Model& model)
-      : m_(model.get()),
-        arm_(model),
+      : arm_(model),
         peg_(model.BodyId("peg")),
         bar_(model.BodyId("handle")),
         peg_geom_(model.GeomId("peg_geom")),
@@ -231,12 +230,10 @@ class Instance : public LongHorizonInstance {
                         -depth <= kStageMaxHeight;
     pred[kPPegInserted] = upright && hole_dist <= kAxisTol && depth >= kInsertDepth;
     pred[kPSuccess] = pred[kPPegInserted];
-    (void)m_;
     return pred[kPSuccess] != 0;
   }
 
  private:
-  const mjModel* m_;
   PandaArm arm_;
   int peg_, bar_, peg_geom_, bar_geom_, hinge_;
   double peg_z0_ = 0;
