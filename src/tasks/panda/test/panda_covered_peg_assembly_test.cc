@@ -165,7 +165,7 @@ TEST(PandaCoveredPegAssemblyTest, HeldPegDoesNotSlipWhileCarriedAndTurned) {
   // peg reaches the fixture top: lifted, carried, turned upright, carried, staged, aligned
   double slip = 0, tilt_when_staged = 1;
   bool carried = false, staged = false;
-  Eigen::Vector3d held;
+  Eigen::Vector3d held = Eigen::Vector3d::Zero();
   while (!env.done()) {
     env.Step(planner->Act(env));
     const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
