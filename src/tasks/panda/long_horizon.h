@@ -18,6 +18,7 @@ namespace appl::tasks::panda {
 const LongHorizonTask& DrawerExchange();
 const LongHorizonTask& BufferExchange();
 const LongHorizonTask& RetrieveAndStore();
+const LongHorizonTask& CoveredPegAssembly();
 
 /// Base for the tasks: holds the LongHorizonInfo.
 class LongHorizonTaskBase : public LongHorizonTask {

@@ -10,6 +10,7 @@ const std::vector<const LongHorizonTask*>& LongHorizonTasks() {
       &DrawerExchange(),
       &BufferExchange(),
       &RetrieveAndStore(),
+      &CoveredPegAssembly(),
   };
   return kTasks;
 }
