@@ -182,7 +182,7 @@ TEST(CliTest, TrainPolicyInfoAndRollout) {
   ExpectError(Cli("rollout --policy " + dir.string() + " --task drawer-open"),
               "policy was trained on task 'pick-place-wall'");
   ExpectError(Cli("policy info " + (Scratch() / "nothing").string()), "is not a complete policy package");
-  ExpectError(Cli("policy frob " + dir.string()), "unknown action 'frob' (known: info)");
+  ExpectError(Cli("policy frob " + dir.string()), "unknown action 'frob' (known: info, freeze)");
   ExpectError(Cli("policy info"), "missing DIR", 2);
 }
 
