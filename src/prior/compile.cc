@@ -106,6 +106,11 @@ const std::regex& NameRe() {
   return re;
 }
 
+constexpr double kMaxCost = 2e5;
+constexpr size_t kMaxDiagnostics = 50;
+constexpr int kMaxHeight = 400;
+constexpr size_t kMaxNodes = 500000;
+
 // Translation behaviour of a value when a group of world points moves by the same offset:
 // unchanged, moves with it (a point), or anything else.
 enum class Motion { kInvariant, kCovariant, kVariant };
@@ -121,12 +126,19 @@ class Compiler {
     std::string text;
     ExprPtr ast;
     bool busy = false;
+    bool failed = false;  ///< did not type-check: later uses fail at once
   };
 
   // --- diagnostics -----------------------------------------------------------------
   void Report(const std::string& path, const std::string& rule, const std::string& value,
               const std::string& message) {
-    diags_.push_back(Diagnostic{name_, path, value, rule, message});
+    if (diags_.size() < kMaxDiagnostics) {
+      diags_.push_back(Diagnostic{name_, path, value, rule, message});
+    } else if (diags_.size() == kMaxDiagnostics) {
+      diags_.push_back(Diagnostic{name_, "", "", "too-many-errors",
+                                  "more problems follow; fix these first (at most " +
+                                      std::to_string(kMaxDiagnostics) + " are reported)"});
+    }
   }
   template <typename F>
   bool Try(const std::string& path, const std::string& value, F&& f) {
@@ -191,7 +203,27 @@ class Compiler {
   int Add(Node n) {
     n.slot = p_.scratch;
     p_.scratch += n.type.dim;
-    for (int k : n.kids) n.future = n.future || p_.nodes[k].future;
+    n.cost = 1;
+    n.height = 1;
+    for (int k : n.kids) {
+      n.future = n.future || p_.nodes[k].future;
+      n.cost += p_.nodes[k].cost;
+      n.height = std::max(n.height, 1 + p_.nodes[k].height);
+    }
+    if (n.op == Op::kFramePoint || n.op == Op::kFrameVec || n.op == Op::kFrameWorldPoint || n.op == Op::kFrameWorldVec) {
+      n.cost += p_.frames[n.k].cost;
+      n.height = std::max(n.height, 1 + p_.frames[n.k].height);
+    }
+    if (n.height > kMaxHeight)
+      Fail("range", "expressions nest deeper than " + std::to_string(kMaxHeight) +
+                        " levels once lets and frames are expanded");
+    // Lets are expanded at every use and frames evaluated at every method call, so a small
+    // program can describe an enormous computation; both are bounded.
+    if (n.cost > kMaxCost)
+      Fail("range", "an expression here costs more than " + std::to_string(static_cast<long>(kMaxCost)) +
+                        " node evaluations (lets expand at every use; frames evaluate at every method call)");
+    if (p_.nodes.size() >= kMaxNodes)
+      Fail("range", "the program expands to more than " + std::to_string(kMaxNodes) + " expression nodes");
     p_.nodes.push_back(std::move(n));
     return static_cast<int>(p_.nodes.size()) - 1;
   }
@@ -266,12 +298,21 @@ class Compiler {
   std::map<std::string, nlohmann::json> frame_json_;
   std::map<std::string, int> frame_ids_;
   std::set<std::string> frames_busy_;
+  int depth_ = 0;
 };
 
 // ---------------------------------------------------------------------------------------
 // Expressions
 
 int Compiler::Build(const Expr& e) {
+  // Let expansion and frame compilation recurse through here; bound the depth.
+  struct Guard {
+    int& d;
+    explicit Guard(int& x) : d(x) { ++d; }
+    ~Guard() { --d; }
+  } guard(depth_);
+  if (depth_ > kMaxHeight) Fail("range", At(e) + "expressions nest deeper than " + std::to_string(kMaxHeight) +
+                                             " levels once lets and frames are expanded");
   switch (e.kind) {
     case Expr::Kind::kNumber: {
       Node n;
@@ -291,7 +332,7 @@ int Compiler::Build(const Expr& e) {
       auto let = lets_.find(e.name);
       if (let != lets_.end()) {
         if (let->second.busy) Fail("cycle", At(e) + "let '" + e.name + "' refers to itself");
-        if (!let->second.ast) {  // its own syntax error was reported at /let/<name>
+        if (!let->second.ast || let->second.failed) {  // its own error is reported at /let/<name>
           Fail("unknown-name", At(e) + "let '" + e.name + "' does not compile (see /let/" + e.name + ")");
         }
         let->second.busy = true;
@@ -300,6 +341,8 @@ int Compiler::Build(const Expr& e) {
           id = Build(*let->second.ast);
         } catch (const Failure& f) {
           let->second.busy = false;
+          // Name the innermost let only: chains of lets would repeat the prefix.
+          if (f.message.find("in let '") != std::string::npos) throw;
           Fail(f.rule, At(e) + "in let '" + e.name + "': " + f.message);
         }
         let->second.busy = false;
@@ -712,6 +755,19 @@ int Compiler::CompileFrame(const std::string& name) {
   } else {
     Fail("type", what + ": unknown type '" + type + "' (known: world, point, pose, yaw, tcp, switch)");
   }
+  for (int node : {fr.origin, fr.orient, fr.when}) {
+    if (node < 0) continue;
+    fr.cost += N(node).cost;
+    fr.height = std::max(fr.height, 1 + N(node).height);
+  }
+  for (int f : {fr.then_frame, fr.else_frame}) {
+    if (f < 0) continue;
+    fr.cost = std::max(fr.cost, N(fr.when).cost + p_.frames[f].cost);
+    fr.height = std::max(fr.height, 1 + p_.frames[f].height);
+  }
+  if (fr.height > kMaxHeight) Fail("range", what + " nests deeper than " + std::to_string(kMaxHeight) + " levels");
+  if (fr.cost > kMaxCost) Fail("range", what + " costs more than " + std::to_string(static_cast<long>(kMaxCost)) +
+                                            " node evaluations");
   p_.frames.push_back(fr);
   const int id = static_cast<int>(p_.frames.size()) - 1;
   frame_ids_[name] = id;
@@ -873,9 +929,11 @@ void Compiler::Lets(const nlohmann::json& j) {
 
 void Compiler::CheckLets() {
   // Type-check every let once, so an unused broken let is still reported.
-  for (auto& [name, let] : lets_) {
+  for (auto& entry : lets_) {  // (no structured binding: lambdas capture `let`)
+    const std::string& name = entry.first;
+    Let& let = entry.second;
     if (!let.ast) continue;
-    Try("/let/" + name, let.text, [&] {
+    const bool ok = Try("/let/" + name, let.text, [&] {
       let.busy = true;
       try {
         Build(*let.ast);
@@ -885,6 +943,7 @@ void Compiler::CheckLets() {
       }
       let.busy = false;
     });
+    let.failed = !ok;  // reported here once; later uses fail at once
   }
 }
 

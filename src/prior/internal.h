@@ -41,6 +41,8 @@ struct Node {
   int k = 0;              ///< kPrev/kFuture: steps; frame methods: frame id
   double value = 0;       ///< kConst value; kSmooth width
   bool future = false;    ///< the subtree reads future(...)
+  double cost = 1;        ///< nodes visited by one evaluation (frames included)
+  int height = 1;         ///< evaluation recursion depth (frames included)
 };
 
 /// A coordinate frame: world-from-frame rotation R and origin o, evaluated at a row.
@@ -51,6 +53,8 @@ struct FrameDef {
   int orient = -1;       ///< node id of the quat / yaw / angle (or -1: world axes)
   int when = -1;         ///< kSwitch: condition node
   int then_frame = -1, else_frame = -1;
+  double cost = 0;       ///< nodes visited by one evaluation of the frame
+  int height = 0;        ///< evaluation recursion depth of the frame
 };
 
 /// Compiled codec (the parts of CodecSpec the evaluator needs).

@@ -227,6 +227,37 @@ TEST(ProgramTest, LetsResolveInAnyOrderAndCyclesAreRefused) {
   EXPECT_EQ(d[0].rule, "cycle");
 }
 
+TEST(ProgramTest, ExponentialOrDeepExpansionIsRefused) {
+  // Each let uses the previous one twice: 2^30 nodes if expanded naively.
+  json j = Base({{{"name", "x"}, {"expr", "a30"}}});
+  j["let"] = json::object();
+  j["let"]["a0"] = "hand_pos";
+  for (int k = 1; k <= 30; ++k) j["let"]["a" + std::to_string(k)] = "a" + std::to_string(k - 1) + " + a" + std::to_string(k - 1);
+  auto d = Diags(j);
+  ASSERT_FALSE(d.empty());
+  EXPECT_EQ(d[0].rule, "range");
+  // A long chain of lets nests too deep to evaluate safely.
+  j["let"] = json::object();
+  j["let"]["b0"] = "hand_pos";
+  for (int k = 1; k <= 2000; ++k) j["let"]["b" + std::to_string(k)] = "b" + std::to_string(k - 1) + " + hand_pos";
+  j["inputs"] = {{{"name", "x"}, {"expr", "b2000"}}};
+  d = Diags(j);
+  ASSERT_FALSE(d.empty());
+  EXPECT_EQ(d[0].rule, "range");
+  EXPECT_LE(d.size(), 51u) << "at most 50 problems and a note are reported";
+  // Frames that use each other's methods twice per level.
+  j = Base({{{"name", "x"}, {"expr", "F20.point(hand_pos)"}}});
+  j["frames"] = {{"F0", {{"type", "point"}, {"origin", "hand_pos"}}}};
+  for (int k = 1; k <= 20; ++k) {
+    const std::string prev = "F" + std::to_string(k - 1);
+    j["frames"]["F" + std::to_string(k)] = {{"type", "point"},
+                                            {"origin", prev + ".world_point(" + prev + ".point(handle_pos))"}};
+  }
+  d = Diags(j);
+  ASSERT_FALSE(d.empty());
+  EXPECT_EQ(d[0].rule, "range");
+}
+
 TEST(ProgramTest, GatesGiveMultipliersPerComponent) {
   json j = Base({{{"name", "goal"}, {"expr", "goal_pos - handle_pos"}},
                  {{"name", "hand"}, {"expr", "hand_pos"}},
