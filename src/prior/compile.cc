@@ -82,6 +82,71 @@ struct Failure {
   throw Failure{std::move(rule), std::move(message)};
 }
 
+// The length of the valid UTF-8 sequence starting at s[i], or 0 when it is not one
+// (overlong forms, surrogates and code points above U+10FFFF are invalid).
+size_t Utf8SequenceLength(const std::string& s, size_t i) {
+  const auto b = [&](size_t k) { return static_cast<unsigned char>(s[k]); };
+  const unsigned char c = b(i);
+  if (c < 0x80) return 1;
+  size_t n = 0;
+  unsigned cp = 0;
+  if (c >= 0xC2 && c <= 0xDF) n = 2, cp = c & 0x1F;
+  else if (c >= 0xE0 && c <= 0xEF) n = 3, cp = c & 0x0F;
+  else if (c >= 0xF0 && c <= 0xF4) n = 4, cp = c & 0x07;
+  else return 0;
+  if (i + n > s.size()) return 0;
+  for (size_t k = 1; k < n; ++k) {
+    if ((b(i + k) & 0xC0) != 0x80) return 0;
+    cp = (cp << 6) | (b(i + k) & 0x3F);
+  }
+  if ((n == 3 && cp < 0x800) || (n == 4 && (cp < 0x10000 || cp > 0x10FFFF)) || (cp >= 0xD800 && cp <= 0xDFFF))
+    return 0;
+  return n;
+}
+
+// The byte offset of the first invalid UTF-8 sequence in s, or npos.
+size_t FirstInvalidUtf8(const std::string& s) {
+  for (size_t i = 0; i < s.size();) {
+    const size_t n = Utf8SequenceLength(s, i);
+    if (n == 0) return i;
+    i += n;
+  }
+  return std::string::npos;
+}
+
+// A JSON value as diagnostic text: never throws (bytes that are not UTF-8 are shown as
+// U+FFFD) and is cut to at most `max` bytes on a character boundary.
+std::string Show(const nlohmann::json& j, size_t max = std::string::npos) {
+  std::string text = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (text.size() <= max) return text;
+  size_t n = max;
+  while (n > 0 && (static_cast<unsigned char>(text[n]) & 0xC0) == 0x80) --n;
+  return text.substr(0, n);
+}
+
+// The JSON pointer of the first key or string in j that is not valid UTF-8 ("" when none).
+// Programs parsed from text are always valid; a program built in memory may not be.
+bool FindInvalidUtf8(const nlohmann::json& j, const std::string& path, std::string* where) {
+  if (j.is_string()) {
+    if (FirstInvalidUtf8(j.get_ref<const std::string&>()) == std::string::npos) return false;
+    *where = path;
+    return true;
+  }
+  if (j.is_array()) {
+    for (size_t i = 0; i < j.size(); ++i)
+      if (FindInvalidUtf8(j[i], path + "/" + std::to_string(i), where)) return true;
+  } else if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (FirstInvalidUtf8(it.key()) != std::string::npos) {
+        *where = path;
+        return true;
+      }
+      if (FindInvalidUtf8(it.value(), path + "/" + it.key(), where)) return true;
+    }
+  }
+  return false;
+}
+
 std::string TypeName(const Type& t) {
   std::string geo = t.geo == Geo::kPoint ? " (world point)" : t.geo == Geo::kVector ? " (world vector)" : "";
   switch (t.base) {
@@ -189,7 +254,7 @@ class Compiler {
     if (v.size() > 4) Fail("range", what + "." + key + " has " + std::to_string(v.size()) + " layers; at most 4");
     for (const auto& w : v) {
       if (!w.is_number_integer() || w.get<int64_t>() < 1 || w.get<int64_t>() > 512)
-        Fail("range", what + "." + key + ": layer width " + w.dump() + " must be an integer in [1, 512]");
+        Fail("range", what + "." + key + ": layer width " + Show(w) + " must be an integer in [1, 512]");
       out.push_back(w.get<int>());
     }
     return out;
@@ -876,7 +941,7 @@ Motion Compiler::FrameOriginMoves(int f, const std::set<int>& moved, bool& orien
 
 void Compiler::Frames(const nlohmann::json& j) {
   if (!j.is_object()) {
-    Report("/frames", "type", j.dump(), "\"frames\" must be an object {name: frame}");
+    Report("/frames", "type", Show(j, 80), "\"frames\" must be an object {name: frame}");
     return;
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
@@ -889,7 +954,7 @@ void Compiler::Frames(const nlohmann::json& j) {
     frame_json_[it.key()] = it.value();
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
-    Try("/frames/" + it.key(), it.value().dump(), [&] {
+    Try("/frames/" + it.key(), Show(it.value(), 120), [&] {
       Expr at;
       at.kind = Expr::Kind::kName;
       at.pos = -1;
@@ -906,12 +971,12 @@ void Compiler::Frames(const nlohmann::json& j) {
 
 void Compiler::Lets(const nlohmann::json& j) {
   if (!j.is_object()) {
-    Report("/let", "type", j.dump(), "\"let\" must be an object {name: expression}");
+    Report("/let", "type", Show(j, 80), "\"let\" must be an object {name: expression}");
     return;
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
     Let let;
-    Try("/let/" + it.key(), it.value().dump(), [&] {
+    Try("/let/" + it.key(), Show(it.value(), 120), [&] {
       CheckName(it.key(), "let name");
       if (it.key() == "obs" || p_.obs.Has(it.key()) || FunctionNames().count(it.key()) || it.key() == "world")
         Fail("duplicate", "let name '" + it.key() + "' is already a field, function or built-in name");
@@ -949,7 +1014,7 @@ void Compiler::CheckLets() {
 
 void Compiler::Inputs(const nlohmann::json& j) {
   if (!j.is_array() || j.empty()) {
-    Report("/inputs", "type", j.dump().substr(0, 80), "\"inputs\" must be a non-empty array of {name, expr}");
+    Report("/inputs", "type", Show(j, 80), "\"inputs\" must be a non-empty array of {name, expr}");
     return;
   }
   std::set<std::string> names;
@@ -957,7 +1022,7 @@ void Compiler::Inputs(const nlohmann::json& j) {
     const std::string path = "/inputs/" + std::to_string(i);
     InputSpec in;
     int root = -1;
-    if (!Try(path, j[i].dump().substr(0, 120), [&] {
+    if (!Try(path, Show(j[i], 120), [&] {
           Keys(j[i], "input", {"name", "expr", "note"}, {"name", "expr"});
           in.name = Str(j[i], "name", "input");
           CheckName(in.name, "input name");
@@ -990,7 +1055,7 @@ void Compiler::Inputs(const nlohmann::json& j) {
 
 void Compiler::Gates(const nlohmann::json& j) {
   if (!j.is_array()) {
-    Report("/gates", "type", j.dump().substr(0, 80), "\"gates\" must be an array");
+    Report("/gates", "type", Show(j, 80), "\"gates\" must be an array");
     return;
   }
   p_.gate_of_component.assign(p_.input_dim, -1);
@@ -998,7 +1063,7 @@ void Compiler::Gates(const nlohmann::json& j) {
   for (size_t i = 0; i < j.size(); ++i) {
     const std::string path = "/gates/" + std::to_string(i);
     GateSpec g;
-    if (!Try(path, j[i].dump().substr(0, 120), [&] {
+    if (!Try(path, Show(j[i], 120), [&] {
           Keys(j[i], "gate", {"name", "when", "apply_to", "mode", "factor"}, {"name", "when", "apply_to", "mode"});
           g.name = Str(j[i], "name", "gate");
           CheckName(g.name, "gate name");
@@ -1051,13 +1116,13 @@ void Compiler::Gates(const nlohmann::json& j) {
 
 void Compiler::Encoders(const nlohmann::json& j) {
   if (!j.is_array()) {
-    Report("/encoders", "type", j.dump().substr(0, 80), "\"encoders\" must be an array");
+    Report("/encoders", "type", Show(j, 80), "\"encoders\" must be an array");
     return;
   }
   std::set<std::string> names;
   for (size_t i = 0; i < j.size(); ++i) {
     const std::string path = "/encoders/" + std::to_string(i);
-    Try(path, j[i].dump().substr(0, 120), [&] {
+    Try(path, Show(j[i], 120), [&] {
       EncoderSpec enc;
       if (!j[i].is_object() || !j[i].contains("type")) Fail("missing-key", "an encoder needs \"type\": mlp or relation");
       enc.type = Str(j[i], "type", "encoder");
@@ -1104,14 +1169,14 @@ void Compiler::Encoders(const nlohmann::json& j) {
 
 void Compiler::Aux(const nlohmann::json& j) {
   if (!j.is_array()) {
-    Report("/aux", "type", j.dump().substr(0, 80), "\"aux\" must be an array");
+    Report("/aux", "type", Show(j, 80), "\"aux\" must be an array");
     return;
   }
   std::set<std::string> names;
   for (size_t i = 0; i < j.size(); ++i) {
     const std::string path = "/aux/" + std::to_string(i);
     AuxSpec h;
-    if (!Try(path, j[i].dump().substr(0, 120), [&] {
+    if (!Try(path, Show(j[i], 120), [&] {
           Keys(j[i], "auxiliary head", {"name", "from", "target", "mask", "loss", "weight", "hidden"},
                {"name", "from", "target", "loss", "weight"});
           h.name = Str(j[i], "name", "aux");
@@ -1158,7 +1223,7 @@ void Compiler::Aux(const nlohmann::json& j) {
 
 void Compiler::Action(const nlohmann::json& j) {
   if (!j.is_object()) {
-    Report("/action", "type", j.dump().substr(0, 80), "\"action\" must be an object {action field: codec}");
+    Report("/action", "type", Show(j, 80), "\"action\" must be an object {action field: codec}");
     return;
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
@@ -1181,7 +1246,7 @@ void Compiler::Action(const nlohmann::json& j) {
     const std::string path = "/action/" + field.name;
     if (j.contains(field.name)) {
       const nlohmann::json& s = j[field.name];
-      bool ok = Try(path, s.dump().substr(0, 120), [&] {
+      bool ok = Try(path, Show(s, 120), [&] {
         if (!s.is_object() || !s.contains("codec")) Fail("missing-key", "a codec needs \"codec\": native, frame, target or residual");
         c.codec = Str(s, "codec", "codec");
         const bool geometric = field.dim == 3 && (field.kind == FieldKind::kVector || field.kind == FieldKind::kPoint);
@@ -1259,12 +1324,12 @@ void Compiler::Action(const nlohmann::json& j) {
 
 void Compiler::Augment(const nlohmann::json& j) {
   if (!j.is_array()) {
-    Report("/augment", "type", j.dump().substr(0, 80), "\"augment\" must be an array");
+    Report("/augment", "type", Show(j, 80), "\"augment\" must be an array");
     return;
   }
   for (size_t i = 0; i < j.size(); ++i) {
     const std::string path = "/augment/" + std::to_string(i);
-    Try(path, j[i].dump().substr(0, 120), [&] {
+    Try(path, Show(j[i], 120), [&] {
       AugmentSpec a;
       Keys(j[i], "augmentation", {"type", "fields", "range"}, {"type", "range"});
       a.type = Str(j[i], "type", "augmentation");
@@ -1273,7 +1338,7 @@ void Compiler::Augment(const nlohmann::json& j) {
       if (!r.is_array() || r.size() != 3) Fail("type", "range must be [x, y, z] in metres");
       for (int k = 0; k < 3; ++k) {
         if (!r[k].is_number() || r[k].get<double>() < 0 || r[k].get<double>() > 0.5)
-          Fail("range", "range[" + std::to_string(k) + "] = " + r[k].dump() + " must be a number in [0, 0.5] m");
+          Fail("range", "range[" + std::to_string(k) + "] = " + Show(r[k], 40) + " must be a number in [0, 0.5] m");
         a.range[k] = r[k].get<double>();
       }
       if (!j[i].contains("fields") || j[i]["fields"] == "world_points") {
@@ -1282,7 +1347,7 @@ void Compiler::Augment(const nlohmann::json& j) {
         if (!j[i]["fields"].is_array()) Fail("type", "fields must be \"world_points\" or an array of point field names");
         for (const auto& f : j[i]["fields"]) {
           if (!f.is_string() || !p_.obs.Has(f.get<std::string>()))
-            Fail("unknown-field", "augmentation moves unknown field " + f.dump());
+            Fail("unknown-field", "augmentation moves unknown field " + Show(f, 80));
           const FieldSpec& fs = p_.obs.Field(f.get<std::string>());
           if (fs.kind != FieldKind::kPoint || fs.frame != "world")
             Fail("type", "augmentation moves '" + fs.name + "', which is not a world point");
@@ -1325,7 +1390,12 @@ void Compiler::Augment(const nlohmann::json& j) {
 
 void Compiler::Run(const nlohmann::json& j) {
   if (!j.is_object()) {
-    Report("", "type", j.dump().substr(0, 80), "a prior program must be a JSON object");
+    Report("", "type", Show(j, 80), "a prior program must be a JSON object");
+    throw ProgramError(diags_);
+  }
+  std::string bad;
+  if (FindInvalidUtf8(j, "", &bad)) {
+    Report(bad, "encoding", "", "a key or string here is not valid UTF-8");
     throw ProgramError(diags_);
   }
   if (j.contains("id") && j["id"].is_string()) name_ = j["id"].get<std::string>();
@@ -1334,13 +1404,13 @@ void Compiler::Run(const nlohmann::json& j) {
          {"id", "task", "summary", "frames", "let", "inputs", "gates", "encoders", "aux", "action", "augment"},
          {"id", "task", "summary", "inputs"});
   });
-  Try("/id", j.value("id", nlohmann::json()).dump(), [&] {
+  Try("/id", Show(j.value("id", nlohmann::json()), 120), [&] {
     if (!j.contains("id")) return;
     p_.id = Str(j, "id", "program");
     if (!std::regex_match(p_.id, std::regex("[A-Za-z0-9][A-Za-z0-9._-]{0,99}")))
       Fail("syntax", "id must be 1-100 characters of letters, digits, '.', '_' or '-'");
   });
-  Try("/task", j.value("task", nlohmann::json()).dump(), [&] {
+  Try("/task", Show(j.value("task", nlohmann::json()), 120), [&] {
     if (!j.contains("task")) return;
     p_.task = Str(j, "task", "program");
     if (p_.task != p_.obs.name())

@@ -1,6 +1,7 @@
 #include "appl/prior/expr.h"
 
 #include <cctype>
+#include <cstdio>
 #include <cstdlib>
 
 #include "appl/core/error.h"
@@ -65,8 +66,15 @@ std::vector<Token> Tokenize(const std::string& s) {
       std::string op(1, c);
       for (const char* two : kTwo)
         if (s.compare(i, 2, two) == 0) op = two;
-      APPL_CHECK(op.size() == 2 || std::string("+-*/()[],.<>!").find(c) != std::string::npos,
-                 "at column ", i + 1, ": unexpected character '", std::string(1, c), "'");
+      if (op.size() != 2 && std::string("+-*/()[],.<>!").find(c) == std::string::npos) {
+        // A byte outside printable ASCII is named by its code (it may be part of a
+        // multi-byte character, which would not survive being quoted alone).
+        const auto u = static_cast<unsigned char>(c);
+        char code[8];
+        std::snprintf(code, sizeof code, "0x%02X", u);
+        throw Error("at column " + std::to_string(i + 1) + ": unexpected " +
+                    (u >= 0x20 && u < 0x7F ? "character '" + std::string(1, c) + "'" : std::string("byte ") + code));
+      }
       t.type = Token::Type::kOp;
       t.text = op;
       i += op.size();

@@ -500,6 +500,25 @@ TEST(ProgramTest, LoadReportsJsonSyntaxErrors) {
   APPL_EXPECT_THROWS_MESSAGE(Program::Load("/nonexistent/p.json", Drawer(), Actions()), Error, "cannot read");
 }
 
+// Found by the fuzzer: a program built in memory (not parsed from text) may hold bytes
+// that are not UTF-8; they are refused by path instead of escaping as a JSON exception
+// when a diagnostic shows them.
+TEST(ProgramTest, StringsThatAreNotUtf8AreRefusedByPath) {
+  const std::vector<Diagnostic> d = Diags(Base({{{"name", "x"}, {"expr", "hand_pos \xAF"}}}));
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].rule, "encoding");
+  EXPECT_EQ(d[0].path, "/inputs/0/expr");
+  json key = Base({{{"name", "x"}, {"expr", "hand_pos"}}});
+  key["\xC3("] = 1;  // an object key with a broken two-byte sequence
+  EXPECT_EQ(Diags(key).at(0).rule, "encoding");
+  // Valid multi-byte text is fine, and a stray non-ASCII character in an expression is
+  // named by its byte code.
+  const std::vector<Diagnostic> e = Diags(Base({{{"name", "x"}, {"expr", "hand_pos \u00b7 2"}}}));
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].message.find("unexpected byte 0xC2"), std::string::npos) << e[0].message;
+  EXPECT_NO_THROW(json(e[0].message).dump());
+}
+
 TEST(ProgramTest, SwitchFrameChangesCoordinatesWhenItsConditionHolds) {
   json j = Base({{{"name", "p"}, {"expr", "T.point(hand_pos)"}}});
   j["frames"] = {{"A", {{"type", "point"}, {"origin", "handle_pos"}}},
