@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "appl/core/atomic_file.h"
+#include "appl/core/rng.h"
 #include "appl/data/demos.h"
 #include "appl/policy/policy.h"
 #include "appl/policy/prior_check.h"
@@ -13,6 +14,8 @@
 #include "appl/policy/trainer.h"
 #include "appl/prior/describe.h"
 #include "appl/tasks/env.h"
+#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/panda/task.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
 
@@ -135,6 +138,53 @@ INSTANTIATE_TEST_SUITE_P(Examples, ExampleTest, ::testing::ValuesIn(ExampleFiles
     if (c == '-' || c == '.') c = '_';
   return n;
 });
+
+// A world-point action (the Panda's TCP target) moves with a translated scene: the
+// augmentation translates its labels with the observations, so a target codec in a frame
+// that moves with the scene gives the same z (the compiler's invariance analysis and
+// what training does agree).
+TEST(AugmentationTest, PointActionsTranslateWithTheScene) {
+  const auto& task = tasks::panda::FindLongHorizonTask("drawer-exchange");
+  policy::TrainingSet set;
+  set.task = task.info().name;
+  set.schema = task.info().schema;
+  set.action_schema = tasks::panda::PandaActionSchema();
+  set.obs_dim = set.schema.dim();
+  set.action_dim = set.action_schema.dim();
+  set.source = "synthetic";
+  Rng rng(7);
+  for (int e = 0; e < 3; ++e) {
+    policy::Episode ep;
+    ep.length = 30;
+    for (int i = 0; i < ep.length * set.obs_dim; ++i) ep.obs.push_back(static_cast<float>(rng.Uniform(-0.5, 0.5)));
+    for (int i = 0; i < ep.length * set.action_dim; ++i) ep.actions.push_back(static_cast<float>(rng.Uniform(-0.5, 0.5)));
+    set.episodes.push_back(std::move(ep));
+    set.demo_indices.push_back(e);
+  }
+  policy::HashTrainingSet(set);
+  const nlohmann::json j = {
+      {"id", "drawer-exchange.augment"},
+      {"task", "drawer-exchange"},
+      {"summary", "reach the red block, translation-augmented"},
+      {"frames", {{"R", {{"type", "point"}, {"origin", "red_pos"}}}}},
+      {"inputs", {{{"name", "rel"}, {"expr", "red_pos - tcp_pos"}}}},
+      {"action", {{"tcp_pos", {{"codec", "target"}, {"frame", "R"}}}}},
+      {"augment", {{{"type", "translate"}, {"range", {0.03, 0.03, 0.0}}}}}};
+  const prior::Program program = prior::Program::Compile(j, set.schema, set.action_schema, "test");
+  ASSERT_EQ(program.augment().size(), 1u);
+  EXPECT_EQ(program.augment()[0].action_fields, std::vector<std::string>{"tcp_pos"});
+  policy::Recipe recipe = policy::Recipe::Preset("quick");
+  recipe.network.down_dims = {16, 32};
+  recipe.network.step_embed_dim = 16;
+  const policy::InterfaceReport r = policy::CheckInterface(program, set, recipe);
+  bool found = false;
+  for (const auto& item : r.items) {
+    if (item.name != "augment:0") continue;
+    found = true;
+    EXPECT_TRUE(item.ok) << item.detail;
+  }
+  EXPECT_TRUE(found) << r.ToTable();
+}
 
 }  // namespace
 }  // namespace appl

@@ -196,9 +196,8 @@ InterfaceReport CheckInterface(const prior::Program& program_in, const TrainingS
   // Augmentations preserve labels on the data.
   for (size_t k = 0; k < program.augment().size(); ++k) {
     const auto& aug = program.augment()[k];
-    std::vector<double> shift(D, 0.0);
-    for (const auto& f : aug.fields)
-      for (int i = 0; i < 3; ++i) shift[program.obs_schema().OffsetOf(f) + i] = aug.range[i];
+    std::vector<double> shift(static_cast<size_t>(D) + A, 0.0);
+    AddTranslation(program, aug, aug.range, shift.data());
     double label_change = 0, input_change = 0;
     std::vector<float> p0(d), g0(d), z0(static_cast<size_t>(recipe.horizon) * A), a0(sampler.aux_dim()),
         m0(sampler.aux_heads());

@@ -32,9 +32,15 @@ void PriorSampler::Fill(size_t w, const double* shift, float* phi, float* gate, 
   program_.Inputs(tl, now, p.data(), g.data());
   std::copy(p.begin(), p.end(), phi);
   std::copy(g.begin(), g.end(), gate);
+  std::vector<double> moved(shift ? a : 0);
   for (int k = 0; k < horizon_; ++k) {
     const int row = std::clamp(win.start + k, 0, tr.length - 1);
-    program_.Encode(tl, now, row, tr.actions.data() + static_cast<size_t>(row) * a, zz.data());
+    const double* act = tr.actions.data() + static_cast<size_t>(row) * a;
+    if (shift) {  // the translated scene's demonstrated action
+      for (int j = 0; j < a; ++j) moved[j] = act[j] + shift[obs_dim_ + j];
+      act = moved.data();
+    }
+    program_.Encode(tl, now, row, act, zz.data());
     std::copy(zz.begin(), zz.end(), z + static_cast<size_t>(k) * a);
   }
   int col = 0;
@@ -46,16 +52,26 @@ void PriorSampler::Fill(size_t w, const double* shift, float* phi, float* gate, 
   }
 }
 
+void AddTranslation(const prior::Program& program, const prior::AugmentSpec& aug, const double delta[3],
+                    double* shift) {
+  const int D = program.obs_schema().dim();
+  for (const auto& f : aug.fields) {
+    const int off = program.obs_schema().OffsetOf(f);
+    for (int i = 0; i < 3; ++i) shift[off + i] += delta[i];
+  }
+  for (const auto& f : aug.action_fields) {
+    const int off = D + program.action_schema().OffsetOf(f);
+    for (int i = 0; i < 3; ++i) shift[off + i] += delta[i];
+  }
+}
+
 bool PriorSampler::DrawShift(Rng& rng, std::vector<double>& shift) const {
   if (program_.augment().empty()) return false;
-  shift.assign(obs_dim_, 0.0);
+  shift.assign(static_cast<size_t>(obs_dim_) + program_.action_dim(), 0.0);
   for (const auto& aug : program_.augment()) {
     double delta[3];
     for (int i = 0; i < 3; ++i) delta[i] = aug.range[i] > 0 ? rng.Uniform(-aug.range[i], aug.range[i]) : 0.0;
-    for (const auto& f : aug.fields) {
-      const int off = program_.obs_schema().OffsetOf(f);
-      for (int i = 0; i < 3; ++i) shift[off + i] += delta[i];
-    }
+    AddTranslation(program_, aug, delta, shift.data());
   }
   return true;
 }

@@ -565,7 +565,7 @@ int Compiler::BuildCall(const Expr& e) {
   };
   const auto int_arg = [&](size_t i, int lo, int hi, const char* what) {
     const Expr& a = *e.args[i];
-    if (a.kind != Expr::Kind::kNumber || a.number != static_cast<int>(a.number) || a.number < lo || a.number > hi)
+    if (a.kind != Expr::Kind::kNumber || !(a.number >= lo && a.number <= hi) || a.number != static_cast<int>(a.number))
       Fail("range", At(a) + f + "(): " + what + " must be an integer literal in [" + std::to_string(lo) + ", " +
                         std::to_string(hi) + "]");
     return static_cast<int>(a.number);
@@ -822,6 +822,9 @@ int Compiler::CompileFrame(const std::string& name) {
   }
   for (int node : {fr.origin, fr.orient, fr.when}) {
     if (node < 0) continue;
+    // Frames place inputs and actions at run time, where no future exists.
+    if (N(node).future)
+      Fail("non-causal", what + " reads future(...); frames are evaluated at run time, so they must be causal");
     fr.cost += N(node).cost;
     fr.height = std::max(fr.height, 1 + N(node).height);
   }
@@ -1369,6 +1372,7 @@ void Compiler::Augment(const nlohmann::json& j) {
           // z = R^T (a - o) with a moving: invariant only when the frame origin moves too.
           ok = ok && cs.codec != "native" && o == Motion::kCovariant;
           if (cs.codec == "residual") ok = ok && Moves(def.base, moved) == Motion::kInvariant;
+          if (ok) a.action_fields.push_back(cs.field);
         } else if (cs.codec == "target") {
           ok = ok && Moves(def.origin, moved) == o && o != Motion::kVariant;
         } else if (cs.codec == "residual") {

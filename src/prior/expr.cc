@@ -230,7 +230,7 @@ class Parser {
         ++i_;
         const Token idx = Peek();
         Expect(Token::Type::kNumber, "", "an index");
-        APPL_CHECK(idx.number >= 0 && idx.number == static_cast<int>(idx.number) && idx.number < 1e6,
+        APPL_CHECK(idx.number >= 0 && idx.number < 1e6 && idx.number == static_cast<int>(idx.number),
                    "at column ", idx.pos + 1, ": index must be a non-negative integer, got ", idx.text);
         Expect(Token::Type::kOp, "]", "']'");
         auto m = Node(Expr::Kind::kIndex, pos);

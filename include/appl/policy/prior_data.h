@@ -20,6 +20,11 @@ class Rng;
 
 namespace appl::policy {
 
+/// Adds the translation `delta` of augmentation `aug` to a shift of obs_dim + action_dim
+/// values: to its moved observation fields and to the action fields that move with them.
+void AddTranslation(const prior::Program& program, const prior::AugmentSpec& aug, const double delta[3],
+                    double* shift);
+
 class PriorSampler {
  public:
   /// `program` and `trajectories` (ToTrajectories(set)) must outlive the sampler.
@@ -34,12 +39,15 @@ class PriorSampler {
   int horizon() const { return horizon_; }
 
   /// Raw values of window w: phi and gate (input_dim each), z (horizon × action_dim), aux
-  /// targets (aux_dim) and their mask (aux_heads; 1 valid, 0 not).  `shift` (obs_dim
-  /// values) is added to every observation row, or nullptr.
+  /// targets (aux_dim) and their mask (aux_heads; 1 valid, 0 not).  `shift` is nullptr
+  /// or obs_dim + action_dim values: the first obs_dim are added to every observation row,
+  /// the rest to every demonstrated action row (non-zero only on world-point action
+  /// fields, which translate with the scene).
   void Fill(size_t w, const double* shift, float* phi, float* gate, float* z, float* aux, float* aux_mask) const;
 
   /// Draws one shift for the program's augmentations from `rng` (uniform within each
-  /// range, the same offset for every moved field).  Returns false, leaving `shift`
+  /// range, the same offset for every moved field and the action fields that move with
+  /// them; obs_dim + action_dim values, as Fill takes).  Returns false, leaving `shift`
   /// untouched, when the program has no augmentation.
   bool DrawShift(Rng& rng, std::vector<double>& shift) const;
 

@@ -11,7 +11,7 @@
 //
 // Names are observation fields of the task's schema, `let` names, frame names (with
 // methods, e.g. C.vec(v)), `obs` (the whole observation) and function names.  The parser
-// only builds the tree; compile.h resolves names and types.
+// only builds the tree; the compiler (Program::Compile, program.h) resolves names and types.
 #pragma once
 
 #include <memory>

@@ -30,7 +30,9 @@ struct Diagnostic {
   std::string rule;     ///< rule id: "syntax", "unknown-key", "missing-key", "type",
                         ///< "unknown-field", "unknown-name", "dimension-mismatch",
                         ///< "frame-mismatch", "non-causal", "not-invertible", "cycle",
-                        ///< "range", "duplicate", "budget-exceeded", "not-invariant"
+                        ///< "range", "duplicate", "not-invariant", "encoding",
+                        ///< "too-many-errors"; training adds "budget-exceeded"
+                        ///< (docs/prior-language.md lists when each applies)
   std::string message;  ///< one sentence
 
   nlohmann::json ToJson() const;
@@ -72,7 +74,7 @@ struct Trajectory {
 struct InputSpec {
   std::string name;
   std::string expr;                 ///< as written
-  std::string canonical;            ///< parsed and re-printed (lets expanded)
+  std::string canonical;            ///< parsed and re-printed (let names kept)
   std::string note;                 ///< optional author's note
   int dim = 0;
   int offset = 0;                   ///< first index in the input vector
@@ -140,6 +142,9 @@ struct CodecSpec {
 struct AugmentSpec {
   std::string type;                 ///< "translate"
   std::vector<std::string> fields;  ///< point fields moved together (resolved)
+  /// World-point action fields that move with them (a target the demonstrator reached
+  /// moves with the scene); training translates these labels by the same offset.
+  std::vector<std::string> action_fields;
   double range[3] = {0, 0, 0};      ///< offsets drawn uniformly from [-range, range]
 };
 

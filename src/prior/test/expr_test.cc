@@ -39,6 +39,7 @@ TEST(ExprTest, ErrorsNameTheColumn) {
   APPL_EXPECT_THROWS_MESSAGE(ParseExpr("a # b"), Error, "at column 3: unexpected character '#'");
   APPL_EXPECT_THROWS_MESSAGE(ParseExpr("a b"), Error, "at column 3: expected end of expression, got 'b'");
   APPL_EXPECT_THROWS_MESSAGE(ParseExpr("x[1.5]"), Error, "index must be a non-negative integer");
+  APPL_EXPECT_THROWS_MESSAGE(ParseExpr("x[1e41]"), Error, "index must be a non-negative integer");
   APPL_EXPECT_THROWS_MESSAGE(ParseExpr("\"abc"), Error, "unterminated string");
   APPL_EXPECT_THROWS_MESSAGE(ParseExpr("[]"), Error, "empty vector literal");
   APPL_EXPECT_THROWS_MESSAGE(ParseExpr(""), Error, "at column 1");

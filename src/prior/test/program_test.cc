@@ -214,6 +214,13 @@ TEST(ProgramTest, FutureIsRefusedOutsideAuxiliaryTargets) {
   ASSERT_EQ(d.size(), 1u);
   EXPECT_EQ(d[0].rule, "non-causal");
   EXPECT_EQ(d[0].path, "/action/move/base");
+  // And through a frame, wherever it is used.
+  j = Base({{{"name", "x"}, {"expr", "ahead.point(handle_pos)"}}});
+  j["frames"] = {{"ahead", {{"type", "point"}, {"origin", "future(hand_pos, 2)"}}}};
+  d = Diags(j);
+  ASSERT_GE(d.size(), 1u);
+  EXPECT_EQ(d[0].rule, "non-causal");
+  EXPECT_EQ(d[0].path, "/frames/ahead");
 }
 
 TEST(ProgramTest, LetsResolveInAnyOrderAndCyclesAreRefused) {
