@@ -35,3 +35,9 @@ if(APPL_PCH)
   target_precompile_headers(prior_programs_test REUSE_FROM appl_policy)
 endif()
 gtest_discover_tests(prior_programs_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+
+# The long-horizon demonstrations: 12 per task, exact replay and replay through the IK.
+add_executable(panda_demos_test panda_demos_test.cc)
+target_link_libraries(panda_demos_test PRIVATE appl_data GTest::gtest GTest::gtest_main)
+appl_use_pch(panda_demos_test)
+gtest_discover_tests(panda_demos_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)

@@ -1,6 +1,10 @@
 #include "appl/data/replay.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+
+#include "appl/core/error.h"
 
 #include "appl/sim/state.h"
 #include "appl/tasks/env.h"
@@ -69,6 +73,54 @@ ReplayResult Replay(const tasks::panda::LongHorizonTask& task, const DemoEpisode
   }
   r.success_step = env.success_step();
   return r;
+}
+
+IkReplayResult ReplayThroughIk(const tasks::panda::LongHorizonTask& task, const DemoEpisode& episode,
+                               const tasks::panda::PostureSet& postures, int extra_steps) {
+  APPL_CHECK(extra_steps >= 0, "IK replay: extra_steps ", extra_steps, " must be >= 0");
+  APPL_CHECK(episode.extra.count("joint_commands"), "IK replay of demo_", episode.index,
+             ": the episode has no joint_commands (not a long-horizon demonstration)");
+  const h5::Matrix& joints = episode.extra.at("joint_commands");
+  APPL_CHECK(episode.actions.cols == tasks::panda::PandaAction::kDim, "IK replay of demo_", episode.index,
+             ": actions have ", episode.actions.cols, " columns, expected ", tasks::panda::PandaAction::kDim);
+  IkReplayResult r;
+  r.episode = episode.index;
+  r.steps = episode.steps();
+  r.stored_success_step = episode.success_step;
+  tasks::panda::PandaEnv env(task, episode.panda_layout);
+  env.set_postures(postures);
+  env.Reset();
+  env.SetState(std::vector<double>(episode.states.Row(0), episode.states.Row(0) + episode.states.cols));
+  std::array<double, tasks::panda::PandaAction::kDim> a{};
+  for (int t = 0; t < r.steps + extra_steps && !env.done(); ++t) {
+    const int row = std::min(t, r.steps - 1);
+    std::copy(episode.actions.Row(row), episode.actions.Row(row) + a.size(), a.begin());
+    env.Step(tasks::panda::PandaAction::FromArray(a));
+    if (!env.last_ik().converged) ++r.ik_not_converged;
+    if (t < r.steps) {
+      const double* c = joints.Row(t);
+      for (int i = 0; i < 7; ++i)
+        r.max_joint_dev = std::max(r.max_joint_dev, std::fabs(env.last_ik().command[i] - c[i]));
+    }
+  }
+  r.success_step = env.success_step();
+  r.warnings = env.warning_count();
+  return r;
+}
+
+tasks::panda::PostureSet DemoPostures(const std::vector<DemoEpisode>& episodes, int stride) {
+  APPL_CHECK(stride >= 1, "posture stride ", stride, " must be >= 1");
+  std::vector<tasks::panda::JointVector> postures;
+  for (const DemoEpisode& e : episodes) {
+    APPL_CHECK(e.extra.count("joint_commands"), "demo_", e.index, " has no joint_commands");
+    const h5::Matrix& joints = e.extra.at("joint_commands");
+    for (int t = 0; t < joints.rows; t += stride) {
+      tasks::panda::JointVector q;
+      for (int i = 0; i < 7; ++i) q[i] = joints.Row(t)[i];
+      postures.push_back(q);
+    }
+  }
+  return tasks::panda::PostureSet(std::move(postures));
 }
 
 ReplayResult Replay(const DemoReader& reader, const DemoEpisode& episode) {

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "appl/data/demos.h"
+#include "appl/tasks/panda/ik.h"
 
 namespace appl::data {
 
@@ -33,5 +34,27 @@ ReplayResult Replay(const tasks::Task& task, const DemoEpisode& episode);
 ReplayResult Replay(const tasks::panda::LongHorizonTask& task, const DemoEpisode& episode);
 /// Either, by the file's suite.
 ReplayResult Replay(const DemoReader& reader, const DemoEpisode& episode);
+
+/// A long-horizon episode replayed through the shared IK, as a policy acts: the TCP pose
+/// each stored joint command reached (dataset `actions`) is the target of the step, and
+/// the IK solves it from the measured joints, biased toward the nearest posture of
+/// `postures`.  The joints differ slightly from the stored ones, so the episode is not
+/// bit-exact; what must hold is success.  After the stored steps the last pose is held
+/// for up to `extra_steps` more steps.
+struct IkReplayResult {
+  int episode = 0;
+  int steps = 0;                 ///< stored steps
+  int success_step = -1;         ///< first success in the IK replay, or -1
+  int stored_success_step = -1;
+  double max_joint_dev = 0;      ///< rad: max over stored steps of |IK command − stored command|_inf
+  int ik_not_converged = 0;      ///< steps whose IK solve missed its tolerance
+  int warnings = 0;              ///< simulator warnings during the replay
+  bool success() const { return success_step >= 0; }
+};
+IkReplayResult ReplayThroughIk(const tasks::panda::LongHorizonTask& task, const DemoEpisode& episode,
+                               const tasks::panda::PostureSet& postures, int extra_steps = 100);
+/// The posture set built from the stored joint commands of `episodes` (every
+/// `stride`-th step), as a policy trained on them would use.
+tasks::panda::PostureSet DemoPostures(const std::vector<DemoEpisode>& episodes, int stride = 1);
 
 }  // namespace appl::data
