@@ -16,6 +16,7 @@
 namespace appl::tasks::panda {
 
 const LongHorizonTask& DrawerExchange();
+const LongHorizonTask& PourAndReturn();
 
 /// Base for the tasks: holds the LongHorizonInfo.
 class LongHorizonTaskBase : public LongHorizonTask {

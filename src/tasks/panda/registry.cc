@@ -6,7 +6,7 @@
 namespace appl::tasks::panda {
 
 const std::vector<const LongHorizonTask*>& LongHorizonTasks() {
-  static const std::vector<const LongHorizonTask*> kTasks = {&DrawerExchange()};
+  static const std::vector<const LongHorizonTask*> kTasks = {&DrawerExchange(), &PourAndReturn()};
   return kTasks;
 }
 
