@@ -16,6 +16,9 @@
 namespace appl::tasks::panda {
 
 const LongHorizonTask& DrawerExchange();
+const LongHorizonTask& BufferExchange();
+const LongHorizonTask& RetrieveAndStore();
+const LongHorizonTask& CoveredPegAssembly();
 const LongHorizonTask& PourAndReturn();
 
 /// Base for the tasks: holds the LongHorizonInfo.

@@ -6,7 +6,13 @@
 namespace appl::tasks::panda {
 
 const std::vector<const LongHorizonTask*>& LongHorizonTasks() {
-  static const std::vector<const LongHorizonTask*> kTasks = {&DrawerExchange(), &PourAndReturn()};
+  static const std::vector<const LongHorizonTask*> kTasks = {
+      &DrawerExchange(),
+      &BufferExchange(),
+      &RetrieveAndStore(),
+      &CoveredPegAssembly(),
+      &PourAndReturn(),
+  };
   return kTasks;
 }
 
