@@ -239,6 +239,15 @@ TEST(PandaPourAndReturnTest, PlannerSolvesDemonstrationLayoutsHoldsTheCupAndRepl
                 static_cast<int>(env.Metric("particles_in_bowl")));
 
     if (i == 0) {
+      // the demonstrated order: first step at which each predicate holds
+      const auto& preds = T().info().predicates;
+      for (size_t k = 0; k < preds.size(); ++k) {
+        for (size_t t = 0; t < rec.predicates.size(); ++t) {
+          if (!rec.predicates[t][k]) continue;
+          std::printf("  %s first at step %zu\n", preds[k].name.c_str(), t + 1);
+          break;
+        }
+      }
       PandaEnv fresh(T(), l);
       fresh.set_postures(PostureSet(rec.joint_commands));
       ActionReplay reached(rec.reached);
@@ -248,6 +257,7 @@ TEST(PandaPourAndReturnTest, PlannerSolvesDemonstrationLayoutsHoldsTheCupAndRepl
       EXPECT_TRUE(rep.success) << l.id;
       EXPECT_EQ(rep.warnings, 0) << l.id;
       EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10) << l.id;
+      std::printf("  IK replay of the reached poses: success at step %d\n", rep.success_step);
     }
   }
 }
