@@ -507,7 +507,7 @@ class Planner : public PandaController {
   void Enter(const PandaEnv& env, Phase p) {
     phase_ = p;
     phase_steps_ = 0;
-    const Eigen::Vector3d tcp = env.FieldVec3("tcp_pos"), cup = env.FieldVec3("container_pos");
+    const Eigen::Vector3d cup = env.FieldVec3("container_pos");
     // where the cup sits relative to the commanded TCP (fixed while it is held)
     const Eigen::Vector3d cup_from_tcp = cup - carrot_.pos();
     switch (p) {
@@ -570,7 +570,6 @@ class Planner : public PandaController {
         break;
       case Phase::kWaitPour: case Phase::kHold: break;
     }
-    (void)tcp;
   }
 
   static Eigen::Matrix3d PourRoll() {
