@@ -19,6 +19,7 @@ const LongHorizonTask& DrawerExchange();
 const LongHorizonTask& BufferExchange();
 const LongHorizonTask& RetrieveAndStore();
 const LongHorizonTask& CoveredPegAssembly();
+const LongHorizonTask& PourAndReturn();
 
 /// Base for the tasks: holds the LongHorizonInfo.
 class LongHorizonTaskBase : public LongHorizonTask {

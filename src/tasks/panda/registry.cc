@@ -11,6 +11,7 @@ const std::vector<const LongHorizonTask*>& LongHorizonTasks() {
       &BufferExchange(),
       &RetrieveAndStore(),
       &CoveredPegAssembly(),
+      &PourAndReturn(),
   };
   return kTasks;
 }
