@@ -180,7 +180,9 @@ TEST(PandaPourAndReturnTest, PlannerSolvesDemonstrationLayoutsHoldsTheCupAndRepl
   const int lifted = T().info().PredicateIndex("container_lifted"),
             upright = T().info().PredicateIndex("container_upright");
   const int in_bowl = T().info().MetricIndex("particles_in_bowl");
-  const auto layouts = T().DemoLayouts(6);
+  // Three layouts here (the particles make each episode ~6 s of CPU); all 12
+  // demonstration layouts are solved and replayed through the IK by panda_demos_test.
+  const auto layouts = T().DemoLayouts(3);
   for (size_t i = 0; i < layouts.size(); ++i) {
     const PandaLayout& l = layouts[i];
     PandaEnv env(T(), l);
