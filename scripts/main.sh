@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# The main job (for now): set up APPL, then for each task record its 20 demonstrations,
-# check that they replay bit-exactly and render a filmstrip of the first one; then train a
-# plain diffusion policy (recipe quick) on 5 drawer-open demonstrations and evaluate it on
-# the 50 development states.
-#   scripts/main.sh                      all six tasks
+# The main job (for now): set up APPL, then for each single-skill task record its 20
+# demonstrations, check that they replay bit-exactly and render a filmstrip of the first
+# one; for each long-horizon (Panda) task record its 12 planner demonstrations and check
+# that they replay bit-exactly and succeed when replayed through the shared IK; then train
+# a plain diffusion policy (recipe quick) on 5 drawer-open demonstrations and evaluate it
+# on the 50 development states.
+#   scripts/main.sh                         every task
 #   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
 # Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
 #          runs/policies/drawer-open-quick-d5/ (a policy package).
@@ -11,13 +13,22 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 APPL="./${APPL_BUILD_DIR:-build}/apps/appl/appl"
-if (($#)); then TASKS=("$@"); else mapfile -t TASKS < <("$APPL" tasks --names); fi
+mapfile -t SINGLE < <("$APPL" tasks --names)
+mapfile -t LONG < <("$APPL" tasks --names --suite long-horizon)
+if (($#)); then TASKS=("$@"); else TASKS=("${SINGLE[@]}" "${LONG[@]}"); fi
 for task in "${TASKS[@]}"; do
   echo "== $task"
-  "$APPL" demos --task "$task" --n 20 --out "runs/demos/$task.h5"
-  "$APPL" replay --demos "runs/demos/$task.h5" --quiet | tail -n 1
-  "$APPL" render --demos "runs/demos/$task.h5" --episode 0 --cameras front,corner \
-    --frames 8 --out "runs/render/$task" --quiet
+  if [[ " ${LONG[*]} " == *" $task "* ]]; then
+    # The 12 planner demonstrations (about 10 s per task, a minute for pour-and-return).
+    "$APPL" demos --task "$task" --n 12 --out "runs/demos/$task.h5"
+    "$APPL" replay --demos "runs/demos/$task.h5" --quiet | tail -n 1
+    "$APPL" replay --demos "runs/demos/$task.h5" --through-ik --quiet | tail -n 1
+  else
+    "$APPL" demos --task "$task" --n 20 --out "runs/demos/$task.h5"
+    "$APPL" replay --demos "runs/demos/$task.h5" --quiet | tail -n 1
+    "$APPL" render --demos "runs/demos/$task.h5" --episode 0 --cameras front,corner \
+      --frames 8 --out "runs/render/$task" --quiet
+  fi
 done
 if [[ -f runs/demos/drawer-open.h5 ]]; then
   echo "== policy: quick recipe on 5 drawer-open demonstrations (about 2 minutes on 2 cores)"

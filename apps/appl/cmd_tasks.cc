@@ -1,6 +1,7 @@
 // appl tasks — the task list, or one task's factors, observation schema and metrics.
 #include <cstdio>
 
+#include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/tasks/panda/registry.h"
 #include "appl/tasks/registry.h"
@@ -79,7 +80,11 @@ int ShowLongHorizon(const tasks::panda::LongHorizonTask& t, bool json) {
 int Run(const Args& args) {
   const bool json = args.Has("json");
   if (args.Has("names")) {
-    for (const auto& n : tasks::TaskNames()) std::printf("%s\n", n.c_str());
+    const std::string suite = args.Get("suite");
+    APPL_CHECK(suite == "single-skill" || suite == "long-horizon", "--suite: expected single-skill or long-horizon, got '",
+               suite, "'");
+    for (const auto& n : suite == "single-skill" ? tasks::TaskNames() : tasks::panda::LongHorizonTaskNames())
+      std::printf("%s\n", n.c_str());
     return 0;
   }
   if (!args.Has("task")) {
@@ -143,7 +148,8 @@ Command MakeTasksCommand() {
                 "appl tasks --task drawer-exchange"};
   c.flags = {{"task", "NAME", "show this task in detail", "", false},
              {"json", "", "print JSON instead of text", "", false},
-             {"names", "", "print only the single-skill task names, one per line", "", false}};
+             {"names", "", "print only the task names of one suite, one per line", "", false},
+             {"suite", "SUITE", "with --names: single-skill or long-horizon", "single-skill", false}};
   c.run = Run;
   return c;
 }
