@@ -165,6 +165,7 @@ struct DesignSession::State {
   policy::TrainingSet data;
   std::vector<data::DemoEpisode> demos;  // the first n episodes only
   json baselines = json::object();       // B0, B1 programs
+  std::map<std::string, std::string> baseline_sha;  // SHA-256 of their files' bytes
   std::array<CandidateState, 4> cand;
   bool bundle_read = false;
   std::set<std::string> demos_read;
@@ -598,7 +599,7 @@ struct DesignSession::State {
       if (fb.contains(id)) continue;
       if (id[0] == 'B') {
         const json& p = baselines.at(id);
-        fb[id] = Evaluate(id, p, Sha256Hex(Pretty(p)));
+        fb[id] = Evaluate(id, p, baseline_sha.at(id));
         continue;
       }
       const CandidateState& c = cand[CandidateIndex(id)];
@@ -777,7 +778,13 @@ DesignSession::DesignSession(SessionOptions options) : s_(std::make_unique<State
   for (const char* b : {"B0", "B1"}) {
     const fs::path p = o.priors / o.task / (std::string(b) + ".json");
     APPL_CHECK(fs::exists(p), "session priors: ", p.string(), " is missing (the baselines are evaluated with the candidates)");
-    s.baselines[b] = json::parse(ReadFile(p));
+    const std::string text = ReadFile(p);
+    try {
+      s.baselines[b] = json::parse(text);
+    } catch (const json::exception& e) {
+      throw Error("session priors: " + p.string() + " is not JSON (" + e.what() + ")");
+    }
+    s.baseline_sha[b] = Sha256Hex(text);
   }
   for (int k = 0; k < 4; ++k) s.cand[k].id = kCandidateIds[k];
   s.RegisterTools();

@@ -383,7 +383,10 @@ TEST_F(SessionTest, RevisionPhaseRules) {
   EXPECT_DOUBLE_EQ(fb.at("models")[3].at("e").get<double>(), 0.6);
   EXPECT_EQ(fb.at("rule_selection").at("selected"), "A2");
   for (const auto& r : eval_.requests) EXPECT_NE(r.id, "A3") << "an invalid candidate is never trained";
-  // The evaluator saw the frozen programs.
+  // The evaluator saw the frozen programs and the hashes of their files.
+  EXPECT_EQ(eval_.requests[0].id, "B0");
+  EXPECT_EQ(eval_.requests[0].program_sha256, Sha256Hex(ReadFile(kPriors / kTask / "B0.json")));
+  EXPECT_EQ(eval_.requests[2].program_sha256, Sha256Hex(ReadFile(root_ / "s/candidates/A1/prior.json")));
   EXPECT_EQ(eval_.requests[2].id, "A1");
   EXPECT_EQ(eval_.requests[2].program, Program("drawer-open/B1.json", "A1"));
   EXPECT_EQ(eval_.requests[2].n, 2);
