@@ -8,6 +8,8 @@
 #include <fstream>
 #include <set>
 
+#include <unistd.h>
+
 #include "appl/agent/session.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
@@ -35,12 +37,22 @@ const fs::path& Demos() {
       auto expert = task.MakeExpert();
       eps.push_back(tasks::RunEpisode(env, *expert));
     }
-    const fs::path p = fs::temp_directory_path() / "appl_agent_session_demos.h5";
+    // One file per process: ctest runs the cases as parallel processes.
+    const fs::path p = fs::temp_directory_path() / ("appl_agent_session_demos_" + std::to_string(::getpid()) + ".h5");
     data::WriteDemos(p, task, eps, "agent_test");
     return p;
   }();
   return path;
 }
+
+class RemoveDemos : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove(fs::temp_directory_path() / ("appl_agent_session_demos_" + std::to_string(::getpid()) + ".h5"), ec);
+  }
+};
+const auto* const kRemoveDemos = ::testing::AddGlobalTestEnvironment(new RemoveDemos);
 
 // Development results chosen per model; records every request it receives.
 class FakeEvaluator : public Evaluator {
