@@ -1,4 +1,5 @@
 // appl cases — the evaluation cases of a long-horizon task.
+#include <algorithm>
 #include <cstdio>
 
 #include "appl/core/error.h"
@@ -30,10 +31,12 @@ int Run(const Args& args) {
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
+  int width = 0;
+  for (const auto& c : cases) width = std::max(width, static_cast<int>(c.id.size()));
   for (const auto& c : cases) {
     std::vector<std::string> offsets;
     for (double o : c.layout.offsets) offsets.push_back(FormatFixed(1000 * o, 1));
-    std::printf("%-28s goal %-32s offsets (mm) [%s]\n    %s\n", c.id.c_str(), Join(c.goal, " & ").c_str(),
+    std::printf("%-*s  goal %-32s offsets (mm) [%s]\n    %s\n", width, c.id.c_str(), Join(c.goal, " & ").c_str(),
                 Join(offsets, ", ").c_str(), c.description.c_str());
   }
   return 0;

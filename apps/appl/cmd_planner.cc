@@ -1,4 +1,5 @@
 // appl planner — run a long-horizon task's scripted planner on its evaluation cases.
+#include <algorithm>
 #include <cstdio>
 
 #include "appl/core/log.h"
@@ -26,17 +27,19 @@ int Run(const Args& args) {
     bar.Tick();
   });
   bar.Finish();
-  int ok = 0, warnings = 0;
+  int ok = 0, warnings = 0, width = 0;
+  for (const auto& o : outcomes) width = std::max(width, static_cast<int>(o.id.size()));
   for (size_t i = 0; i < cases.size(); ++i) {
     const auto& o = outcomes[i];
     ok += o.success;
     warnings += o.warnings;
-    std::printf("%-28s %-8s %5d steps%s\n", o.id.c_str(), o.success ? "success" : "FAILED", o.steps,
+    std::printf("%-*s  %-8s %5d steps%s\n", width, o.id.c_str(), o.success ? "success" : "FAILED", o.steps,
                 o.warnings ? ("  warnings " + std::to_string(o.warnings)).c_str() : "");
   }
   std::printf("%s %s: %d/%zu cases solved, simulator warnings %d\n", task.name().c_str(), suite.c_str(), ok,
               cases.size(), warnings);
-  return 0;
+  // A failed case (or a warning) is a non-zero exit, so scripts notice.
+  return ok == static_cast<int>(cases.size()) && warnings == 0 ? 0 : 3;
 }
 
 }  // namespace
@@ -48,7 +51,7 @@ Command MakePlannerCommand() {
   c.description =
       "Prepares every case of the suite (see appl cases) and runs the task's planner for the "
       "case's goal until the goal first holds or the 5,000-step cap.  One line per case, then "
-      "the count.";
+      "the count; exits with status 3 when a case fails or raises simulator warnings.";
   c.examples = {"appl planner --task drawer-exchange --suite motion"};
   c.flags = {{"task", "NAME", "long-horizon task", "", true},
              {"suite", "SUITE", "motion, task, composition or all", "all", false},
