@@ -4,7 +4,7 @@
 find_package(valijson REQUIRED)
 
 appl_add_module(agent
-  SOURCES tools.cc selection.cc session.cc
+  SOURCES tools.cc selection.cc session.cc designer.cc
   DEPS appl_policy appl_data appl_prior appl_tasks)
 # valijson is header-only and used only inside the module's sources.
 target_link_libraries(appl_agent PRIVATE valijson)
@@ -15,5 +15,5 @@ if(APPL_PCH)
 endif()
 
 appl_add_test(agent_test LABEL unit PCH_FROM appl_policy
-  SOURCES test/tools_test.cc test/selection_test.cc test/session_test.cc
+  SOURCES test/tools_test.cc test/selection_test.cc test/session_test.cc test/designer_test.cc
   DEPS appl_agent)
