@@ -274,6 +274,13 @@ TEST_F(DesignerTest, Deterministic) {
   ASSERT_EQ(runs[0].size(), runs[1].size());
   for (size_t i = 0; i < runs[0].size(); ++i) EXPECT_EQ(runs[0][i].dump(), runs[1][i].dump()) << "call " << i;
   EXPECT_GT(runs[0].size(), 10u);
+  // The transcript replays call by call into a fresh session.
+  FakeEvaluator eval = FeedbackA();
+  DesignSession fresh(Options("door-open", "replay", &eval));
+  const ReplayReport report = ReplayTranscript(root_ / "one" / "transcript.jsonl", fresh);
+  EXPECT_TRUE(report.ok()) << report.mismatches.size() << " mismatches";
+  EXPECT_EQ(report.calls, static_cast<int>(runs[0].size()));
+  EXPECT_EQ(fresh.phase(), "complete");
 }
 
 // A4 follows the feedback: the best parent by the frozen score, then the parent that does
