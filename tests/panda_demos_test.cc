@@ -23,9 +23,9 @@ namespace panda = tasks::panda;
 
 int Threads() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency())); }
 
-class PandaDemosTest : public ::testing::TestWithParam<std::string> {};
+class PandaTwelveDemosTest : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(PandaDemosTest, TwelveDemosReplayExactlyAndThroughTheIk) {
+TEST_P(PandaTwelveDemosTest, TwelveDemosReplayExactlyAndThroughTheIk) {
   const panda::LongHorizonTask& task = panda::FindLongHorizonTask(GetParam());
   constexpr int kDemos = 12;
   const auto layouts = task.DemoLayouts(kDemos);
@@ -67,7 +67,7 @@ TEST_P(PandaDemosTest, TwelveDemosReplayExactlyAndThroughTheIk) {
   fs::remove(file);
 }
 
-INSTANTIATE_TEST_SUITE_P(Tasks, PandaDemosTest, ::testing::ValuesIn(panda::LongHorizonTaskNames()),
+INSTANTIATE_TEST_SUITE_P(Tasks, PandaTwelveDemosTest, ::testing::ValuesIn(panda::LongHorizonTaskNames()),
                          [](const auto& info) {
                            std::string n = info.param;
                            for (char& c : n)
