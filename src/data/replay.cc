@@ -5,7 +5,6 @@
 #include <cmath>
 
 #include "appl/core/error.h"
-
 #include "appl/sim/state.h"
 #include "appl/tasks/env.h"
 #include "appl/tasks/panda/env.h"

@@ -124,24 +124,35 @@ std::string Show(const nlohmann::json& j, size_t max = std::string::npos) {
   return text.substr(0, n);
 }
 
-// The JSON pointer of the first key or string in j that is not valid UTF-8 ("" when none).
-// Programs parsed from text are always valid; a program built in memory may not be.
-bool FindInvalidUtf8(const nlohmann::json& j, const std::string& path, std::string* where) {
+constexpr int kMaxJsonDepth = 64;  // programs nest a few levels; deeper input is refused
+
+// Walks the keys and strings of j. Returns true, with the JSON pointer of the place in
+// *where and the rule in *rule, at the first key or string that is not valid UTF-8
+// ("encoding") or the first value nested deeper than kMaxJsonDepth ("range").  Programs
+// parsed from text are valid UTF-8; a program built in memory may not be.
+bool FindBadJson(const nlohmann::json& j, const std::string& path, int depth, std::string* where, std::string* rule) {
+  if (depth > kMaxJsonDepth) {
+    *where = path;
+    *rule = "range";
+    return true;
+  }
   if (j.is_string()) {
     if (FirstInvalidUtf8(j.get_ref<const std::string&>()) == std::string::npos) return false;
     *where = path;
+    *rule = "encoding";
     return true;
   }
   if (j.is_array()) {
     for (size_t i = 0; i < j.size(); ++i)
-      if (FindInvalidUtf8(j[i], path + "/" + std::to_string(i), where)) return true;
+      if (FindBadJson(j[i], path + "/" + std::to_string(i), depth + 1, where, rule)) return true;
   } else if (j.is_object()) {
     for (auto it = j.begin(); it != j.end(); ++it) {
       if (FirstInvalidUtf8(it.key()) != std::string::npos) {
         *where = path;
+        *rule = "encoding";
         return true;
       }
-      if (FindInvalidUtf8(it.value(), path + "/" + it.key(), where)) return true;
+      if (FindBadJson(it.value(), path + "/" + it.key(), depth + 1, where, rule)) return true;
     }
   }
   return false;
@@ -1397,9 +1408,11 @@ void Compiler::Run(const nlohmann::json& j) {
     Report("", "type", Show(j, 80), "a prior program must be a JSON object");
     throw ProgramError(diags_);
   }
-  std::string bad;
-  if (FindInvalidUtf8(j, "", &bad)) {
-    Report(bad, "encoding", "", "a key or string here is not valid UTF-8");
+  std::string bad, rule;
+  if (FindBadJson(j, "", 0, &bad, &rule)) {
+    Report(bad, rule, "",
+           rule == "encoding" ? "a key or string here is not valid UTF-8"
+                              : "the program nests deeper than " + std::to_string(kMaxJsonDepth) + " levels here");
     throw ProgramError(diags_);
   }
   if (j.contains("id") && j["id"].is_string()) name_ = j["id"].get<std::string>();

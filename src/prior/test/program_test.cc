@@ -526,6 +526,17 @@ TEST(ProgramTest, StringsThatAreNotUtf8AreRefusedByPath) {
   EXPECT_NO_THROW(json(e[0].message).dump());
 }
 
+TEST(ProgramTest, DeeplyNestedJsonIsRefusedBeforeAnythingWalksIt) {
+  json deep = 1;
+  for (int i = 0; i < 100000; ++i) deep = json::array({std::move(deep)});
+  json j = Base({{{"name", "x"}, {"expr", "hand_pos"}}});
+  j["summary"] = std::move(deep);
+  const std::vector<Diagnostic> d = Diags(j);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].rule, "range");
+  EXPECT_EQ(d[0].path.rfind("/summary/0/0/0", 0), 0u) << d[0].path.substr(0, 40);
+}
+
 TEST(ProgramTest, SwitchFrameChangesCoordinatesWhenItsConditionHolds) {
   json j = Base({{{"name", "p"}, {"expr", "T.point(hand_pos)"}}});
   j["frames"] = {{"A", {{"type", "point"}, {"origin", "handle_pos"}}},
