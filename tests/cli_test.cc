@@ -194,3 +194,17 @@ TEST(CliTest, DemosRefusesBadCountWithoutWriting) {
 }
 
 }  // namespace
+
+// Bad flags of `appl design` are refused before anything is trained or written (a full
+// session trains six models, so none is run here).
+TEST(CliTest, DesignRefusesBadFlagsWithoutWriting) {
+  const fs::path out = Scratch() / "design";
+  const std::string tail = " --out " + out.string() + " --quiet";
+  ExpectError(Cli("design --task pick-place --n 2 --demos x.h5" + tail),
+              "task 'pick-place' is unknown (known: pick-place-wall");
+  ExpectError(Cli("design --task drawer-open --n 3 --demos x.h5" + tail), "--n 3: expected 2, 5, 10 or 20");
+  ExpectError(Cli("design --task drawer-open --n 2 --demos " + (Scratch() / "missing.h5").string() + tail),
+              "missing.h5': does not exist or is not a file");
+  ExpectError(Cli("design --task drawer-open --n 2" + tail), "--demos FILE is required", 2);
+  EXPECT_FALSE(fs::exists(out));
+}

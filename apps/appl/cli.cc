@@ -196,6 +196,7 @@ const std::vector<Command>& Commands() {
       MakeDemosCommand(),  MakeReplayCommand(), MakeRenderCommand(), MakeInspectCommand(),
       MakeCasesCommand(),  MakePlannerCommand(),
       MakePriorCommand(),  MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
+      MakeDesignCommand(),
       MakeHelpCommand(),
   };
   return commands;

@@ -83,6 +83,7 @@ Command MakeTrainCommand();
 Command MakePolicyCommand();
 Command MakeRolloutCommand();
 Command MakeBenchCommand();
+Command MakeDesignCommand();
 Command MakeCasesCommand();
 Command MakePlannerCommand();
 Command MakeHelpCommand();
