@@ -33,10 +33,6 @@ namespace {
 constexpr char kName[] = "drawer-exchange";
 
 // ---- layout (world, m) -------------------------------------------------------------------
-constexpr double kDrawerX0 = 0.112;  // drawer frame (face back plane) when closed
-constexpr double kTravel = 0.32;     // slide range [0, kTravel]
-constexpr double kOpenThreshold = 0.26;   // drawer_open: displacement above this
-constexpr double kClosedThreshold = 0.01; // drawer_closed: displacement below this
 const Eigen::Vector3d kPadCentre{-0.06, 0.24, 0.0};
 constexpr double kPadHalf = 0.045;
 const Eigen::Vector3d kBlueStart{-0.06, -0.24, 0.02};
@@ -46,13 +42,11 @@ constexpr double kOffsetHalfWidth = 0.012;
 constexpr double kLiftedZ = 0.10;  // red_lifted / blue_lifted: centre height above this
 
 // ---- drawer (drawer frame: x into the cabinet, origin at the face back, z from the table)
-constexpr double kFaceThick = 0.012;
-constexpr double kTrayLength = 0.28;   // floor and walls from x = 0 to this
-constexpr double kWall = 0.008;
-constexpr double kFloorTop = 0.016;
-constexpr double kWallTop = 0.07;
-constexpr double kInnerHalfY = 0.107;
-constexpr double kInnerLength = kTrayLength - kWall;  // 0.272
+// The cabinet and its drawer are shared with retrieve-and-store (long_horizon.h).
+using cabinet::kDrawerX0, cabinet::kTravel, cabinet::kOpenThreshold, cabinet::kClosedThreshold,
+    cabinet::kFaceThick, cabinet::kTrayLength, cabinet::kWall, cabinet::kFloorTop, cabinet::kWallTop;
+constexpr double kInnerHalfY = cabinet::kTrayHalfY;
+constexpr double kInnerLength = cabinet::kTrayInnerLength;  // 0.272
 const Eigen::Vector3d kHandleGrip{-0.042, 0.0, 0.06};  // stem centre
 const Eigen::Vector3d kTrayCentre{kInnerLength / 2, 0.0, kFloorTop};
 // The red block's nominal centre in the drawer frame.
@@ -636,43 +630,7 @@ class DrawerExchangeTask : public LongHorizonTaskBase {
   std::string BuildScene(const PandaLayout& layout) const override {
     ValidateLayout(layout);
     PandaSceneBuilder s("appl-drawer-exchange");
-    auto box = [](sim::XmlElement& body, const char* name, const Eigen::Vector3d& centre,
-                  const Eigen::Vector3d& half, const char* material) -> sim::XmlElement& {
-      return body.Add("geom").Set("name", name).Set("type", "box").Set("pos", centre)
-          .Set("size", half).Set("material", material);
-    };
-    // Cabinet case, static, in the closed-drawer frame: open toward -x, 2 mm behind the
-    // face, clear of the drawer everywhere (it only guides by the slide joint).
-    auto& cab = s.worldbody().Add("body");
-    cab.Set("name", "cabinet").Set("pos", {kDrawerX0, 0, 0});
-    const double x0 = 0.002, x1 = 0.31, cx = (x0 + x1) / 2, hx = (x1 - x0) / 2;
-    box(cab, "case_bottom", {cx, 0, 0.003}, {hx, 0.133, 0.003}, "wood");
-    box(cab, "case_top", {cx, 0, 0.136}, {hx, 0.133, 0.006}, "wood");
-    box(cab, "case_wall_l", {cx, 0.127, 0.068}, {hx, 0.006, 0.062}, "wood");
-    box(cab, "case_wall_r", {cx, -0.127, 0.068}, {hx, 0.006, 0.062}, "wood");
-    box(cab, "case_back", {x1 - 0.006, 0, 0.068}, {0.006, 0.121, 0.062}, "wood");
-
-    auto& dr = cab.Add("body");
-    dr.Set("name", "drawer").Set("pos", {0, 0, 0});
-    dr.Add("joint").Set("name", "drawer_slide").Set("type", "slide").Set("axis", {-1, 0, 0})
-        .Set("limited", "true").Set("range", {0, kTravel}).Set("damping", 5.0)
-        .Set("frictionloss", 1.0).Set("solreflimit", {0.005, 1.0});
-    box(dr, "drawer_face", {-kFaceThick / 2, 0, 0.06}, {kFaceThick / 2, 0.118, 0.055}, "wood_light")
-        .Set("mass", 0.3);
-    const double fl_c = (kFloorTop + 0.008) / 2, fl_h = (kFloorTop - 0.008) / 2;
-    box(dr, "drawer_floor", {kTrayLength / 2, 0, fl_c},
-        {kTrayLength / 2, kInnerHalfY + kWall, fl_h}, "wood_light").Set("mass", 0.3);
-    const double wall_c = (kFloorTop + kWallTop) / 2, wall_h = (kWallTop - kFloorTop) / 2;
-    for (int side : {-1, 1}) {
-      box(dr, side > 0 ? "drawer_wall_l" : "drawer_wall_r",
-          {kTrayLength / 2, side * (kInnerHalfY + kWall / 2), wall_c},
-          {kTrayLength / 2, kWall / 2, wall_h}, "wood_light").Set("mass", 0.1);
-    }
-    box(dr, "drawer_back", {kTrayLength - kWall / 2, 0, wall_c}, {kWall / 2, kInnerHalfY, wall_h},
-        "wood_light").Set("mass", 0.1);
-    // T-handle: stem from the face to the cap, gripped across y
-    box(dr, "handle_stem", {-0.042, 0, 0.06}, {0.030, 0.006, 0.012}, "metal").Set("mass", 0.05);
-    box(dr, "handle_cap", {-0.076, 0, 0.06}, {0.004, 0.016, 0.012}, "metal").Set("mass", 0.05);
+    cabinet::Add(s);
 
     // Goal pad: visual only, so blocks rest on the table plane.
     s.worldbody().Add("geom").Set("name", "pad").Set("type", "box")

@@ -60,6 +60,69 @@ inline double FoldQuarterTurn(double yaw) {
   return y;
 }
 
+// ---- scene parts --------------------------------------------------------------------
+/// A box geom in `body`, centred at `centre` (body frame) with half sizes `half`.
+inline sim::XmlElement& AddBox(sim::XmlElement& body, const char* name, const Eigen::Vector3d& centre,
+                               const Eigen::Vector3d& half, const char* material) {
+  return body.Add("geom").Set("name", name).Set("type", "box").Set("pos", centre).Set("size", half)
+      .Set("material", material);
+}
+
+/// The wooden cabinet of drawer exchange and retrieve-and-store: a static case in front of
+/// the robot and a drawer on the slide `drawer_slide` opening toward the robot (-x), with
+/// a T-handle (`handle_stem`, `handle_cap`) on its face.  World x of the drawer frame (the
+/// face's back plane) when closed is kDrawerX0; the tray's floor and walls run from x = 0
+/// to kTrayLength in the drawer frame.
+namespace cabinet {
+constexpr double kDrawerX0 = 0.112;
+constexpr double kTravel = 0.32;            // slide range [0, kTravel]
+constexpr double kOpenThreshold = 0.26;     // drawer_open: displacement above this
+constexpr double kClosedThreshold = 0.01;   // drawer_closed: displacement below this
+constexpr double kFaceThick = 0.012;
+constexpr double kTrayLength = 0.28;
+constexpr double kWall = 0.008;
+constexpr double kFloorTop = 0.016;
+constexpr double kWallTop = 0.07;
+constexpr double kTrayHalfY = 0.107;        // inner half width of the tray
+constexpr double kTrayInnerLength = kTrayLength - kWall;  // 0.272
+
+/// Adds the case and the drawer to the scene's worldbody.
+inline void Add(PandaSceneBuilder& s) {
+  // Case, static, in the closed-drawer frame: open toward -x, 2 mm behind the face, clear
+  // of the drawer everywhere (it only guides by the slide joint).
+  auto& cab = s.worldbody().Add("body");
+  cab.Set("name", "cabinet").Set("pos", {kDrawerX0, 0, 0});
+  const double x0 = 0.002, x1 = 0.31, cx = (x0 + x1) / 2, hx = (x1 - x0) / 2;
+  AddBox(cab, "case_bottom", {cx, 0, 0.003}, {hx, 0.133, 0.003}, "wood");
+  AddBox(cab, "case_top", {cx, 0, 0.136}, {hx, 0.133, 0.006}, "wood");
+  AddBox(cab, "case_wall_l", {cx, 0.127, 0.068}, {hx, 0.006, 0.062}, "wood");
+  AddBox(cab, "case_wall_r", {cx, -0.127, 0.068}, {hx, 0.006, 0.062}, "wood");
+  AddBox(cab, "case_back", {x1 - 0.006, 0, 0.068}, {0.006, 0.121, 0.062}, "wood");
+
+  auto& dr = cab.Add("body");
+  dr.Set("name", "drawer").Set("pos", {0, 0, 0});
+  dr.Add("joint").Set("name", "drawer_slide").Set("type", "slide").Set("axis", {-1, 0, 0})
+      .Set("limited", "true").Set("range", {0, kTravel}).Set("damping", 5.0)
+      .Set("frictionloss", 1.0).Set("solreflimit", {0.005, 1.0});
+  AddBox(dr, "drawer_face", {-kFaceThick / 2, 0, 0.06}, {kFaceThick / 2, 0.118, 0.055}, "wood_light")
+      .Set("mass", 0.3);
+  const double fl_c = (kFloorTop + 0.008) / 2, fl_h = (kFloorTop - 0.008) / 2;
+  AddBox(dr, "drawer_floor", {kTrayLength / 2, 0, fl_c}, {kTrayLength / 2, kTrayHalfY + kWall, fl_h},
+         "wood_light").Set("mass", 0.3);
+  const double wall_c = (kFloorTop + kWallTop) / 2, wall_h = (kWallTop - kFloorTop) / 2;
+  for (int side : {-1, 1}) {
+    AddBox(dr, side > 0 ? "drawer_wall_l" : "drawer_wall_r",
+           {kTrayLength / 2, side * (kTrayHalfY + kWall / 2), wall_c},
+           {kTrayLength / 2, kWall / 2, wall_h}, "wood_light").Set("mass", 0.1);
+  }
+  AddBox(dr, "drawer_back", {kTrayLength - kWall / 2, 0, wall_c}, {kWall / 2, kTrayHalfY, wall_h},
+         "wood_light").Set("mass", 0.1);
+  // T-handle: stem from the face to the cap, gripped across y
+  AddBox(dr, "handle_stem", {-0.042, 0, 0.06}, {0.030, 0.006, 0.012}, "metal").Set("mass", 0.05);
+  AddBox(dr, "handle_cap", {-0.076, 0, 0.06}, {0.004, 0.016, 0.012}, "metal").Set("mass", 0.05);
+}
+}  // namespace cabinet
+
 /// A moving TCP target for scripted planners: each control step the target advances
 /// toward a goal pose by at most `speed`·dt (position) and `yaw_speed`·dt (yaw about
 /// world z, TCP pointing down), so the commanded poses form a straight, speed-limited

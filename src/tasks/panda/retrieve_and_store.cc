@@ -34,17 +34,10 @@ constexpr char kName[] = "retrieve-and-store";
 
 // ---- cabinet and drawer (world, m; drawer frame: origin at the face back, x into the
 // cabinet, z from the table) ------------------------------------------------------------------
-constexpr double kDrawerX0 = 0.112;  // drawer frame origin (world x) when closed
-constexpr double kTravel = 0.32;     // slide range [0, kTravel]
-constexpr double kOpenThreshold = 0.26;    // drawer_open: displacement above this
-constexpr double kClosedThreshold = 0.01;  // drawer_closed: displacement below this
-constexpr double kFaceThick = 0.012;
-constexpr double kTrayLength = 0.28;
-constexpr double kWall = 0.008;
-constexpr double kFloorTop = 0.016;
-constexpr double kWallTop = 0.07;
-constexpr double kTrayHalfY = 0.107;
-constexpr double kTrayInnerLength = kTrayLength - kWall;  // 0.272
+// The cabinet and its drawer are shared with drawer exchange (long_horizon.h).
+using cabinet::kDrawerX0, cabinet::kTravel, cabinet::kOpenThreshold, cabinet::kClosedThreshold,
+    cabinet::kFaceThick, cabinet::kTrayLength, cabinet::kWall, cabinet::kFloorTop, cabinet::kWallTop,
+    cabinet::kTrayHalfY, cabinet::kTrayInnerLength;
 const Eigen::Vector3d kHandleGrip{-0.042, 0.0, 0.06};  // stem centre, drawer frame
 const Eigen::Vector3d kTrayCentre{kTrayInnerLength / 2, 0.0, kFloorTop};
 
@@ -633,51 +626,16 @@ class RetrieveAndStoreTask : public LongHorizonTaskBase {
   std::string BuildScene(const PandaLayout& layout) const override {
     ValidateLayout(layout);
     PandaSceneBuilder s("appl-retrieve-and-store");
-    auto box = [](sim::XmlElement& body, const char* name, const Eigen::Vector3d& centre,
-                  const Eigen::Vector3d& half, const char* material) -> sim::XmlElement& {
-      return body.Add("geom").Set("name", name).Set("type", "box").Set("pos", centre)
-          .Set("size", half).Set("material", material);
-    };
-    // Cabinet case, static, in the closed-drawer frame: open toward -x, 2 mm behind the
-    // face, clear of the drawer everywhere (it only guides by the slide joint).
-    auto& cab = s.worldbody().Add("body");
-    cab.Set("name", "cabinet").Set("pos", {kDrawerX0, 0, 0});
-    const double x0 = 0.002, x1 = 0.31, cx = (x0 + x1) / 2, hx = (x1 - x0) / 2;
-    box(cab, "case_bottom", {cx, 0, 0.003}, {hx, 0.133, 0.003}, "wood");
-    box(cab, "case_top", {cx, 0, 0.136}, {hx, 0.133, 0.006}, "wood");
-    box(cab, "case_wall_l", {cx, 0.127, 0.068}, {hx, 0.006, 0.062}, "wood");
-    box(cab, "case_wall_r", {cx, -0.127, 0.068}, {hx, 0.006, 0.062}, "wood");
-    box(cab, "case_back", {x1 - 0.006, 0, 0.068}, {0.006, 0.121, 0.062}, "wood");
-
-    auto& dr = cab.Add("body");
-    dr.Set("name", "drawer").Set("pos", {0, 0, 0});
-    dr.Add("joint").Set("name", "drawer_slide").Set("type", "slide").Set("axis", {-1, 0, 0})
-        .Set("limited", "true").Set("range", {0, kTravel}).Set("damping", 5.0)
-        .Set("frictionloss", 1.0).Set("solreflimit", {0.005, 1.0});
-    box(dr, "drawer_face", {-kFaceThick / 2, 0, 0.06}, {kFaceThick / 2, 0.118, 0.055}, "wood_light")
-        .Set("mass", 0.3);
-    const double fl_c = (kFloorTop + 0.008) / 2, fl_h = (kFloorTop - 0.008) / 2;
-    box(dr, "drawer_floor", {kTrayLength / 2, 0, fl_c}, {kTrayLength / 2, kTrayHalfY + kWall, fl_h},
-        "wood_light").Set("mass", 0.3);
-    const double wall_c = (kFloorTop + kWallTop) / 2, wall_h = (kWallTop - kFloorTop) / 2;
-    for (int side : {-1, 1}) {
-      box(dr, side > 0 ? "drawer_wall_l" : "drawer_wall_r",
-          {kTrayLength / 2, side * (kTrayHalfY + kWall / 2), wall_c},
-          {kTrayLength / 2, kWall / 2, wall_h}, "wood_light").Set("mass", 0.1);
-    }
-    box(dr, "drawer_back", {kTrayLength - kWall / 2, 0, wall_c}, {kWall / 2, kTrayHalfY, wall_h},
-        "wood_light").Set("mass", 0.1);
-    box(dr, "handle_stem", {-0.042, 0, 0.06}, {0.030, 0.006, 0.012}, "metal").Set("mass", 0.05);
-    box(dr, "handle_cap", {-0.076, 0, 0.06}, {0.004, 0.016, 0.012}, "metal").Set("mass", 0.05);
+    cabinet::Add(s);
 
     // Tunnel: static roof on two walls standing on the table (static geoms never collide
     // with the table or each other).
     auto& tun = s.worldbody().Add("body");
     tun.Set("name", "tunnel").Set("pos", kTunnelCentre);
-    box(tun, "tunnel_roof", {0, 0, kRoofUnder + kRoofThick / 2},
+    AddBox(tun, "tunnel_roof", {0, 0, kRoofUnder + kRoofThick / 2},
         {kRoofHalfX, kTunnelOuterHalfY, kRoofThick / 2}, "metal");
     for (int side : {-1, 1}) {
-      box(tun, side > 0 ? "tunnel_wall_l" : "tunnel_wall_r",
+      AddBox(tun, side > 0 ? "tunnel_wall_l" : "tunnel_wall_r",
           {0, side * (kTunnelInnerHalfY + kTunnelWall / 2), kRoofUnder / 2},
           {kRoofHalfX, kTunnelWall / 2, kRoofUnder / 2}, "metal");
     }
