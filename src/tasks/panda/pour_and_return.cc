@@ -284,37 +284,6 @@ class Instance : public LongHorizonInstance {
   double cup_z0_ = 0;
 };
 
-// A moving TCP target with a full orientation: each control step the position advances
-// toward its goal by at most speed·dt along the straight line, the rotation toward its
-// goal by at most ang_speed·dt about the axis of the remaining rotation (world frame).
-class PoseCarrot {
- public:
-  void Reset(const Eigen::Vector3d& pos, const Eigen::Matrix3d& rot) {
-    pos_ = pos;
-    rot_ = rot;
-  }
-  bool Advance(const Eigen::Vector3d& goal, const Eigen::Matrix3d& goal_rot, double speed,
-               double ang_speed) {
-    const double step = speed * PandaSpec::kControlDt;
-    const Eigen::Vector3d d = goal - pos_;
-    const bool pos_at = d.norm() <= step;
-    pos_ = pos_at ? goal : Eigen::Vector3d(pos_ + d * (step / d.norm()));
-    const Eigen::AngleAxisd rest(goal_rot * rot_.transpose());
-    const double astep = ang_speed * PandaSpec::kControlDt;
-    const bool rot_at = rest.angle() <= astep;
-    rot_ = rot_at ? goal_rot
-                  : Eigen::Matrix3d(Eigen::AngleAxisd(astep, rest.axis()).toRotationMatrix() * rot_);
-    return pos_at && rot_at;
-  }
-  const Eigen::Vector3d& pos() const { return pos_; }
-  const Eigen::Matrix3d& rot() const { return rot_; }
-  PandaAction Action(double g) const { return PandaAction::FromPose(pos_, rot_, g); }
-
- private:
-  Eigen::Vector3d pos_ = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d rot_ = Eigen::Matrix3d::Identity();
-};
-
 // What a goal asks for, by predicate.
 struct GoalNeeds {
   bool bowl = false;      // particles into the bowl (success, particles_in_bowl_ge_10)
