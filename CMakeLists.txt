@@ -3,7 +3,7 @@ project(appl VERSION 0.1.0 LANGUAGES C CXX)
 
 # APPL: Agent Priors-guided Policy Learning.  One CMake target per module, in the
 # dependency order written in docs/architecture.md: core -> sim -> tasks -> data -> prior -> policy
-# -> agent.
+# -> agent -> eval.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -52,6 +52,7 @@ add_subdirectory(src/data)
 add_subdirectory(src/prior)
 add_subdirectory(src/policy)
 add_subdirectory(src/agent)
+add_subdirectory(src/eval)
 add_subdirectory(apps/appl)
 
 if(APPL_BUILD_TESTS)

@@ -8,6 +8,7 @@
 
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
+#include "appl/core/file_lock.h"
 #include "appl/core/hash.h"
 #include "appl/core/log.h"
 #include "appl/core/rng.h"
@@ -131,12 +132,17 @@ DevResult TrainingEvaluator::EvaluateDev(const ModelRequest& m) {
   Prepared p = Prepare(options_, m);
   const fs::path result_path = p.dir / "result.json";
   std::error_code ec;
-  if (fs::exists(result_path, ec)) {
+  const auto stored_result = [&]() {
     const json stored = json::parse(ReadFile(result_path));
     APPL_CHECK(stored.at("key").get<std::string>() == p.key, "training evaluator: '", result_path.string(),
                "' belongs to another key");
     return DevResultFromJson(stored.at("result"));
-  }
+  };
+  if (fs::exists(result_path, ec)) return stored_result();
+  // Another process sharing the cache may be training this entry: wait for it, then use
+  // what it stored.
+  const FileLock lock(options_.cache_dir / (p.key + ".lock"));
+  if (fs::exists(result_path, ec)) return stored_result();
 
   const json request = {{"key", p.key},
                         {"model", m.id},

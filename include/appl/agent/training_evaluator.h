@@ -13,7 +13,8 @@
 // data hash of D_N, N, the recipe's JSON, rollout seed, dev layouts per cell).  A request
 // with the same inputs returns the stored result without training or rollouts; a
 // directory with a package but no result is only evaluated; an interrupted training
-// resumes from the package's latest checkpoint (policy::Train).
+// resumes from the package's latest checkpoint (policy::Train).  Processes sharing a cache
+// directory serialize on cache_dir/<key>.lock (FileLock), so an entry is built once.
 #pragma once
 
 #include <cstdint>
