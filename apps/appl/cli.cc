@@ -93,9 +93,9 @@ Args Parse(const Command& cmd, const std::vector<std::string>& argv) {
     args.values_[name] = value;
   }
   if (!args.Has("help")) {
-    if (positional < cmd.positionals.size()) {
+    if (positional < cmd.positionals.size() && !cmd.positionals[positional].optional) {
       std::string usage;
-      for (const auto& p : cmd.positionals) usage += " " + p.name;
+      for (const auto& p : cmd.positionals) usage += p.optional ? " [" + p.name + "]" : " " + p.name;
       throw Error(internal::Concat("appl ", cmd.name, ": missing ", cmd.positionals[positional].name,
                                    " (usage: appl ", cmd.name, usage, " [flags])"));
     }
@@ -110,7 +110,7 @@ Args Parse(const Command& cmd, const std::vector<std::string>& argv) {
 std::string CommandHelp(const Command& cmd) {
   std::ostringstream os;
   os << "usage: appl " << cmd.name;
-  for (const auto& p : cmd.positionals) os << " " << p.name;
+  for (const auto& p : cmd.positionals) os << (p.optional ? " [" + p.name + "]" : " " + p.name);
   const std::vector<Flag> flags = WithCommonFlags(cmd.flags);
   for (const auto& f : flags) {
     if (f.required) os << " --" << f.name << " " << f.value;
@@ -169,7 +169,7 @@ std::string MarkdownReference() {
     if (!c.description.empty()) os << c.description << "\n\n";
     if (!c.positionals.empty()) {
       os << "Usage: `appl " << c.name;
-      for (const auto& p : c.positionals) os << " " << p.name;
+      for (const auto& p : c.positionals) os << (p.optional ? " [" + p.name + "]" : " " + p.name);
       os << " [flags]`\n\n| argument | meaning |\n|---|---|\n";
       for (const auto& p : c.positionals) os << "| `" << p.name << "` | " << p.help << " |\n";
       os << "\n";
@@ -197,6 +197,7 @@ const std::vector<Command>& Commands() {
       MakeCasesCommand(),  MakePlannerCommand(),
       MakePriorCommand(),  MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
       MakeDesignCommand(),
+      MakeExp1Command(),
       MakeHelpCommand(),
   };
   return commands;

@@ -24,6 +24,7 @@ struct Flag {
 struct Positional {
   std::string name;  ///< e.g. "DIR"
   std::string help;
+  bool optional = false;  ///< may be left out (only after the required ones)
 };
 
 /// Parsed flag values of one invocation.
@@ -52,7 +53,7 @@ struct Command {
   std::string summary;      ///< one line for the command list
   std::string description;  ///< a paragraph for `appl <name> --help`
   std::vector<std::string> examples;
-  std::vector<Positional> positionals;  ///< all required, in this order
+  std::vector<Positional> positionals;  ///< in this order; optional ones last
   std::vector<Flag> flags;
   std::function<int(const Args&)> run;
 };
@@ -84,6 +85,7 @@ Command MakePolicyCommand();
 Command MakeRolloutCommand();
 Command MakeBenchCommand();
 Command MakeDesignCommand();
+Command MakeExp1Command();
 Command MakeCasesCommand();
 Command MakePlannerCommand();
 Command MakeHelpCommand();

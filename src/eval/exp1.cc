@@ -292,7 +292,7 @@ DesignerReport RunEmbeddedDesigner(agent::DesignSession& session) {
 
 const std::vector<Exp1Preset>& Exp1Presets() {
   static const std::vector<Exp1Preset> presets = {
-      {"quick", "quick", "the quick recipe (a small U-Net, a few hundred updates): one task x one N on a 2-core CPU"},
+      {"quick", "quick", "the quick recipe (U-Net 32-64-128, 3,000 updates at batch 64), sized for a 2-core CPU"},
       {"paper", "exp1", "Table 7's recipe (20,000 updates, batch 128): for a GPU or many machines"}};
   return presets;
 }
@@ -407,6 +407,7 @@ Exp1Summary RunExp1(const Exp1Options& o) {
       config["ns"] = std::vector<int>(ns.begin(), ns.end());
       config["baselines"] = baselines;
     }
+    if (!o.command.empty()) config["command"] = o.command;
     WriteFileAtomic(o.out / "config.json", config.dump(2) + "\n");
   }
 

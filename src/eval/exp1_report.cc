@@ -168,6 +168,7 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
   APPL_CHECK(fs::is_regular_file(out / "config.json", ec), "exp1 report: '", out.string(),
              "' holds no config.json (is it the --out directory of appl exp1?)");
   const json config = json::parse(ReadFile(out / "config.json"));
+  const std::string command = !options.command.empty() ? options.command : config.value("command", "");
   APPL_CHECK(config.value("format", "") == "appl-exp1-config", "exp1 report: '", (out / "config.json").string(),
              "' is not an exp1 configuration");
 
@@ -400,7 +401,7 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
        << "`, rollout seed " << config.at("seed").get<uint64_t>() << "; test success in %, each split weighting its"
        << " cells equally, OOD = mean(C, E), macro = mean over the " << tasks.size() << " task"
        << (tasks.size() == 1 ? "" : "s") << ".";
-    if (!options.command.empty()) md << "\n\nCommand: `" << options.command << "`";
+    if (!command.empty()) md << "\n\nCommand: `" << command << "`";
     md << "\n\n## Main table (macro over tasks)\n\n" << report.main_markdown;
     md << "\n## OOD with 95% paired stratified bootstrap intervals (" << options.resamples << " resamples)\n\n"
        << intervals_md;
@@ -452,7 +453,7 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
   report.results = {{"format", kResultsFormat},
                     {"version", 1},
                     {"config", config},
-                    {"command", options.command},
+                    {"command", command},
                     {"bootstrap", {{"resamples", options.resamples}, {"seed", options.seed}, {"level", options.level}}},
                     {"test_states", test_states},
                     {"summary",

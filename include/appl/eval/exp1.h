@@ -79,6 +79,7 @@ struct Exp1Options {
   std::string agent = "embedded";          ///< recorded in config.json and results.json
   DesignerFn designer = RunEmbeddedDesigner;
   bool progress = true;                    ///< progress bars and per-job lines on stderr
+  std::string command;                     ///< the invoking command line, kept in config.json
 };
 
 /// One finished condition (the content of condition.json).

@@ -31,7 +31,7 @@ struct Exp1ReportOptions {
   int resamples = 20000;
   uint64_t seed = 0;
   double level = 0.95;
-  std::string command;  ///< the command that produced the run, quoted in report.md
+  std::string command;  ///< quoted in report.md; empty: the command kept in config.json
 };
 
 struct Exp1Report {
