@@ -208,3 +208,21 @@ TEST(CliTest, DesignRefusesBadFlagsWithoutWriting) {
   ExpectError(Cli("design --task drawer-open --n 2" + tail), "--demos FILE is required", 2);
   EXPECT_FALSE(fs::exists(out));
 }
+
+TEST(CliTest, Exp1RefusesBadFlagsWithoutWriting) {
+  const fs::path out = Scratch() / "exp1";
+  const std::string tail = " --out " + out.string() + " --quiet";
+  ExpectError(Cli("exp1 --tasks drawer-open,nope --n 2" + tail), "task 'nope' is unknown");
+  ExpectError(Cli("exp1 --tasks drawer-open --n 2,3" + tail), "N '3': expected 2, 5, 10 or 20");
+  ExpectError(Cli("exp1 --tasks drawer-open --n 2,2" + tail), "N '2' is given twice");
+  ExpectError(Cli("exp1 --tasks drawer-open --n 2 --preset fast" + tail), "exp1 preset 'fast': unknown (known: quick, paper)");
+  ExpectError(Cli("exp1 --tasks drawer-open --n 2 --set updates=-1" + tail), "updates");
+  ExpectError(Cli("exp1 --tasks drawer-open --n 2 --jobs 0" + tail), "--jobs 0: expected an integer in [1, 64]");
+  ExpectError(Cli("exp1 --tasks drawer-open --n 2 --priors " + (Scratch() / "none").string() + tail),
+              "B0.json is missing");
+  ExpectError(Cli("exp1 --n 2" + tail), "--tasks LIST is required");
+  ExpectError(Cli("exp1 run --tasks drawer-open" + tail), "unknown action 'run'");
+  EXPECT_FALSE(fs::exists(out));
+  ExpectError(Cli("exp1 report " + out.string()), "holds no config.json");
+  ExpectError(Cli("exp1 report"), "missing DIR");
+}

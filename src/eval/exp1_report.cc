@@ -295,8 +295,9 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
   };
   const auto bold_best = [](std::vector<std::vector<std::string>>& rows, const std::vector<std::vector<double>>& v) {
     for (size_t col = 0; col < v.front().size(); ++col) {
-      double best = -1;
-      for (const auto& r : v) best = std::max(best, r[col]);
+      double best = -1, worst = 2;
+      for (const auto& r : v) best = std::max(best, r[col]), worst = std::min(worst, r[col]);
+      if (best - worst < 1e-12) continue;  // a column where every system ties has no best
       for (size_t r = 0; r < v.size(); ++r)
         if (std::fabs(v[r][col] - best) < 1e-12) rows[r][col + 1] = "**" + rows[r][col + 1] + "**";
     }
