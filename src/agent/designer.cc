@@ -414,7 +414,7 @@ Parts FamilyParts(const std::string& family, const DemoAnalysis& a) {
       if (o != n.A) p.Input(Base(o) + "_" + n.a, o + " - " + n.A);
     p.Input("velocity", "hand_pos - prev(hand_pos)");
     p.Input("hand", "hand_pos", "absolute position (workspace limits); varied by the augmentation");
-    p.action = {{"move", {{"codec", "target"}, {"frame", "P"}, {"origin", "hand_pos"}, {"scale", 0.01}}}};
+    p.action = {{"move", {{"codec", "frame"}, {"frame", "P"}, {"at", "step"}}}};
     p.augment.push_back({{"type", "translate"}, {"fields", "world_points"}, {"range", {0.02, 0.02, 0.0}}});
   } else if (family == "task-frame") {
     if (a.frame_regular) {
@@ -442,7 +442,7 @@ Parts FamilyParts(const std::string& family, const DemoAnalysis& a) {
       p.goal_inputs.push_back("goal_" + n.m);
       AddEngaged(a, p);
       p.Input("velocity", "hand_pos - prev(hand_pos)");
-      p.action = {{"move", {{"codec", "target"}, {"frame", "T"}, {"origin", "hand_pos"}, {"scale", 0.01}}}};
+      p.action = {{"move", {{"codec", "frame"}, {"frame", "T"}, {"at", "step"}}}};
     }
   } else if (family == "residual-codec") {
     AddMechanismFrame(a, p);
@@ -508,7 +508,7 @@ Parts Combine(const Parts& best, const Parts& helper, const DemoAnalysis& a) {
       p.Input("hand_in_T", "T.point(hand_pos)");
       p.Input(n.m + "_in_T", "T.point(" + n.M + ")");
       if (best.family != "residual-codec")
-        p.action = {{"move", {{"codec", "target"}, {"frame", "T"}, {"origin", "hand_pos"}, {"scale", 0.01}}}};
+        p.action = {{"move", {{"codec", "frame"}, {"frame", "T"}, {"at", "step"}}}};
     }
   } else if (helper.family == "object-relative") {
     p.Merge(p.frames, helper.frames);
@@ -516,7 +516,7 @@ Parts Combine(const Parts& best, const Parts& helper, const DemoAnalysis& a) {
       if (o != n.A) p.Input(Base(o) + "_" + n.a, o + " - " + n.A);
     p.Input("hand", "hand_pos", "absolute position (workspace limits); varied by the augmentation");
     if (best.family != "residual-codec")
-      p.action = {{"move", {{"codec", "target"}, {"frame", "P"}, {"origin", "hand_pos"}, {"scale", 0.01}}}};
+      p.action = {{"move", {{"codec", "frame"}, {"frame", "P"}, {"at", "step"}}}};
     if (p.augment.empty()) p.augment = helper.augment;
   } else if (helper.family == "phase-gating") {
     if (!p.HasInput("engaged")) AddEngaged(a, p);
@@ -609,8 +609,7 @@ std::vector<std::string> FieldsRead(const json& program, const std::vector<Field
 std::string FamilyTitle(const std::string& family, const DemoAnalysis& a) {
   const Names n = NamesOf(a);
   if (family == "object-relative")
-    return "[object-relative] hand, goal and scene relative to the " + n.a + "; moves as targets in the " + n.a +
-           "'s frame";
+    return "[object-relative] hand, goal and scene relative to the " + n.a + "; moves as steps (frame codec, per step)";
   if (family == "task-frame")
     return a.frame_regular ? "[task-frame] everything in the " + Base(a.yaw_origin) + "'s yaw frame, moves included"
                            : "[task-frame] the " + n.a + "'s frame until engagement, the goal's after it";
