@@ -78,7 +78,8 @@ size_t Entries(const fs::path& dir) {
   size_t n = 0;
   std::error_code ec;
   if (!fs::exists(dir, ec)) return 0;
-  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++n;
+  // Entries are directories; the <key>.lock files beside them are not entries.
+  for (const auto& e : fs::directory_iterator(dir)) n += e.is_directory() ? 1 : 0;
   return n;
 }
 
