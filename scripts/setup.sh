@@ -12,6 +12,7 @@ PACKAGES=(
   libmujoco-dev libqhull-dev          # MuJoCo 2.2.2 (its CMake config names qhull's headers)
   libeigen3-dev nlohmann-json3-dev libhdf5-dev libpng-dev libssl-dev
   libvalijson-dev                     # JSON Schema validation of the design session's tool calls
+  libcurl4-openssl-dev                # the LLM designer's Chat Completions client (HTTP/HTTPS)
   libegl-dev libopengl-dev libegl1 libegl-mesa0 libgl1-mesa-dri   # headless EGL rendering
   libtorch-dev libopenblas0-openmp    # LibTorch 1.13; OpenBLAS (not netlib) behind its Linear layers
   libgtest-dev libgmock-dev libbenchmark-dev

@@ -1,14 +1,29 @@
 # The design session of Exp. 1: typed tools (argument schemas validated by valijson), the
-# session's protocol and transcript, the frozen selection rule, the training evaluator.
-# Its headers are torch-free; it links appl_policy for the interface check and for the
-# evaluator's training and rollouts.
+# session's protocol and transcript, the frozen selection rule, the training evaluator,
+# the embedded designer and the LLM designer (Chat Completions over libcurl, with record
+# and replay).  Its headers are torch-free; it links appl_policy for the interface check
+# and for the evaluator's training and rollouts.
 find_package(valijson REQUIRED)
+find_package(CURL REQUIRED)
+
+# The designer prompt is embedded at build time, so a binary names one exact text (its
+# SHA-256 goes into every llm.jsonl header).  Editing the prompt re-runs the configure step.
+set(APPL_DESIGNER_PROMPT_FILE ${PROJECT_SOURCE_DIR}/prompts/designer.md)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${APPL_DESIGNER_PROMPT_FILE})
+file(READ ${APPL_DESIGNER_PROMPT_FILE} APPL_DESIGNER_PROMPT_TEXT)
+string(FIND "${APPL_DESIGNER_PROMPT_TEXT}" "@" APPL_PROMPT_AT)
+string(FIND "${APPL_DESIGNER_PROMPT_TEXT}" ")appl_prompt" APPL_PROMPT_DELIM)
+if(NOT APPL_PROMPT_AT EQUAL -1 OR NOT APPL_PROMPT_DELIM EQUAL -1)
+  message(FATAL_ERROR "prompts/designer.md: may not contain '@' or ')appl_prompt' (they break the embedding)")
+endif()
+configure_file(llm_prompt.cc.in ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc @ONLY)
 
 appl_add_module(agent
   SOURCES tools.cc selection.cc session.cc designer.cc training_evaluator.cc
+          llm_client.cc llm_parse.cc llm_designer.cc backend.cc ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc
   DEPS appl_policy appl_data appl_prior appl_tasks)
-# valijson is header-only and used only inside the module's sources.
-target_link_libraries(appl_agent PRIVATE valijson)
+# valijson is header-only and used only inside the module's sources; libcurl likewise.
+target_link_libraries(appl_agent PRIVATE valijson CURL::libcurl)
 # appl_policy passes -fopenmp on to whatever links it, which invalidates the shared core
 # header; reuse the policy module's precompiled header instead.
 if(APPL_PCH)
@@ -17,5 +32,5 @@ endif()
 
 appl_add_test(agent_test LABEL unit PCH_FROM appl_policy
   SOURCES test/tools_test.cc test/selection_test.cc test/session_test.cc test/designer_test.cc
-          test/training_evaluator_test.cc
+          test/training_evaluator_test.cc test/llm_test.cc
   DEPS appl_agent)

@@ -1,0 +1,950 @@
+// The LLM designer against a local Chat Completions server that the test starts itself
+// (POSIX sockets on 127.0.0.1, an ephemeral port, one thread per connection) and that
+// answers with scripted responses in the wire format of the real services.  Covers a
+// whole design session (A1-A3, feedback, q3, A4, q4), the tolerant reader (arguments as
+// object or string, missing ids, legacy and embedded calls), retries on 429/5xx and
+// timeouts, the request budget, malformed and schema-violating arguments, repeated
+// failures, context assembly, record and replay (equal artifacts; divergence named),
+// and that the key never reaches a file.
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "appl/agent/backend.h"
+#include "appl/agent/llm.h"
+#include "appl/agent/session.h"
+#include "appl/core/atomic_file.h"
+#include "appl/core/error.h"
+#include "appl/core/hash.h"
+#include "appl/data/demos.h"
+#include "appl/tasks/env.h"
+#include "appl/tasks/registry.h"
+#include "appl/test_config.h"
+
+namespace appl::agent {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const fs::path kPriors = fs::path(APPL_SOURCE_DIR) / "priors";
+const char* kTask = "drawer-open";
+const char* kKey = "sk-appl-test-3f9c2e7d51a0";
+
+// ---------------------------------------------------------------- the scripted server
+
+struct Scripted {
+  Scripted(int status, std::string body, double delay_s = 0, std::vector<std::string> headers = {})
+      : status(status), body(std::move(body)), delay_s(delay_s), headers(std::move(headers)) {}
+  int status;
+  std::string body;
+  double delay_s;                     // wait this long before answering
+  std::vector<std::string> headers;   // extra response headers
+};
+
+struct Received {
+  std::string method, path;
+  std::map<std::string, std::string> headers;  // lower-case names
+  std::string body;
+  json Json() const { return json::parse(body); }
+};
+
+class ScriptServer {
+ public:
+  explicit ScriptServer(std::vector<Scripted> script) : script_(script.begin(), script.end()) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    EXPECT_GE(fd_, 0);
+    int one = 1;
+    ::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    addr.sin_port = 0;  // ephemeral
+    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    EXPECT_EQ(::listen(fd_, 16), 0);
+    socklen_t len = sizeof addr;
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+    loop_ = std::thread([this] { Loop(); });
+  }
+  ~ScriptServer() {
+    stop_ = true;
+    loop_.join();
+    for (auto& w : workers_) w.join();
+    ::close(fd_);
+  }
+
+  std::string base_url() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
+  std::vector<Received> received() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return received_;
+  }
+  size_t left() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return script_.size();
+  }
+
+ private:
+  void Loop() {
+    while (!stop_) {
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, 20) <= 0) continue;
+      const int c = ::accept(fd_, nullptr, nullptr);
+      if (c < 0) continue;
+      workers_.emplace_back([this, c] { Serve(c); });
+    }
+  }
+
+  void Serve(int c) {
+    timeval tv{2, 0};
+    ::setsockopt(c, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    std::string data;
+    char buf[65536];
+    size_t header_end = std::string::npos;
+    size_t content_length = 0;
+    Received r;
+    while (true) {
+      const ssize_t n = ::recv(c, buf, sizeof buf, 0);
+      if (n <= 0) {
+        ::close(c);
+        return;
+      }
+      data.append(buf, static_cast<size_t>(n));
+      if (header_end == std::string::npos && (header_end = data.find("\r\n\r\n")) != std::string::npos) {
+        std::istringstream head(data.substr(0, header_end));
+        std::string line;
+        std::getline(head, line);
+        std::istringstream first(line);
+        first >> r.method >> r.path;
+        while (std::getline(head, line)) {
+          if (!line.empty() && line.back() == '\r') line.pop_back();
+          const size_t colon = line.find(':');
+          if (colon == std::string::npos) continue;
+          std::string name = line.substr(0, colon), value = line.substr(colon + 1);
+          for (auto& ch : name) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+          while (!value.empty() && value.front() == ' ') value.erase(value.begin());
+          r.headers[name] = value;
+        }
+        if (r.headers.count("content-length")) content_length = std::stoul(r.headers["content-length"]);
+      }
+      if (header_end != std::string::npos && data.size() >= header_end + 4 + content_length) break;
+    }
+    r.body = data.substr(header_end + 4, content_length);
+    Scripted reply{500, R"({"error": {"message": "the test script is exhausted"}})"};
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      received_.push_back(r);
+      if (!script_.empty()) {
+        reply = script_.front();
+        script_.pop_front();
+      }
+    }
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(reply.delay_s);
+    while (!stop_ && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::string out = "HTTP/1.1 " + std::to_string(reply.status) + (reply.status == 200 ? " OK" : " Error") +
+                      "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(reply.body.size()) +
+                      "\r\nConnection: close\r\n";
+    for (const auto& h : reply.headers) out += h + "\r\n";
+    out += "\r\n" + reply.body;
+    ::send(c, out.data(), out.size(), MSG_NOSIGNAL);
+    ::shutdown(c, SHUT_RDWR);
+    ::close(c);
+  }
+
+  int fd_ = -1;
+  int port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread loop_;
+  std::vector<std::thread> workers_;
+  std::mutex mu_;
+  std::deque<Scripted> script_;
+  std::vector<Received> received_;
+};
+
+// ------------------------------------------------------- Chat Completions wire format
+
+json Completion(json message, const std::string& finish = "tool_calls", int prompt_tokens = 1000,
+                int completion_tokens = 50) {
+  return {{"id", "chatcmpl-test"},
+          {"object", "chat.completion"},
+          {"created", 1765000000},
+          {"model", "test-model"},
+          {"choices", {{{"index", 0}, {"message", std::move(message)}, {"finish_reason", finish}}}},
+          {"usage",
+           {{"prompt_tokens", prompt_tokens},
+            {"completion_tokens", completion_tokens},
+            {"total_tokens", prompt_tokens + completion_tokens}}}};
+}
+
+// A tool call; arguments sent as a JSON string (the standard) unless `as_object`.
+json Call(const std::string& id, const std::string& name, const json& args, bool as_object = false) {
+  json c = {{"type", "function"}, {"function", {{"name", name}, {"arguments", as_object ? args : json(args.dump())}}}};
+  if (!id.empty()) c["id"] = id;
+  return c;
+}
+
+Scripted Reply(std::vector<json> calls, const std::string& finish = "tool_calls") {
+  return {200, Completion({{"role", "assistant"}, {"content", nullptr}, {"tool_calls", calls}}, finish).dump()};
+}
+
+Scripted Text(const std::string& content, const std::string& finish = "stop") {
+  return {200, Completion({{"role", "assistant"}, {"content", content}}, finish).dump()};
+}
+
+// --------------------------------------------------------------- the session's inputs
+
+const fs::path& Demos() {
+  static const fs::path path = [] {
+    const tasks::Task& task = tasks::FindTask(kTask);
+    std::vector<tasks::EpisodeRecord> eps;
+    for (int i = 0; i < 3; ++i) {
+      tasks::Env env(task, task.Layouts("demo")[i]);
+      auto expert = task.MakeExpert();
+      eps.push_back(tasks::RunEpisode(env, *expert));
+    }
+    const fs::path p = fs::temp_directory_path() / ("appl_agent_llm_demos_" + std::to_string(::getpid()) + ".h5");
+    data::WriteDemos(p, task, eps, "agent_test");
+    return p;
+  }();
+  return path;
+}
+
+class RemoveDemos : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove(fs::temp_directory_path() / ("appl_agent_llm_demos_" + std::to_string(::getpid()) + ".h5"), ec);
+  }
+};
+const auto* const kRemoveDemos = ::testing::AddGlobalTestEnvironment(new RemoveDemos);
+
+class FakeEvaluator : public Evaluator {
+ public:
+  std::map<std::string, DevResult> results;
+  static DevResult Make(int c_successes, int e_successes, double latency, int64_t params) {
+    DevResult r;
+    r.cells = {{"LL", {5, 5}}, {"HH", {4, 5}}, {"LH", {c_successes, 10}}, {"HL", {c_successes, 10}}};
+    for (const char* e : {"ELL", "ELH", "EHL", "EHH"}) r.cells[e] = {e_successes, 5};
+    r.latency_ms = latency;
+    r.parameters = params;
+    return r;
+  }
+  DevResult EvaluateDev(const ModelRequest& m) override {
+    auto it = results.find(m.id);
+    if (it == results.end()) throw Error("fake evaluator: no result for " + m.id);
+    return it->second;
+  }
+};
+
+FakeEvaluator StandardEvaluator() {
+  FakeEvaluator f;
+  f.results["B0"] = FakeEvaluator::Make(2, 0, 1.0, 1000);
+  f.results["B1"] = FakeEvaluator::Make(4, 1, 1.1, 1100);
+  f.results["A1"] = FakeEvaluator::Make(6, 2, 1.2, 1200);  // score 0.5
+  f.results["A2"] = FakeEvaluator::Make(8, 3, 1.3, 1300);  // score 0.7: q3
+  f.results["A4"] = FakeEvaluator::Make(9, 4, 1.3, 1250);  // score 0.85: q4
+  return f;
+}
+
+json LoadJson(const fs::path& p) { return json::parse(ReadFile(p)); }
+
+json Program(const std::string& file, const std::string& id) {
+  json p = LoadJson(kPriors / file);
+  p["id"] = std::string(kTask) + "." + id;
+  return p;
+}
+
+json Design(const std::string& title, std::vector<std::string> parents, std::vector<std::string> evidence) {
+  std::vector<std::string> fields;
+  for (const auto& f : tasks::FindTask(kTask).info().schema.fields()) fields.push_back(f.name);
+  return {{"title", title},
+          {"coverage_gap", "the handle moves with the cabinet; world coordinates of the hand do not transfer"},
+          {"reusable_regularity", "the approach is regular relative to the handle"},
+          {"dependencies_preserved", {"hand to handle"}},
+          {"evidence_refs", evidence},
+          {"expected_failure_signature", "misses the handle outside the demonstrated yaw range"},
+          {"required_runtime_fields", fields},
+          {"training_only_targets", json::array()},
+          {"parents", parents},
+          {"change_summary", parents.empty() ? "initial proposal" : "A2's residual moves with B1's relations"}};
+}
+
+json Write(const std::string& id, const std::string& file, const json& design) {
+  return {{"candidate", id}, {"prior", Program(file, id)}, {"design", design}};
+}
+
+// A whole session in 9 replies: arguments as strings and as objects, a missing id, the
+// notebook, several calls per reply, a 429 before the third reply.
+std::vector<Scripted> FullScript() {
+  const std::vector<std::string> ev = {"bundle:statistics", "demo/LL/00:steps 0-4"};
+  std::vector<Scripted> s;
+  s.push_back(Reply({Call("call_a", "read_bundle", json::object())}));
+  s.push_back(Reply({Call("call_b", kNotebookTool, {{"text", "handle moves with the cabinet"}}, true),
+                     Call("", "read_demo_steps", {{"demo", "demo/LL/00"}, {"count", 5}, {"fields", {"hand_pos", "handle_pos"}}}, true)}));
+  s.push_back({429, R"({"error": {"message": "rate limited", "type": "rate_limit_exceeded"}})", 0, {"Retry-After: 0"}});
+  s.push_back(Reply({Call("call_c", "write_candidate", Write("A1", "drawer-open/B1.json", Design("relations", {}, ev))),
+                     Call("call_d", "check_candidate", {{"candidate", "A1"}}),
+                     Call("call_e", "submit", {{"candidate", "A1"}})}));
+  s.push_back(Reply({Call("call_f", "write_candidate",
+                          Write("A2", "examples/drawer-open.residual.json", Design("residual", {}, ev))),
+                     Call("call_g", "check_candidate", {{"candidate", "A2"}}),
+                     Call("call_h", "submit", {{"candidate", "A2"}})}));
+  s.push_back(Reply({Call("call_i", "submit_invalid", {{"candidate", "A3"}, {"reason", "no third idea fits"}})}));
+  s.push_back(Reply({Call("call_j", "get_dev_feedback", json::object())}, "stop"));  // "stop" with tool calls
+  s.push_back(Reply({Call("call_k", "record_selection", {{"slot", "q3"}, {"candidate", "A2"}}),
+                     Call("call_l", "write_candidate",
+                          Write("A4", "drawer-open/B1.json",
+                                Design("relations after feedback", {"A2"}, {"bundle:statistics", "feedback:A2"}))),
+                     Call("call_m", "check_candidate", {{"candidate", "A4"}}),
+                     Call("call_n", "submit", {{"candidate", "A4"}})}));
+  s.push_back(Reply({Call("call_o", "get_dev_feedback", json::object())}));
+  s.push_back(Reply({Call("call_p", "record_selection", {{"slot", "q4"}, {"candidate", "A4"}})}));
+  return s;
+}
+
+// Every assistant message with tool calls is followed by exactly its tool messages.
+void ExpectPaired(const json& messages) {
+  for (size_t i = 0; i < messages.size(); ++i) {
+    const json& m = messages[i];
+    if (m.at("role") == "tool") {
+      ADD_FAILURE() << "a tool message without its assistant message at " << i;
+    }
+    if (m.at("role") != "assistant" || !m.contains("tool_calls")) continue;
+    const json& calls = m.at("tool_calls");
+    for (size_t k = 0; k < calls.size(); ++k) {
+      ASSERT_LT(i + 1 + k, messages.size()) << "tool results missing after message " << i;
+      const json& t = messages[i + 1 + k];
+      EXPECT_EQ(t.at("role"), "tool");
+      EXPECT_EQ(t.at("tool_call_id"), calls[k].at("id"));
+      EXPECT_TRUE(calls[k].at("function").at("arguments").is_string()) << "arguments go back as a JSON string";
+    }
+    i += calls.size();
+  }
+}
+
+std::string WithoutWall(const std::string& text) {
+  std::string out;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    json j = json::parse(line);
+    j.erase("wall_s");
+    out += j.dump() + "\n";
+  }
+  return out;
+}
+
+class LlmTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    root_ = fs::temp_directory_path() / (std::string("appl_agent_llm_") + info->name() + "_" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    eval_ = StandardEvaluator();
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  SessionOptions Options(const std::string& sub, Evaluator* eval, const std::string& designer = "llm:test-model") {
+    SessionOptions o;
+    o.task = kTask;
+    o.n = 2;
+    o.demos = Demos();
+    o.priors = kPriors;
+    o.out_dir = root_ / sub;
+    o.evaluator = eval;
+    o.designer = designer;
+    o.max_rows_per_call = 50;
+    return o;
+  }
+
+  LlmOptions Llm(const std::string& base_url) {
+    LlmOptions o;
+    o.base_url = base_url;
+    o.model = "test-model";
+    o.api_key = kKey;
+    o.request_timeout_s = 5;
+    o.connect_timeout_s = 2;
+    o.max_retries = 3;
+    o.backoff_initial_s = 0.5;
+    o.backoff_max_s = 4;
+    o.jitter_seed = 7;
+    o.sleep = [this](double s) { slept_.push_back(s); };
+    return o;
+  }
+
+  fs::path root_;
+  FakeEvaluator eval_;
+  std::vector<double> slept_;
+};
+
+// ------------------------------------------------------------------------------ tests
+
+TEST_F(LlmTest, FullSessionThroughTheProtocol) {
+  ScriptServer server(FullScript());
+  DesignSession session(Options("rec", &eval_));
+  const LlmRun run = LlmDesigner(Llm(server.base_url())).Run(session);
+
+  EXPECT_EQ(run.stop_reason, "complete") << run.stop_detail;
+  EXPECT_EQ(session.phase(), "complete");
+  EXPECT_EQ(run.requests, 9) << "no request after q4";
+  EXPECT_EQ(run.attempts, 10) << "one retry after the 429";
+  EXPECT_EQ(run.retries, 1);
+  ASSERT_EQ(slept_.size(), 1u);
+  EXPECT_GE(slept_[0], 0.25);
+  EXPECT_LE(slept_[0], 0.5);
+  EXPECT_EQ(run.refusals, 0) << testing::PrintToString(run.refused);
+  EXPECT_EQ(run.rejected, 0);
+  EXPECT_EQ(run.tool_calls, 16);
+  EXPECT_EQ(run.notebook_writes, 1);
+  EXPECT_EQ(run.prompt_tokens, 9000);
+  EXPECT_EQ(run.completion_tokens, 450);
+  EXPECT_EQ(server.left(), 0u);
+
+  const json state = session.StateJson();
+  EXPECT_EQ(state.at("selections").at("q3").at("candidate"), "A2");
+  EXPECT_EQ(state.at("selections").at("q4").at("candidate"), "A4");
+  EXPECT_EQ(state.at("candidates").at("A3").at("status"), "invalid");
+  EXPECT_EQ(state.at("candidates").at("A4").at("status"), "submitted");
+
+  const std::vector<Received> got = server.received();
+  ASSERT_EQ(got.size(), 10u);
+  for (const auto& r : got) {
+    EXPECT_EQ(r.method, "POST");
+    EXPECT_EQ(r.path, "/v1/chat/completions");
+    EXPECT_EQ(r.headers.at("authorization"), std::string("Bearer ") + kKey);
+    EXPECT_EQ(r.headers.at("content-type"), "application/json");
+  }
+  EXPECT_EQ(got[2].body, got[3].body) << "a retry resends the same request";
+  const json first = got[0].Json();
+  EXPECT_EQ(first.at("model"), "test-model");
+  EXPECT_EQ(first.at("tool_choice"), "auto");
+  EXPECT_EQ(first.at("temperature"), 0);
+  EXPECT_EQ(first.at("max_tokens"), 4096);
+  EXPECT_EQ(first.at("messages")[0].at("role"), "system");
+  EXPECT_EQ(first.at("messages")[0].at("content"), DesignerPrompt());
+  // The session's tools plus the notebook, each a function with its schema.
+  std::map<std::string, json> tools;
+  for (const auto& t : first.at("tools")) {
+    EXPECT_EQ(t.at("type"), "function");
+    tools[t.at("function").at("name").get<std::string>()] = t.at("function").at("parameters");
+  }
+  EXPECT_EQ(tools.size(), 10u);
+  for (const auto& t : session.DescribeTools()) EXPECT_EQ(tools.at(t.at("name").get<std::string>()), t.at("schema"));
+  EXPECT_TRUE(tools.count(kNotebookTool));
+
+  for (size_t i = 1; i < got.size(); ++i) ExpectPaired(got[i].Json().at("messages"));
+  // The call without an id got a deterministic one, and its result carries it.
+  const json third = got[2].Json().at("messages");
+  bool synthesized = false;
+  for (const auto& m : third)
+    if (m.at("role") == "tool" && m.at("tool_call_id") == "call_1_1") {
+      synthesized = true;
+      const json result = json::parse(m.at("content").get<std::string>());
+      EXPECT_TRUE(result.at("ok").get<bool>());
+      EXPECT_EQ(result.at("value").at("rows").size(), 5u);
+    }
+  EXPECT_TRUE(synthesized) << third.dump().substr(0, 2000);
+  // The notebook travels in the first user message.
+  EXPECT_NE(got[9].Json().at("messages")[1].at("content").get<std::string>().find("handle moves with the cabinet"),
+            std::string::npos);
+
+  // llm.jsonl: a header naming the prompt's hash, one exchange per request, an end line.
+  std::ifstream in(session.options().out_dir / "llm.jsonl");
+  std::vector<json> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(json::parse(line));
+  ASSERT_EQ(lines.size(), 11u);
+  EXPECT_EQ(lines[0].at("kind"), "header");
+  EXPECT_EQ(lines[0].at("prompt_sha256"), Sha256Hex(ReadFile(fs::path(APPL_SOURCE_DIR) / "prompts/designer.md")));
+  EXPECT_EQ(lines[0].at("prompt_sha256"), DesignerPromptSha256());
+  for (int i = 0; i < 9; ++i) {
+    EXPECT_EQ(lines[1 + i].at("kind"), "exchange");
+    EXPECT_EQ(lines[1 + i].at("index"), i);
+    EXPECT_EQ(lines[1 + i].at("request"), got[i < 3 ? i : i + 1].Json());
+    EXPECT_EQ(lines[1 + i].at("request_sha256"), Sha256Hex(got[i < 3 ? i : i + 1].body));
+  }
+  EXPECT_EQ(lines[3].at("attempts").size(), 2u);
+  EXPECT_EQ(lines[3].at("attempts")[0].at("status"), 429);
+  EXPECT_EQ(lines[10].at("kind"), "end");
+  EXPECT_EQ(lines[10].at("stop_reason"), "complete");
+  // Tokens reach the session transcript through the call costs.
+  std::ifstream st(session.transcript_path());
+  int64_t in_tokens = 0;
+  for (std::string line; std::getline(st, line);) {
+    const json j = json::parse(line);
+    if (j.at("kind") == "call") in_tokens += j.at("cost").at("input_tokens").get<int64_t>();
+  }
+  EXPECT_EQ(in_tokens, 9000);
+}
+
+TEST_F(LlmTest, TheKeyNeverReachesAFile) {
+  fs::create_directories(root_);
+  // A server that echoes the key back in a reply: it must not reach llm.jsonl either.
+  std::vector<Scripted> script = FullScript();
+  json first = json::parse(script[0].body);
+  first["choices"][0]["message"]["content"] = std::string("authorized as ") + kKey;
+  script[0].body = first.dump();
+  ScriptServer server(script);
+  {
+    DesignSession session(Options("rec", &eval_));
+    LlmOptions o = Llm(server.base_url());
+    const LlmRun run = LlmDesigner(o).Run(session);
+    ASSERT_EQ(run.stop_reason, "complete");
+  }
+  ASSERT_EQ(server.received()[0].headers.at("authorization"), std::string("Bearer ") + kKey) << "the key was used";
+  int files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(root_)) {
+    if (!e.is_regular_file()) continue;
+    ++files;
+    EXPECT_EQ(ReadFile(e.path()).find(kKey), std::string::npos) << e.path();
+  }
+  EXPECT_GE(files, 10);
+}
+
+TEST_F(LlmTest, ReplayReproducesTheArtifactsWithoutTheModel) {
+  {
+    ScriptServer server(FullScript());
+    DesignSession session(Options("rec", &eval_));
+    ASSERT_EQ(LlmDesigner(Llm(server.base_url())).Run(session).stop_reason, "complete");
+  }
+  // No server: a closed port, no key, no model (taken from the transcript).
+  LlmOptions o = Llm("http://127.0.0.1:9/v1");
+  o.api_key.clear();
+  o.model.clear();
+  FakeEvaluator eval = StandardEvaluator();
+  DesignerBackendOptions b;
+  b.agent = "llm";
+  b.llm = o;
+  b.replay = root_ / "rec/llm.jsonl";
+  EXPECT_EQ(b.SessionDesignerName(), "llm:test-model");
+  DesignSession session(Options("rep", &eval, b.SessionDesignerName()));
+  const DesignerSummary s = RunDesigner(session, b);
+  EXPECT_EQ(s.stop_reason, "complete");
+  EXPECT_EQ(s.requests, 9);
+  EXPECT_EQ(s.retries, 0);
+  EXPECT_EQ(s.input_tokens, 9000);
+  EXPECT_EQ(s.model, "test-model");
+  EXPECT_EQ(s.refusals, 0);
+
+  for (const char* id : {"A1", "A2", "A3", "A4"})
+    for (const char* f : {"prior.json", "design.json", "check.json"}) {
+      const fs::path a = root_ / "rec/candidates" / id / f, r = root_ / "rep/candidates" / id / f;
+      ASSERT_EQ(fs::exists(a), fs::exists(r)) << a;
+      if (fs::exists(a)) {
+        EXPECT_EQ(ReadFile(a), ReadFile(r)) << a;
+      }
+    }
+  EXPECT_EQ(ReadFile(root_ / "rec/session.json"), ReadFile(root_ / "rep/session.json"));
+  EXPECT_EQ(WithoutWall(ReadFile(root_ / "rec/transcript.jsonl")), WithoutWall(ReadFile(root_ / "rep/transcript.jsonl")));
+  // The replay's own llm.jsonl holds the same requests and responses.
+  std::ifstream a(root_ / "rec/llm.jsonl"), r(root_ / "rep/llm.jsonl");
+  std::string la, lr;
+  int exchanges = 0;
+  while (std::getline(a, la) && std::getline(r, lr)) {
+    const json ja = json::parse(la), jr = json::parse(lr);
+    if (ja.at("kind") == "exchange") {
+      ++exchanges;
+      EXPECT_EQ(ja.at("request_sha256"), jr.at("request_sha256"));
+      EXPECT_EQ(ja.at("response"), jr.at("response"));
+      EXPECT_TRUE(jr.at("replayed").get<bool>());
+    }
+  }
+  EXPECT_EQ(exchanges, 9);
+}
+
+TEST_F(LlmTest, ReplayDivergenceNamesTheRequestAndTheField) {
+  {
+    ScriptServer server(FullScript());
+    DesignSession session(Options("rec", &eval_));
+    ASSERT_EQ(LlmDesigner(Llm(server.base_url())).Run(session).stop_reason, "complete");
+  }
+  // Other feedback for A1: the result of get_dev_feedback (answered in request 6) differs.
+  FakeEvaluator other = StandardEvaluator();
+  other.results["A1"] = FakeEvaluator::Make(7, 2, 1.2, 1200);
+  DesignSession session(Options("rep", &other));
+  LlmOptions o = Llm("http://127.0.0.1:9/v1");
+  try {
+    LlmDesigner(o, root_ / "rec/llm.jsonl").Run(session);
+    FAIL() << "the replay did not notice the divergence";
+  } catch (const LlmReplayDivergence& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("request 6 differs"), std::string::npos) << what;
+    EXPECT_NE(what.find("field /messages/"), std::string::npos) << what;
+    EXPECT_NE(what.find("/content"), std::string::npos) << what;
+  }
+  // Another model diverges at the first request, at /model.
+  DesignSession again(Options("rep2", &eval_));
+  o.model = "other-model";
+  try {
+    LlmDesigner(o, root_ / "rec/llm.jsonl").Run(again);
+    FAIL() << "a replay under another model was accepted";
+  } catch (const LlmReplayDivergence& e) {
+    EXPECT_NE(std::string(e.what()).find("request 0 differs from the recorded one at field /model"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST_F(LlmTest, MalformedAndSchemaViolatingArgumentsAreAnsweredWithTheSchema) {
+  ScriptServer broken({
+      {200, Completion({{"role", "assistant"},
+                        {"content", nullptr},
+                        {"tool_calls",
+                         {{{"id", "c1"},
+                           {"type", "function"},
+                           {"function", {{"name", "read_demo_steps"}, {"arguments", "{\"demo\": \"demo/LL/00\", "}}}}}}})
+                .dump()},
+      Reply({Call("c2", "read_demo_steps", {{"demo", 5}})}),
+      Reply({Call("c3", "read_demo_steps", {{"demo", 5}})}),
+      Reply({Call("c4", "read_bundle", json::object()), Call("c5", "read_test_results", json::object())}),
+  });
+  DesignSession session(Options("s", &eval_));
+  LlmOptions o = Llm(broken.base_url());
+  o.max_requests = 4;
+  const LlmRun run = LlmDesigner(o).Run(session);
+  EXPECT_EQ(run.stop_reason, "request-budget");
+  EXPECT_EQ(run.requests, 4);
+  EXPECT_EQ(run.rejected, 1) << "the malformed call never reached the session";
+  EXPECT_EQ(run.refusals, 3) << "two schema refusals and an unknown tool";
+  EXPECT_EQ(run.repeated, 1);
+  EXPECT_EQ(run.tool_calls, 4);
+
+  const json schema = session.toolbox().Spec("read_demo_steps").schema;
+  auto last_tool = [&](size_t request) {
+    const json m = broken.received().at(request).Json().at("messages");
+    return m.back();
+  };
+  const json r1 = last_tool(1);
+  EXPECT_EQ(r1.at("tool_call_id"), "c1");
+  const json e1 = json::parse(r1.at("content").get<std::string>());
+  EXPECT_FALSE(e1.at("ok").get<bool>());
+  EXPECT_EQ(e1.at("error").at("rule"), "malformed-json");
+  EXPECT_EQ(e1.at("schema"), schema);
+  const json e2 = json::parse(last_tool(2).at("content").get<std::string>());
+  EXPECT_EQ(e2.at("error").at("rule"), "schema-type");
+  EXPECT_EQ(e2.at("error").at("field"), "/demo");
+  EXPECT_EQ(e2.at("schema"), schema);
+  EXPECT_FALSE(e2.contains("repeated"));
+  const json e3 = json::parse(last_tool(3).at("content").get<std::string>());
+  EXPECT_EQ(e3.at("repeated"), 2);
+  EXPECT_NE(e3.at("notice").get<std::string>().find("failed 2 times"), std::string::npos);
+  // The repair went through; the unknown tool was refused by the session.
+  std::ifstream st(session.transcript_path());
+  std::vector<json> calls;
+  for (std::string line; std::getline(st, line);) {
+    const json j = json::parse(line);
+    if (j.at("kind") == "call") calls.push_back(j);
+  }
+  ASSERT_EQ(calls.size(), 4u);
+  EXPECT_EQ(calls[2].at("tool"), "read_bundle");
+  EXPECT_TRUE(calls[2].at("result").at("ok").get<bool>());
+  EXPECT_EQ(calls[3].at("result").at("error").at("rule"), "unknown-tool");
+}
+
+TEST_F(LlmTest, RepeatedFailuresEndTheSession) {
+  std::vector<Scripted> script;
+  for (int i = 0; i < 6; ++i) script.push_back(Reply({Call("c" + std::to_string(i), "submit", {{"candidate", "A1"}})}));
+  ScriptServer server(script);
+  DesignSession session(Options("s", &eval_));
+  LlmOptions o = Llm(server.base_url());
+  o.max_repeated_failures = 3;
+  const LlmRun run = LlmDesigner(o).Run(session);
+  EXPECT_EQ(run.stop_reason, "repeated-failures");
+  EXPECT_EQ(run.requests, 3);
+  EXPECT_NE(run.stop_detail.find("not-written"), std::string::npos) << run.stop_detail;
+}
+
+TEST_F(LlmTest, RetriesBackOffDeterministicallyAndAreBounded) {
+  const std::string ok = Completion({{"role", "assistant"}, {"content", "hello"}}, "stop").dump();
+  auto run_client = [&](std::vector<Scripted> script, int max_retries, std::vector<double>* waits) {
+    ScriptServer server(std::move(script));
+    LlmOptions o = Llm(server.base_url());
+    o.max_retries = max_retries;
+    std::vector<double> slept;
+    o.sleep = [&](double s) { slept.push_back(s); };
+    fs::create_directories(root_);
+    ChatClient client(o, root_ / ("c" + std::to_string(slept_.size()) + ".jsonl"), json::object());
+    slept_.push_back(0);
+    ChatReply r = client.Complete(json::array({{{"role", "user"}, {"content", "hi"}}}), json::array());
+    *waits = slept;
+    EXPECT_EQ(client.waits(), slept);
+    return std::make_pair(r, client.attempts());
+  };
+  std::vector<double> w1, w2;
+  const auto [r1, a1] = run_client({{429, "{}"}, {503, "oops"}, {500, "{}"}, {200, ok}}, 3, &w1);
+  EXPECT_EQ(r1.content, "hello");
+  EXPECT_EQ(a1, 4);
+  ASSERT_EQ(w1.size(), 3u);
+  for (size_t k = 0; k < w1.size(); ++k) {  // 0.5 · 2^k, jittered into [half, full), capped at 4
+    const double base = std::min(4.0, 0.5 * std::pow(2.0, static_cast<double>(k)));
+    EXPECT_GE(w1[k], 0.5 * base);
+    EXPECT_LE(w1[k], base);
+  }
+  run_client({{429, "{}"}, {503, "oops"}, {500, "{}"}, {200, ok}}, 3, &w2);
+  EXPECT_EQ(w1, w2) << "same seed, same waits";
+
+  // Bounded: every attempt fails, the client gives up after 1 + max_retries.
+  {
+    ScriptServer server({{429, "{}"}, {429, "{}"}, {429, "{}"}, {200, ok}});
+    LlmOptions o = Llm(server.base_url());
+    o.max_retries = 2;
+    ChatClient client(o, root_ / "bounded.jsonl", json::object());
+    EXPECT_THROW(client.Complete(json::array({{{"role", "user"}, {"content", "hi"}}}), json::array()), LlmUnavailable);
+    EXPECT_EQ(client.attempts(), 3);
+    EXPECT_EQ(server.left(), 1u);
+  }
+  // Not retryable: a 401 ends at once, and its error names the status.
+  {
+    ScriptServer server({{401, R"({"error": {"message": "bad key"}})"}, {200, ok}});
+    ChatClient client(Llm(server.base_url()), root_ / "auth.jsonl", json::object());
+    try {
+      client.Complete(json::array({{{"role", "user"}, {"content", "hi"}}}), json::array());
+      FAIL() << "a 401 was accepted";
+    } catch (const LlmUnavailable& e) {
+      EXPECT_NE(std::string(e.what()).find("HTTP 401"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("not retryable"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(client.attempts(), 1);
+  }
+  // A Retry-After header longer than the jittered wait is honoured (within the cap).
+  {
+    ScriptServer server({{429, "{}", 0, {"Retry-After: 3"}}, {200, ok}});
+    LlmOptions o = Llm(server.base_url());
+    std::vector<double> slept;
+    o.sleep = [&](double s) { slept.push_back(s); };
+    ChatClient client(o, root_ / "after.jsonl", json::object());
+    client.Complete(json::array({{{"role", "user"}, {"content", "hi"}}}), json::array());
+    ASSERT_EQ(slept.size(), 1u);
+    EXPECT_DOUBLE_EQ(slept[0], 3.0);
+  }
+}
+
+TEST_F(LlmTest, ATimedOutAttemptIsRetried) {
+  const std::string ok = Completion({{"role", "assistant"}, {"content", "late but fine"}}, "stop").dump();
+  ScriptServer server({{200, ok, 1.0}, {200, ok}});
+  LlmOptions o = Llm(server.base_url());
+  o.request_timeout_s = 0.2;
+  fs::create_directories(root_);
+  ChatClient client(o, root_ / "t.jsonl", json::object());
+  const auto t0 = std::chrono::steady_clock::now();
+  const ChatReply r = client.Complete(json::array({{{"role", "user"}, {"content", "hi"}}}), json::array());
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.content, "late but fine");
+  EXPECT_EQ(client.attempts(), 2);
+  EXPECT_LT(wall, 0.9) << "the first attempt was cut at the request timeout";
+  std::ifstream in(root_ / "t.jsonl");
+  std::vector<json> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(json::parse(line));
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_TRUE(lines[1].at("attempts")[0].at("timed_out").get<bool>());
+  EXPECT_EQ(lines[1].at("attempts")[1].at("status"), 200);
+}
+
+TEST_F(LlmTest, TheRequestBudgetStopsTheSession) {
+  std::vector<Scripted> script;
+  for (int i = 0; i < 5; ++i) script.push_back(Reply({Call("c" + std::to_string(i), "session_status", json::object())}));
+  ScriptServer server(script);
+  DesignSession session(Options("s", &eval_));
+  LlmOptions o = Llm(server.base_url());
+  o.max_requests = 2;
+  DesignerBackendOptions b;
+  b.agent = "llm";
+  b.llm = o;
+  const DesignerSummary s = RunDesigner(session, b);
+  EXPECT_EQ(s.stop_reason, "request-budget");
+  EXPECT_NE(s.stop_detail.find("max_requests 2"), std::string::npos);
+  EXPECT_EQ(s.requests, 2);
+  EXPECT_EQ(s.phase, "initial");
+  EXPECT_EQ(server.received().size(), 2u) << "nothing is sent beyond the budget";
+}
+
+TEST_F(LlmTest, AnUnreachableServerIsAStopReasonNotACrash) {
+  DesignSession session(Options("s", &eval_));
+  LlmOptions o = Llm("http://127.0.0.1:9/v1");  // nothing listens on the discard port
+  o.max_retries = 1;
+  const LlmRun run = LlmDesigner(o).Run(session);
+  EXPECT_EQ(run.stop_reason, "llm-unavailable");
+  EXPECT_NE(run.stop_detail.find("no response"), std::string::npos) << run.stop_detail;
+  EXPECT_EQ(run.attempts, 2);
+}
+
+TEST_F(LlmTest, ServersWithoutNativeToolCallsAndIdleReplies) {
+  ScriptServer server({
+      Text("I will read the bundle first.\n```json\n{\"name\": \"read_bundle\", \"arguments\": {}}\n```"),
+      Text("Thinking about it.", "length"),
+      Text("Still thinking."),
+      Text("Done."),
+  });
+  DesignSession session(Options("s", &eval_));
+  LlmOptions o = Llm(server.base_url());
+  o.max_idle_replies = 3;
+  const LlmRun run = LlmDesigner(o).Run(session);
+  EXPECT_EQ(run.stop_reason, "idle");
+  EXPECT_EQ(run.requests, 4);
+  EXPECT_EQ(run.tool_calls, 1);
+  const auto got = server.received();
+  const json m1 = got[1].Json().at("messages");
+  EXPECT_EQ(m1.back().at("role"), "user");
+  EXPECT_NE(m1.back().at("content").get<std::string>().find("### read_bundle (call_0_0)"), std::string::npos);
+  for (const auto& m : m1) EXPECT_NE(m.at("role"), "tool") << "no tool message answers a call the server never made";
+  const std::string nudge = got[2].Json().at("messages").back().at("content").get<std::string>();
+  EXPECT_NE(nudge.find("cut at max_tokens"), std::string::npos) << nudge;
+  EXPECT_NE(nudge.find("phase 'initial'"), std::string::npos) << nudge;
+}
+
+TEST(LlmParse, ToleratesServerDeviations) {
+  // Arguments as an object, no id, finish_reason "stop".
+  json body = Completion({{"role", "assistant"},
+                          {"tool_calls", {{{"type", "function"}, {"function", {{"name", "submit"}, {"arguments", {{"candidate", "A1"}}}}}}}}},
+                         "stop");
+  ChatReply r = ParseChatReply(body, 4);
+  ASSERT_EQ(r.tool_calls.size(), 1u);
+  EXPECT_EQ(r.tool_calls[0].id, "call_4_0");
+  EXPECT_TRUE(r.tool_calls[0].id_synthesized);
+  EXPECT_TRUE(r.tool_calls[0].arguments_were_object);
+  EXPECT_EQ(*r.tool_calls[0].arguments, (json{{"candidate", "A1"}}));
+  EXPECT_EQ(r.tool_calls[0].arguments_text, R"({"candidate":"A1"})");
+  EXPECT_EQ(r.finish_reason, "stop");
+  EXPECT_EQ(r.prompt_tokens, 1000);
+  // The legacy single function_call.
+  r = ParseChatReply(Completion({{"role", "assistant"},
+                                 {"content", nullptr},
+                                 {"function_call", {{"name", "read_bundle"}, {"arguments", ""}}}},
+                                "function_call"),
+                     0);
+  ASSERT_EQ(r.tool_calls.size(), 1u);
+  EXPECT_EQ(r.tool_calls[0].name, "read_bundle");
+  EXPECT_EQ(*r.tool_calls[0].arguments, json::object());
+  // Broken JSON arguments are reported, not guessed.
+  r = ParseChatReply(Completion({{"role", "assistant"},
+                                 {"tool_calls", {{{"id", "x"}, {"function", {{"name", "submit"}, {"arguments", "{\"candidate\": A1}"}}}}}}}),
+                     0);
+  ASSERT_EQ(r.tool_calls.size(), 1u);
+  EXPECT_FALSE(r.tool_calls[0].arguments.has_value());
+  EXPECT_FALSE(r.tool_calls[0].parse_error.empty());
+  // Content parts and embedded calls: a list in a fenced block, "parameters" as the key.
+  r = ParseChatReply(
+      Completion({{"role", "assistant"},
+                  {"content",
+                   {{{"type", "text"},
+                     {"text", "Plan:\n```json\n[{\"name\": \"read_bundle\", \"parameters\": {}}, {\"name\": \"submit\", "
+                              "\"arguments\": \"{\\\"candidate\\\": \\\"A1\\\"}\"}]\n```\n"}}}}},
+                 "stop"),
+      2);
+  EXPECT_TRUE(r.embedded_calls);
+  ASSERT_EQ(r.tool_calls.size(), 2u);
+  EXPECT_EQ(r.tool_calls[0].name, "read_bundle");
+  EXPECT_EQ(r.tool_calls[1].id, "call_2_1");
+  EXPECT_EQ(*r.tool_calls[1].arguments, (json{{"candidate", "A1"}}));
+  // A bare JSON object as the whole content, in the {"tool_calls": [...]} form.
+  EXPECT_EQ(ExtractEmbeddedToolCalls(R"({"tool_calls": [{"function": {"name": "session_status", "arguments": {}}}]})", 0)
+                .size(),
+            1u);
+  // Prose is not a call.
+  EXPECT_TRUE(ExtractEmbeddedToolCalls("The handle moves {roughly} with the cabinet.", 0).empty());
+  r = ParseChatReply(Completion({{"role", "assistant"}, {"content", "no tools today"}}, "stop"), 0);
+  EXPECT_TRUE(r.tool_calls.empty());
+  EXPECT_FALSE(r.embedded_calls);
+  // A body without choices is an error naming the field.
+  try {
+    ParseChatReply(json{{"object", "chat.completion"}}, 0);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'choices'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(LlmContext, KeepsPromptNotebookAndWholeRecentTurns) {
+  std::vector<ChatTurn> turns;
+  for (int i = 0; i < 6; ++i) {
+    ChatTurn t;
+    t.assistant = {{"role", "assistant"},
+                   {"content", nullptr},
+                   {"tool_calls", {{{"id", "a" + std::to_string(i)}, {"type", "function"}, {"function", {{"name", "x"}, {"arguments", "{}"}}}},
+                                   {{"id", "b" + std::to_string(i)}, {"type", "function"}, {"function", {{"name", "y"}, {"arguments", "{}"}}}}}}};
+    t.replies = {{{"role", "tool"}, {"tool_call_id", "a" + std::to_string(i)}, {"content", std::string(100, 'r')}},
+                 {{"role", "tool"}, {"tool_call_id", "b" + std::to_string(i)}, {"content", "ok"}}};
+    turns.push_back(t);
+  }
+  int dropped = -1;
+  std::vector<json> m = AssembleContext("SYSTEM", "FACTS", "NOTES", turns, 4, 1000000, &dropped);
+  EXPECT_EQ(dropped, 2);
+  ASSERT_EQ(m.size(), 2u + 4 * 3);
+  EXPECT_EQ(m[0].at("content"), "SYSTEM");
+  const std::string user = m[1].at("content").get<std::string>();
+  EXPECT_NE(user.find("FACTS"), std::string::npos);
+  EXPECT_NE(user.find("NOTES"), std::string::npos);
+  EXPECT_NE(user.find("2 earlier turns were left out"), std::string::npos);
+  EXPECT_EQ(m[2].at("tool_calls")[0].at("id"), "a2");
+  ExpectPaired(json(m));
+  // A character cap drops whole turns too, but never the newest.
+  const size_t one = turns[0].Chars();
+  m = AssembleContext("SYSTEM", "FACTS", "NOTES", turns, 10, 20 + 2 * one, &dropped);
+  EXPECT_EQ(dropped, 4);
+  ExpectPaired(json(m));
+  m = AssembleContext("SYSTEM", "FACTS", "", turns, 10, 1, &dropped);
+  EXPECT_EQ(dropped, 5);
+  EXPECT_EQ(m.size(), 2u + 3);
+  EXPECT_EQ(m[2].at("tool_calls")[0].at("id"), "a5");
+}
+
+TEST(LlmKey, FromFileOrEnvironment) {
+  const fs::path dir = fs::temp_directory_path() / ("appl_llm_key_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  WriteFileAtomic(dir / "key", std::string("  ") + kKey + "\n");
+  EXPECT_EQ(ReadApiKey(dir / "key"), kKey);
+  WriteFileAtomic(dir / "empty", "\n");
+  try {
+    ReadApiKey(dir / "empty");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("is empty"), std::string::npos);
+  }
+  EXPECT_THROW(ReadApiKey(dir / "missing"), Error);
+  ::setenv("APPL_LLM_API_KEY", "env-key-1", 1);
+  EXPECT_EQ(ReadApiKey({}), "env-key-1");
+  ::unsetenv("APPL_LLM_API_KEY");
+  fs::remove_all(dir);
+}
+
+TEST(LlmBackend, OptionsAreValidated) {
+  DesignerBackendOptions b;
+  EXPECT_NO_THROW(b.Validate());
+  EXPECT_EQ(b.SessionDesignerName(), "embedded");
+  b.agent = "oracle";
+  EXPECT_THROW(b.Validate(), Error);
+  b.agent = "llm";
+  try {
+    b.Validate();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--llm-model"), std::string::npos);
+  }
+  b.llm.model = "m";
+  EXPECT_NO_THROW(b.Validate());
+  EXPECT_EQ(b.SessionDesignerName(), "llm:m");
+  b.llm.temperature = 3;
+  EXPECT_THROW(b.Validate(), Error);
+  b.llm.temperature = 0;
+  b.llm.base_url = "ftp://x";
+  EXPECT_THROW(b.Validate(), Error);
+  b.llm.base_url = "http://localhost:8080/v1";
+  b.agent = "embedded";
+  b.replay = "x.jsonl";
+  EXPECT_THROW(b.Validate(), Error);
+}
+
+}  // namespace
+}  // namespace appl::agent
