@@ -206,5 +206,15 @@ TEST(CliTest, DesignRefusesBadFlagsWithoutWriting) {
   ExpectError(Cli("design --task drawer-open --n 2 --demos " + (Scratch() / "missing.h5").string() + tail),
               "missing.h5': does not exist or is not a file");
   ExpectError(Cli("design --task drawer-open --n 2" + tail), "--demos FILE is required", 2);
+  // The designer backend's flags are checked before the demonstrations are opened.
+  const std::string d = "design --task drawer-open --n 2 --demos x.h5";
+  ExpectError(Cli(d + " --agent oracle" + tail), "--agent 'oracle': expected embedded or llm");
+  ExpectError(Cli(d + " --llm-model m" + tail), "--llm-model: only with --agent llm");
+  ExpectError(Cli(d + " --agent embedded --replay x.jsonl" + tail), "--replay: replays an llm session");
+  ExpectError(Cli(d + " --replay " + (Scratch() / "none.jsonl").string() + tail), "none.jsonl': does not exist");
+  ExpectError(Cli(d + " --agent llm --llm-model m --llm-temperature 5" + tail), "--llm-temperature 5: expected a number in [0, 2]");
+  ExpectError(Cli(d + " --agent llm --llm-model m --llm-key-file " + (Scratch() / "nokey").string() + tail),
+              "nokey': does not exist or is not a file");
+  ExpectError(Cli(d + " --agent llm --llm-model m --llm-base-url ftp://x" + tail), "expected an http:// or https:// URL");
   EXPECT_FALSE(fs::exists(out));
 }

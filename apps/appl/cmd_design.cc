@@ -1,14 +1,15 @@
-// appl design — one Exp. 1 design session (task × N) with the embedded designer and the
-// real training evaluator.
+// appl design — one Exp. 1 design session (task × N) with the embedded or the LLM
+// designer (live or replayed) and the real training evaluator.
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iterator>
 #include <string>
 
-#include "appl/agent/designer.h"
+#include "appl/agent/backend.h"
 #include "appl/agent/session.h"
 #include "appl/agent/training_evaluator.h"
+#include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/data/demos.h"
@@ -40,6 +41,7 @@ int Run(const Args& args) {
   const int64_t n = args.GetInt("n");
   APPL_CHECK(std::find(std::begin(agent::kSessionNs), std::end(agent::kSessionNs), n) != std::end(agent::kSessionNs),
              "--n ", n, ": expected 2, 5, 10 or 20 (the nested demonstration sets of Exp. 1)");
+  const agent::DesignerBackendOptions backend = DesignerBackendFromArgs(args);
   const fs::path demos = args.Get("demos");
   std::error_code ec;
   APPL_CHECK(fs::is_regular_file(demos, ec), "--demos '", demos.string(), "': does not exist or is not a file");
@@ -79,12 +81,10 @@ int Run(const Args& args) {
   so.priors = priors;
   so.out_dir = out;
   so.evaluator = &evaluator;
-  so.designer = "embedded";
+  so.designer = backend.SessionDesignerName();
   agent::DesignSession session(so);
-  const agent::DesignerRun run = agent::EmbeddedDesigner().Run(session);
+  const agent::DesignerSummary run = agent::RunDesigner(session, backend);
   const json state = session.StateJson();
-  APPL_CHECK(state.at("phase") == "complete", "appl design: the session ended in phase '",
-             state.at("phase").get<std::string>(), "', not 'complete' (see ", session.transcript_path().string(), ")");
 
   const json& fb = state.at("feedback");
   const json& cands = state.at("candidates");
@@ -96,11 +96,12 @@ int Run(const Args& args) {
   for (const char* id : {"B0", "B1", "A1", "A2", "A3", "A4"}) {
     std::string family = "baseline", title, check = "baseline (no check)";
     if (id[0] == 'A') {
-      for (const auto& p : run.proposals)
-        if (p.candidate == id) {
-          family = p.family;
-          if (p.design.is_object() && p.design.contains("title")) title = p.design.at("title").get<std::string>();
-        }
+      family = run.families.count(id) ? run.families.at(id) : "(" + run.agent + ")";
+      const fs::path design = out / "candidates" / id / "design.json";
+      if (fs::exists(design)) {
+        const json d = json::parse(ReadFile(design));
+        if (d.is_object() && d.contains("title") && d.at("title").is_string()) title = d.at("title").get<std::string>();
+      }
       if (cands.contains(id)) {
         const json& c = cands.at(id);
         check = c.at("status").get<std::string>() + ", " + std::to_string(c.at("checks_used").get<int>()) + " check" +
@@ -123,7 +124,16 @@ int Run(const Args& args) {
   std::printf("q4: %s\n", Selection(sel.contains("q4") ? sel.at("q4") : json(nullptr)).c_str());
   std::printf("%d trainings, %d evaluations (cache %s); transcript %s\n", evaluator.trainings(),
               evaluator.evaluations(), eo.cache_dir.string().c_str(), session.transcript_path().string().c_str());
+  if (run.agent == "llm")
+    std::printf("designer %s: %d requests (%d retries), %lld input and %lld output tokens, stopped: %s; model "
+                "transcript %s%s\n",
+                so.designer.c_str(), run.requests, run.retries, static_cast<long long>(run.input_tokens),
+                static_cast<long long>(run.output_tokens), run.stop_reason.c_str(), run.llm_transcript.string().c_str(),
+                backend.replay.empty() ? "" : (" (replayed from " + backend.replay.string() + ")").c_str());
   if (run.refusals > 0) std::printf("warning: %d tool calls were refused (see the transcript)\n", run.refusals);
+  APPL_CHECK(state.at("phase") == "complete", "appl design: the session ended in phase '",
+             state.at("phase").get<std::string>(), "', not 'complete' (designer stopped: ", run.stop_reason,
+             run.stop_detail.empty() ? "" : ": " + run.stop_detail, "; see ", session.transcript_path().string(), ")");
   return 0;
 }
 
@@ -132,18 +142,21 @@ int Run(const Args& args) {
 Command MakeDesignCommand() {
   Command c;
   c.name = "design";
-  c.summary = "run one Exp. 1 design session (task x N) with the embedded designer";
+  c.summary = "run one Exp. 1 design session (task x N) with the embedded or an LLM designer";
   c.description =
-      "Runs one design session of Exp. 1 (docs/agent.md) for --task and N = --n: the deterministic embedded "
-      "designer reads the bundle and D_N (the first N demonstrations of --demos) through the session's tools, "
-      "proposes A1-A3, gets development feedback from the training evaluator (which trains B0, B1 and every valid "
+      "Runs one design session of Exp. 1 (docs/agent.md) for --task and N = --n: the designer (--agent: the "
+      "deterministic embedded one, or a chat model behind an OpenAI-compatible endpoint, whose every request and "
+      "response goes to llm.jsonl and can be replayed offline with --replay) reads the bundle and D_N (the first N "
+      "demonstrations of --demos) through the session's tools, proposes A1-A3, gets development feedback from the training evaluator (which trains B0, B1 and every valid "
       "candidate on D_N with --recipe, overridable with --set, and rolls each out on the dev layouts only), records "
       "q3, derives and submits A4 and records q4.  The session's artifacts go to --out (candidates/, session.json, "
-      "transcript.jsonl); trained packages and results are cached under --cache, so a rerun with the same inputs "
+      "transcript.jsonl, and llm.jsonl for --agent llm); trained packages and results are cached under --cache, so a rerun with the same inputs "
       "trains nothing.  Prints per model its family, check status, dev iid/c/e success and the frozen rule's score "
       "(0.5 c + 0.5 e), then q3 and q4.  A full session trains six models and takes minutes of CPU.";
   c.examples = {"appl design --task drawer-open --n 2 --demos runs/demos/drawer-open.h5 --out runs/design/drawer-2",
-                "appl design --task stick-push --n 5 --demos d.h5 --recipe exp1 --set updates=2000 --out s/ --cache runs/cache"};
+                "appl design --task stick-push --n 5 --demos d.h5 --recipe exp1 --set updates=2000 --out s/ --cache runs/cache",
+                "appl design --task drawer-open --n 2 --demos d.h5 --agent llm --llm-model gpt-4o --out runs/design/llm-2",
+                "appl design --task drawer-open --n 2 --demos d.h5 --replay runs/design/llm-2/llm.jsonl --out runs/design/llm-2r"};
   c.flags = {{"task", "NAME", "a single-skill task", "", true},
              {"n", "N", "demonstrations in D_N: 2, 5, 10 or 20", "", true},
              {"demos", "FILE", "demonstration file of the task holding at least N demonstrations", "", true},
@@ -154,6 +167,7 @@ Command MakeDesignCommand() {
              {"cache", "DIR", "training evaluator cache (default: DIR/cache under --out)", "", false},
              {"threads", "N", "intra-op threads (auto: one per hardware thread)", DefaultThreads(), false},
              {"seed", "S", "rollout seed of the dev evaluations", "0", false}};
+  for (auto& f : DesignerBackendFlags()) c.flags.push_back(std::move(f));
   c.run = Run;
   return c;
 }

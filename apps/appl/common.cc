@@ -1,6 +1,8 @@
 #include "common.h"
 
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <thread>
 
 #include "appl/core/error.h"
@@ -94,6 +96,79 @@ void PrintOutcomes(const tasks::Task& task, const std::vector<tasks::LayoutOutco
                 static_cast<unsigned long long>(o.layout.seed), o.steps, metrics.c_str());
   }
   if (failures == 0) std::printf("failed states: none\n");
+}
+
+std::vector<Flag> DesignerBackendFlags() {
+  return {{"agent", "NAME", "who designs: embedded (deterministic, offline) or llm (an OpenAI-compatible chat model)",
+           "embedded", false},
+          {"llm-model", "NAME", "model name sent to the endpoint (default: $APPL_LLM_MODEL; with --replay: the recorded one)",
+           "", false},
+          {"llm-base-url", "URL", "endpoint base, requests go to URL/chat/completions (or $APPL_LLM_BASE_URL)",
+           "https://api.openai.com/v1", false},
+          {"llm-key-file", "FILE", "file holding the API key (default: $APPL_LLM_API_KEY, then $OPENAI_API_KEY; none for local servers)",
+           "", false},
+          {"llm-temperature", "T", "sampling temperature in [0, 2]", "0", false},
+          {"llm-max-tokens", "N", "most tokens per model response", "4096", false},
+          {"llm-timeout", "S", "seconds per HTTP attempt", "120", false},
+          {"llm-max-retries", "N", "further attempts after a 429, a 5xx or a timeout (exponential backoff)", "4", false},
+          {"llm-max-requests", "N", "model requests per session (the budget)", "200", false},
+          {"replay", "FILE", "answer every model request from a recorded llm.jsonl, offline (implies --agent llm)", "",
+           false}};
+}
+
+agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
+  agent::DesignerBackendOptions b;
+  b.agent = args.Get("agent");
+  if (args.Has("replay")) {
+    APPL_CHECK(!args.Has("agent") || b.agent == "llm", "--replay: replays an llm session and cannot be combined with --agent ",
+               b.agent);
+    b.agent = "llm";
+    b.replay = args.Get("replay");
+    std::error_code ec;
+    APPL_CHECK(std::filesystem::is_regular_file(b.replay, ec), "--replay '", b.replay.string(),
+               "': does not exist or is not a file");
+  }
+  APPL_CHECK(b.agent == "embedded" || b.agent == "llm", "--agent '", b.agent, "': expected embedded or llm");
+  const char* llm_flags[] = {"llm-model",   "llm-base-url",    "llm-key-file",     "llm-temperature",
+                             "llm-max-tokens", "llm-timeout", "llm-max-retries", "llm-max-requests"};
+  if (b.agent != "llm") {
+    for (const char* f : llm_flags)
+      APPL_CHECK(!args.Has(f), "--", f, ": only with --agent llm (the embedded designer asks no model)");
+    return b;
+  }
+  agent::LlmOptions& o = b.llm;
+  auto env = [](const char* name) {
+    const char* v = std::getenv(name);
+    return v == nullptr ? std::string() : std::string(v);
+  };
+  if (args.Has("llm-model"))
+    o.model = args.Get("llm-model");
+  else if (b.replay.empty())
+    o.model = env("APPL_LLM_MODEL");
+  APPL_CHECK(!o.model.empty() || !b.replay.empty(),
+             "--llm-model: required with --agent llm (or set APPL_LLM_MODEL, or give --replay FILE)");
+  o.base_url = args.Get("llm-base-url");
+  if (!args.Has("llm-base-url") && !env("APPL_LLM_BASE_URL").empty()) o.base_url = env("APPL_LLM_BASE_URL");
+  if (b.replay.empty()) o.api_key = agent::ReadApiKey(args.Has("llm-key-file") ? args.Get("llm-key-file") : "");
+  o.temperature = args.GetDouble("llm-temperature");
+  APPL_CHECK(o.temperature >= 0 && o.temperature <= 2, "--llm-temperature ", o.temperature,
+             ": expected a number in [0, 2]");
+  const int64_t max_tokens = args.GetInt("llm-max-tokens");
+  APPL_CHECK(max_tokens >= 1 && max_tokens <= 1000000, "--llm-max-tokens ", max_tokens,
+             ": expected an integer in [1, 1000000]");
+  o.max_tokens = static_cast<int>(max_tokens);
+  o.request_timeout_s = args.GetDouble("llm-timeout");
+  APPL_CHECK(o.request_timeout_s > 0 && o.request_timeout_s <= 3600, "--llm-timeout ", o.request_timeout_s,
+             ": expected seconds in (0, 3600]");
+  const int64_t retries = args.GetInt("llm-max-retries");
+  APPL_CHECK(retries >= 0 && retries <= 20, "--llm-max-retries ", retries, ": expected an integer in [0, 20]");
+  o.max_retries = static_cast<int>(retries);
+  const int64_t requests = args.GetInt("llm-max-requests");
+  APPL_CHECK(requests >= 1 && requests <= 100000, "--llm-max-requests ", requests,
+             ": expected an integer in [1, 100000]");
+  o.max_requests = static_cast<int>(requests);
+  b.Validate();
+  return b;
 }
 
 std::string Pad(std::string s, size_t width) {

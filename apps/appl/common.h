@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "appl/agent/backend.h"
 #include "appl/tasks/evaluate.h"
 #include "appl/tasks/layout.h"
 #include "appl/tasks/task.h"
@@ -24,6 +25,19 @@ std::vector<tasks::Layout> SelectLayouts(const tasks::Task& task, const Args& ar
 /// its rate and per-cell rates, the mean first-success step and warnings, then every
 /// failed layout with its final metrics.
 void PrintOutcomes(const tasks::Task& task, const std::vector<tasks::LayoutOutcome>& outcomes);
+
+/// The flags that choose and configure who designs in a design session (appl design,
+/// appl exp1): --agent embedded|llm, --llm-model, --llm-base-url, --llm-key-file,
+/// --llm-temperature, --llm-max-tokens, --llm-timeout, --llm-max-retries,
+/// --llm-max-requests, --replay FILE.
+std::vector<Flag> DesignerBackendFlags();
+/// Reads those flags.  A flag wins over the environment (APPL_LLM_MODEL,
+/// APPL_LLM_BASE_URL; the key from --llm-key-file, else APPL_LLM_API_KEY, else
+/// OPENAI_API_KEY), which wins over the defaults.  --replay implies --agent llm and
+/// takes the model from the transcript unless --llm-model is given.  Throws appl::Error
+/// naming the flag at fault (an --llm-* flag with --agent embedded, a missing model, a
+/// value out of range, an unreadable key file or replay file).
+agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args);
 
 /// Pads `s` to `width` characters (left-aligned).
 std::string Pad(std::string s, size_t width);
