@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""A scripted, local stand-in for an OpenAI-compatible Chat Completions endpoint.
+
+It lets `appl design --agent llm` (and later `appl exp1 --agent llm`) run end to end
+without a model: every POST to /v1/chat/completions is answered with the next entry of
+a script, and every request body is saved for inspection.  It speaks only to
+127.0.0.1 and never calls anything else.
+
+The script is a JSON file holding a list.  Each entry is either
+  {"tool_calls": [{"name": "read_bundle", "arguments": {...}}, ...]}   a tool-call reply,
+  {"content": "text"}                                                   a text reply, or
+  {"status": 429, "body": {...}}                                        an error reply.
+Tool-call ids are "call_<entry>_<k>"; arguments are sent as JSON strings, as the real
+services do.  An entry may also carry "finish_reason".  When the script is exhausted,
+the server answers 500.
+
+  scripts/llm_mock_server.py SCRIPT.json --port 8765 --log DIR
+  appl design ... --agent llm --llm-model mock --llm-base-url http://127.0.0.1:8765/v1
+"""
+import argparse
+import json
+import os
+import sys
+import threading
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+
+def completion(entry, index):
+    if "tool_calls" in entry:
+        calls = [{"id": f"call_{index}_{k}", "type": "function",
+                  "function": {"name": c["name"], "arguments": json.dumps(c.get("arguments", {}))}}
+                 for k, c in enumerate(entry["tool_calls"])]
+        message = {"role": "assistant", "content": None, "tool_calls": calls}
+        finish = entry.get("finish_reason", "tool_calls")
+    else:
+        message = {"role": "assistant", "content": entry.get("content", "")}
+        finish = entry.get("finish_reason", "stop")
+    return {"id": f"chatcmpl-mock-{index}", "object": "chat.completion", "created": 0, "model": "mock",
+            "choices": [{"index": 0, "message": message, "finish_reason": finish}],
+            "usage": {"prompt_tokens": 0, "completion_tokens": 0, "total_tokens": 0}}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("script")
+    ap.add_argument("--port", type=int, default=8765)
+    ap.add_argument("--log", default="", help="directory for request_<n>.json files")
+    args = ap.parse_args()
+    with open(args.script) as f:
+        script = json.load(f)
+    if not isinstance(script, list):
+        sys.exit("script: expected a JSON list of replies")
+    if args.log:
+        os.makedirs(args.log, exist_ok=True)
+    state = {"next": 0}
+    lock = threading.Lock()
+
+    class Handler(BaseHTTPRequestHandler):
+        protocol_version = "HTTP/1.1"
+
+        def log_message(self, fmt, *a):
+            sys.stderr.write("mock: " + (fmt % a) + "\n")
+
+        def do_POST(self):
+            body = self.rfile.read(int(self.headers.get("Content-Length", "0")))
+            with lock:
+                index = state["next"]
+                state["next"] += 1
+            if args.log:
+                with open(os.path.join(args.log, f"request_{index}.json"), "wb") as f:
+                    f.write(body)
+            if not self.path.endswith("/chat/completions"):
+                status, payload = 404, {"error": {"message": "unknown path " + self.path}}
+            elif index >= len(script):
+                status, payload = 500, {"error": {"message": "the mock script is exhausted"}}
+            elif "status" in script[index]:
+                status, payload = script[index]["status"], script[index].get("body", {})
+            else:
+                status, payload = 200, completion(script[index], index)
+            data = json.dumps(payload).encode()
+            self.send_response(status)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(data)))
+            self.end_headers()
+            self.wfile.write(data)
+
+    server = ThreadingHTTPServer(("127.0.0.1", args.port), Handler)
+    sys.stderr.write(f"mock: serving {len(script)} replies on http://127.0.0.1:{args.port}/v1\n")
+    server.serve_forever()
+
+
+if __name__ == "__main__":
+    main()
