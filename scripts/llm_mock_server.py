@@ -11,7 +11,9 @@ The script is a JSON file holding a list.  Each entry is either
   {"content": "text"}                                                   a text reply, or
   {"status": 429, "body": {...}}                                        an error reply.
 Tool-call ids are "call_<entry>_<k>"; arguments are sent as JSON strings, as the real
-services do.  An entry may also carry "finish_reason".  When the script is exhausted,
+services do.  An argument value "$rule_choice" is replaced by the frozen rule's choice
+in the newest get_dev_feedback result of the request ("rule_selection.selected"), so a
+script can record q3 and q4 without knowing the feedback in advance.  An entry may also carry "finish_reason".  When the script is exhausted,
 the server answers 500.
 
   scripts/llm_mock_server.py SCRIPT.json --port 8765 --log DIR
@@ -25,10 +27,29 @@ import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 
-def completion(entry, index):
+def rule_choice(request):
+    """The frozen rule's choice in the newest feedback result that the request carries."""
+    for m in reversed(request.get("messages", [])):
+        if m.get("role") != "tool":
+            continue
+        try:
+            result = json.loads(m.get("content") or "")
+        except ValueError:
+            continue
+        value = result.get("value") if isinstance(result, dict) else None
+        if isinstance(value, dict) and "rule_selection" in value:
+            return value["rule_selection"].get("selected")
+    return None
+
+
+def fill(args, request):
+    return {k: (rule_choice(request) if v == "$rule_choice" else v) for k, v in args.items()}
+
+
+def completion(entry, index, request):
     if "tool_calls" in entry:
         calls = [{"id": f"call_{index}_{k}", "type": "function",
-                  "function": {"name": c["name"], "arguments": json.dumps(c.get("arguments", {}))}}
+                  "function": {"name": c["name"], "arguments": json.dumps(fill(c.get("arguments", {}), request))}}
                  for k, c in enumerate(entry["tool_calls"])]
         message = {"role": "assistant", "content": None, "tool_calls": calls}
         finish = entry.get("finish_reason", "tool_calls")
@@ -76,7 +97,11 @@ def main():
             elif "status" in script[index]:
                 status, payload = script[index]["status"], script[index].get("body", {})
             else:
-                status, payload = 200, completion(script[index], index)
+                try:
+                    request = json.loads(body)
+                except ValueError:
+                    request = {}
+                status, payload = 200, completion(script[index], index, request)
             data = json.dumps(payload).encode()
             self.send_response(status)
             self.send_header("Content-Type", "application/json")
