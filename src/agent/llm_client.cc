@@ -327,21 +327,24 @@ ChatReply ChatClient::Complete(const json& messages, const json& tools) {
     bool retry = false;
     if (a.status == 200) {
       json parsed;
+      std::optional<ChatReply> reply;
       std::string problem;
       try {
         parsed = json::parse(a.body);
-        ChatReply reply = ParseChatReply(parsed, index);
+        reply = ParseChatReply(parsed, index);
+      } catch (const std::exception& e) {
+        problem = e.what();
+      }
+      if (reply) {
         attempts.push_back(rec);
         line["attempts"] = attempts;
         line["outcome"] = "ok";
         line["status"] = 200;
         line["response"] = parsed;
         Append(line);
-        prompt_tokens_ += reply.prompt_tokens;
-        completion_tokens_ += reply.completion_tokens;
-        return reply;
-      } catch (const std::exception& e) {
-        problem = e.what();
+        prompt_tokens_ += reply->prompt_tokens;
+        completion_tokens_ += reply->completion_tokens;
+        return *reply;
       }
       // A 200 without a readable completion (a proxy's HTML page, a cut body): retry.
       last_failure = "HTTP 200 with an unreadable body (" + Snippet(problem, 200) + "): " + Snippet(a.body);

@@ -351,6 +351,9 @@ std::string WithoutWall(const std::string& text) {
 class LlmTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    // The local server must be reached directly, whatever proxy the environment names.
+    ::setenv("NO_PROXY", "127.0.0.1,localhost", 1);
+    ::setenv("no_proxy", "127.0.0.1,localhost", 1);
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     root_ = fs::temp_directory_path() / (std::string("appl_agent_llm_") + info->name() + "_" + std::to_string(::getpid()));
     fs::remove_all(root_);
