@@ -121,6 +121,15 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
     }
 
     ChatTurn turn;
+    if (reply.embedded_calls) {
+      // JSON in prose is a call only if it names a tool: a model that shows a program
+      // input ({"name": "rel", "expr": ...}) in its text has not called anything.
+      std::vector<ChatToolCall> named;
+      for (auto& c : reply.tool_calls)
+        if (schemas.count(c.name)) named.push_back(std::move(c));
+      reply.tool_calls = std::move(named);
+      reply.embedded_calls = !reply.tool_calls.empty();
+    }
     if (reply.tool_calls.empty()) {
       turn.assistant = {{"role", "assistant"}, {"content", reply.content}};
       if (++idle >= opt.max_idle_replies) {

@@ -786,7 +786,7 @@ TEST_F(LlmTest, AnUnreachableServerIsAStopReasonNotACrash) {
 TEST_F(LlmTest, ServersWithoutNativeToolCallsAndIdleReplies) {
   ScriptServer server({
       Text("I will read the bundle first.\n```json\n{\"name\": \"read_bundle\", \"arguments\": {}}\n```"),
-      Text("Thinking about it.", "length"),
+      Text("An input could be:\n```json\n{\"name\": \"rel\", \"expr\": \"handle_pos - hand_pos\"}\n```", "length"),
       Text("Still thinking."),
       Text("Done."),
   });
@@ -796,7 +796,8 @@ TEST_F(LlmTest, ServersWithoutNativeToolCallsAndIdleReplies) {
   const LlmRun run = LlmDesigner(o).Run(session);
   EXPECT_EQ(run.stop_reason, "idle");
   EXPECT_EQ(run.requests, 4);
-  EXPECT_EQ(run.tool_calls, 1);
+  EXPECT_EQ(run.tool_calls, 1) << "JSON that names no tool is text, not a call";
+  EXPECT_EQ(run.refusals, 0);
   const auto got = server.received();
   const json m1 = got[1].Json().at("messages");
   EXPECT_EQ(m1.back().at("role"), "user");
