@@ -77,9 +77,22 @@ std::string ContentText(const json& content) {
   return out;
 }
 
-// The JSON texts a message might hold calls in: fenced blocks, else the whole text.
+// The JSON texts a message might hold calls in: <tool_call> tags (the Hermes/Qwen chat
+// templates), text after a [TOOL_CALLS] marker (Mistral's), fenced blocks, else the
+// whole text.
 std::vector<std::string> JsonCandidates(const std::string& content) {
   std::vector<std::string> out;
+  const std::string open = "<tool_call>", close = "</tool_call>";
+  for (size_t pos = content.find(open); pos != std::string::npos; pos = content.find(open, pos)) {
+    const size_t start = pos + open.size();
+    const size_t end = content.find(close, start);
+    out.push_back(content.substr(start, end == std::string::npos ? std::string::npos : end - start));
+    if (end == std::string::npos) break;
+    pos = end + close.size();
+  }
+  if (!out.empty()) return out;
+  const size_t marker = content.find("[TOOL_CALLS]");
+  if (marker != std::string::npos) return {content.substr(marker + 12)};
   size_t pos = 0;
   while ((pos = content.find("```", pos)) != std::string::npos) {
     size_t start = content.find('\n', pos);

@@ -93,8 +93,9 @@ struct ChatReply {
 /// for calls without one.  Throws appl::Error when the body has no choices[0].message.
 ChatReply ParseChatReply(const nlohmann::json& body, int request_index);
 
-/// Tool calls written as JSON in a message's text: a ```json fenced block, or the whole
-/// text, holding {"name", "arguments"} (or "parameters"), a list of them, or
+/// Tool calls written as JSON in a message's text: inside <tool_call>...</tool_call>
+/// tags, after a [TOOL_CALLS] marker, in a ```json fenced block, or the whole text,
+/// holding {"name", "arguments"} (or "parameters"), a list of them, or
 /// {"tool_calls": [...]}.  Empty when there are none.
 std::vector<ChatToolCall> ExtractEmbeddedToolCalls(const std::string& content, int request_index);
 

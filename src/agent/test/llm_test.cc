@@ -856,6 +856,19 @@ TEST(LlmParse, ToleratesServerDeviations) {
   EXPECT_EQ(ExtractEmbeddedToolCalls(R"({"tool_calls": [{"function": {"name": "session_status", "arguments": {}}}]})", 0)
                 .size(),
             1u);
+  // Chat templates that print calls as text: Hermes/Qwen tags, Mistral's marker.
+  const auto tagged = ExtractEmbeddedToolCalls(
+      "<tool_call>\n{\"name\": \"read_bundle\", \"arguments\": {}}\n</tool_call>\n"
+      "<tool_call>\n{\"name\": \"submit\", \"arguments\": {\"candidate\": \"A2\"}}\n</tool_call>",
+      3);
+  ASSERT_EQ(tagged.size(), 2u);
+  EXPECT_EQ(tagged[1].name, "submit");
+  EXPECT_EQ(tagged[1].id, "call_3_1");
+  EXPECT_EQ(*tagged[1].arguments, (json{{"candidate", "A2"}}));
+  const auto mistral =
+      ExtractEmbeddedToolCalls("[TOOL_CALLS] [{\"name\": \"session_status\", \"arguments\": {}}]", 0);
+  ASSERT_EQ(mistral.size(), 1u);
+  EXPECT_EQ(mistral[0].name, "session_status");
   // Prose is not a call.
   EXPECT_TRUE(ExtractEmbeddedToolCalls("The handle moves {roughly} with the cabinet.", 0).empty());
   r = ParseChatReply(Completion({{"role", "assistant"}, {"content", "no tools today"}}, "stop"), 0);
