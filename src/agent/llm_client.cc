@@ -143,6 +143,7 @@ HttpAttempt HttpPostJson(const std::string& url, const std::string& api_key, con
   curl_easy_setopt(curl, CURLOPT_POSTFIELDS, body.data());
   curl_easy_setopt(curl, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(body.size()));
   curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
+  curl_easy_setopt(curl, CURLOPT_ACCEPT_ENCODING, "");  // whatever compression libcurl can undo
   curl_easy_setopt(curl, CURLOPT_FOLLOWLOCATION, 0L);
   curl_easy_setopt(curl, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(std::ceil(connect_timeout_s * 1000)));
   curl_easy_setopt(curl, CURLOPT_TIMEOUT_MS, static_cast<long>(std::ceil(request_timeout_s * 1000)));
@@ -197,6 +198,7 @@ ChatClient::ChatClient(LlmOptions options, fs::path transcript, json header, fs:
         APPL_CHECK(j.value("format", "") == "appl-llm-transcript", "--replay '", replay_path_.string(), "':",
                    line_no, ": format '", j.value("format", ""), "' (expected appl-llm-transcript)");
         if (opt_.model.empty()) opt_.model = j.value("model", "");
+        replay_header_ = j;
         header_seen = true;
       } else if (kind == "exchange") {
         APPL_CHECK(j.contains("request_sha256") && j.contains("request") && j.contains("outcome"), "--replay '",

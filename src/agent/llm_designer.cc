@@ -95,6 +95,14 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
                        {"session_designer", so.designer}};
   ChatClient client(opt_, run.transcript, header, replay_);
   const LlmOptions& opt = client.options();
+  if (client.replaying()) {
+    // Said plainly rather than as a difference in /messages/0/content.
+    const std::string recorded = client.replay_header().value("prompt_sha256", std::string());
+    if (recorded != header.at("prompt_sha256").get<std::string>())
+      throw LlmReplayDivergence("--replay '" + replay_.string() + "': recorded with the designer prompt sha256 " +
+                                recorded + ", but this binary's prompts/designer.md has sha256 " +
+                                header.at("prompt_sha256").get<std::string>());
+  }
 
   const std::string facts = Facts(session);
   std::vector<ChatTurn> turns;

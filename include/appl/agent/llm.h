@@ -158,7 +158,9 @@ class ChatClient {
   int64_t prompt_tokens() const { return prompt_tokens_; }
   int64_t completion_tokens() const { return completion_tokens_; }
   std::vector<double> waits() const { return waits_; }  ///< every backoff wait, in order
-  bool replaying() const { return !replay_.empty(); }
+  bool replaying() const { return !replay_path_.empty(); }
+  /// The replayed transcript's header line (null when live).
+  const nlohmann::json& replay_header() const { return replay_header_; }
   const LlmOptions& options() const { return opt_; }
   /// The model the requests name (the option, or the replayed transcript's).
   const std::string& model() const { return opt_.model; }
@@ -172,6 +174,7 @@ class ChatClient {
   std::filesystem::path transcript_path_;
   std::ofstream transcript_;
   std::vector<nlohmann::json> replay_;  // recorded exchanges, in order
+  nlohmann::json replay_header_;
   std::filesystem::path replay_path_;
   std::mt19937_64 rng_;
   int requests_ = 0, attempts_ = 0, retries_ = 0;

@@ -588,6 +588,29 @@ TEST_F(LlmTest, ReplayDivergenceNamesTheRequestAndTheField) {
     EXPECT_NE(what.find("field /messages/"), std::string::npos) << what;
     EXPECT_NE(what.find("/content"), std::string::npos) << what;
   }
+  // A transcript recorded with another prompt is refused up front, naming the prompt.
+  {
+    std::ifstream in(root_ / "rec/llm.jsonl");
+    std::string text, line;
+    bool first = true;
+    while (std::getline(in, line)) {
+      if (first) {
+        json h = json::parse(line);
+        h["prompt_sha256"] = std::string(64, '0');
+        line = h.dump();
+        first = false;
+      }
+      text += line + "\n";
+    }
+    WriteFileAtomic(root_ / "other-prompt.jsonl", text);
+    DesignSession s3(Options("rep3", &eval_));
+    try {
+      LlmDesigner(o, root_ / "other-prompt.jsonl").Run(s3);
+      FAIL() << "a transcript of another prompt was replayed";
+    } catch (const LlmReplayDivergence& e) {
+      EXPECT_NE(std::string(e.what()).find("designer prompt sha256 0000"), std::string::npos) << e.what();
+    }
+  }
   // Another model diverges at the first request, at /model.
   DesignSession again(Options("rep2", &eval_));
   o.model = "other-model";
