@@ -216,5 +216,6 @@ TEST(CliTest, DesignRefusesBadFlagsWithoutWriting) {
   ExpectError(Cli(d + " --agent llm --llm-model m --llm-key-file " + (Scratch() / "nokey").string() + tail),
               "nokey': does not exist or is not a file");
   ExpectError(Cli(d + " --agent llm --llm-model m --llm-base-url ftp://x" + tail), "expected an http:// or https:// URL");
+  ExpectError(Cli(d + " --agent llm --llm-model m --resume" + tail), "--resume: continues a --replay FILE");
   EXPECT_FALSE(fs::exists(out));
 }

@@ -113,7 +113,9 @@ std::vector<Flag> DesignerBackendFlags() {
           {"llm-max-retries", "N", "further attempts after a 429, a 5xx or a timeout (exponential backoff)", "4", false},
           {"llm-max-requests", "N", "model requests per session (the budget)", "200", false},
           {"replay", "FILE", "answer every model request from a recorded llm.jsonl, offline (implies --agent llm)", "",
-           false}};
+           false},
+          {"resume", "", "with --replay: after the recorded requests (or at a recorded failure) go on with the live model",
+           "", false}};
 }
 
 agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
@@ -128,6 +130,8 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
     APPL_CHECK(std::filesystem::is_regular_file(b.replay, ec), "--replay '", b.replay.string(),
                "': does not exist or is not a file");
   }
+  APPL_CHECK(!args.Has("resume") || args.Has("replay"), "--resume: continues a --replay FILE with the live model; "
+             "give --replay");
   APPL_CHECK(b.agent == "embedded" || b.agent == "llm", "--agent '", b.agent, "': expected embedded or llm");
   const char* llm_flags[] = {"llm-model",   "llm-base-url",    "llm-key-file",     "llm-temperature",
                              "llm-max-tokens", "llm-timeout", "llm-max-retries", "llm-max-requests"};
@@ -144,12 +148,14 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
   if (args.Has("llm-model"))
     o.model = args.Get("llm-model");
   else if (b.replay.empty())
-    o.model = env("APPL_LLM_MODEL");
+    o.model = env("APPL_LLM_MODEL");  // a replay (or resume) takes the recorded model
   APPL_CHECK(!o.model.empty() || !b.replay.empty(),
              "--llm-model: required with --agent llm (or set APPL_LLM_MODEL, or give --replay FILE)");
   o.base_url = args.Get("llm-base-url");
   if (!args.Has("llm-base-url") && !env("APPL_LLM_BASE_URL").empty()) o.base_url = env("APPL_LLM_BASE_URL");
-  if (b.replay.empty()) o.api_key = agent::ReadApiKey(args.Has("llm-key-file") ? args.Get("llm-key-file") : "");
+  o.resume = args.Has("resume");
+  if (b.replay.empty() || o.resume)
+    o.api_key = agent::ReadApiKey(args.Has("llm-key-file") ? args.Get("llm-key-file") : "");
   o.temperature = args.GetDouble("llm-temperature");
   APPL_CHECK(o.temperature >= 0 && o.temperature <= 2, "--llm-temperature ", o.temperature,
              ": expected a number in [0, 2]");

@@ -29,7 +29,7 @@ void PrintOutcomes(const tasks::Task& task, const std::vector<tasks::LayoutOutco
 /// The flags that choose and configure who designs in a design session (appl design,
 /// appl exp1): --agent embedded|llm, --llm-model, --llm-base-url, --llm-key-file,
 /// --llm-temperature, --llm-max-tokens, --llm-timeout, --llm-max-retries,
-/// --llm-max-requests, --replay FILE.
+/// --llm-max-requests, --replay FILE, --resume.
 std::vector<Flag> DesignerBackendFlags();
 /// Reads those flags.  A flag wins over the environment (APPL_LLM_MODEL,
 /// APPL_LLM_BASE_URL; the key from --llm-key-file, else APPL_LLM_API_KEY, else

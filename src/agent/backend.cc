@@ -56,6 +56,7 @@ json DesignerSummary::ToJson() const {
           {"refused", refused},
           {"requests", requests},
           {"retries", retries},
+          {"replayed", replayed},
           {"input_tokens", input_tokens},
           {"output_tokens", output_tokens},
           {"families", families},
@@ -84,6 +85,7 @@ DesignerSummary RunDesigner(DesignSession& session, const DesignerBackendOptions
   s.refused = run.refused;
   s.requests = run.requests;
   s.retries = run.retries;
+  s.replayed = run.replayed;
   s.input_tokens = run.prompt_tokens;
   s.output_tokens = run.completion_tokens;
   s.llm_transcript = run.transcript;

@@ -228,7 +228,8 @@ ChatClient::ChatClient(LlmOptions options, fs::path transcript, json header, fs:
             {"max_retries", opt_.max_retries},
             {"request_timeout_s", opt_.request_timeout_s},
             {"context_turns", opt_.context_turns},
-            {"replay", replay_path_.empty() ? json(nullptr) : json(replay_path_.string())}};
+            {"replay", replay_path_.empty() ? json(nullptr) : json(replay_path_.string())},
+            {"resume", !replay_path_.empty() && opt_.resume}};
   if (header.is_object())
     for (auto it = header.begin(); it != header.end(); ++it) h[it.key()] = it.value();
   Append(std::move(h));
@@ -275,11 +276,12 @@ ChatReply ChatClient::Complete(const json& messages, const json& tools) {
                {"headers", {{"Content-Type", "application/json"}, {"Authorization", opt_.api_key.empty() ? "(none)" : "(removed)"}}},
                {"request", body}};
 
-  if (replaying()) {
-    if (index >= static_cast<int>(replay_.size()))
-      throw LlmReplayDivergence("--replay '" + replay_path_.string() + "': request " + std::to_string(index) +
-                                " was not recorded (the transcript holds " + std::to_string(replay_.size()) +
-                                " requests)");
+  const bool recorded = replaying() && index < static_cast<int>(replay_.size());
+  if (replaying() && !recorded && !opt_.resume)
+    throw LlmReplayDivergence("--replay '" + replay_path_.string() + "': request " + std::to_string(index) +
+                              " was not recorded (the transcript holds " + std::to_string(replay_.size()) +
+                              " requests)");
+  if (recorded) {
     const json& rec = replay_[index];
     if (rec.at("request_sha256").get<std::string>() != sha) {
       const json patch = json::diff(rec.at("request"), body);
@@ -287,18 +289,22 @@ ChatReply ChatClient::Complete(const json& messages, const json& tools) {
       if (!patch.empty()) {
         field = patch[0].value("path", std::string("/"));
         const std::string op = patch[0].value("op", std::string("?"));
-        std::string recorded = "(absent)";
+        std::string before = "(absent)";
         try {
-          recorded = rec.at("request").at(json::json_pointer(field)).dump();
+          before = rec.at("request").at(json::json_pointer(field)).dump();
         } catch (const json::exception&) {
         }
-        detail = " (" + op + "; recorded " + Snippet(recorded, 160) + ", now " +
+        detail = " (" + op + "; recorded " + Snippet(before, 160) + ", now " +
                  Snippet(patch[0].contains("value") ? patch[0].at("value").dump() : std::string("(absent)"), 160) + ")";
       }
       throw LlmReplayDivergence("--replay '" + replay_path_.string() + "': request " + std::to_string(index) +
                                 " differs from the recorded one at field " + field + detail + "; recorded sha256 " +
                                 rec.at("request_sha256").get<std::string>() + ", now " + sha);
     }
+  }
+  if (recorded && (replay_[index].at("outcome") == "ok" || !opt_.resume)) {
+    const json& rec = replay_[index];
+    ++replayed_;
     line["replayed"] = true;
     line["attempts"] = json::array();
     line["outcome"] = rec.at("outcome");
@@ -316,6 +322,7 @@ ChatReply ChatClient::Complete(const json& messages, const json& tools) {
     return reply;
   }
 
+  if (replaying()) line["resumed"] = true;  // past the recording: the live model answers
   json attempts = json::array();
   std::string last_failure;
   for (int attempt = 0; attempt <= opt_.max_retries; ++attempt) {

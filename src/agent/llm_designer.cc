@@ -260,6 +260,7 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
   run.requests = client.requests();
   run.attempts = client.attempts();
   run.retries = client.retries();
+  run.replayed = client.replayed();
   run.prompt_tokens = client.prompt_tokens();
   run.completion_tokens = client.completion_tokens();
   client.Append({{"kind", "end"},

@@ -40,6 +40,7 @@ struct DesignerSummary {
   int refusals = 0;                  ///< calls the session refused (plus llm calls rejected before it)
   std::vector<std::string> refused;  ///< "<tool>: <rule>"
   int requests = 0, retries = 0;     ///< model requests and HTTP retries (0 for embedded)
+  int replayed = 0;                  ///< of the requests, those answered from a recording
   int64_t input_tokens = 0, output_tokens = 0;
   std::map<std::string, std::string> families;  ///< embedded only: candidate -> family
   std::filesystem::path llm_transcript;         ///< llm only: <out_dir>/llm.jsonl

@@ -56,6 +56,9 @@ struct LlmOptions {
   size_t max_tool_result_chars = 60000;                ///< longer tool results are cut, with a note
   int max_repeated_failures = 4;                       ///< the same failing call this often ends the session
   int max_idle_replies = 3;                            ///< consecutive replies without a tool call before stopping
+  /// With a replay: once the recorded requests are used up, or at a recorded failure,
+  /// go on with the live model (resuming an interrupted session) instead of failing.
+  bool resume = false;
   /// Waits between attempts; the default sleeps.  Tests inject one that records.
   std::function<void(double seconds)> sleep;
 
@@ -138,7 +141,8 @@ class ChatClient {
   /// `transcript` is created (appended to) and receives a header line with `header`
   /// merged into {"kind": "header", "format": "appl-llm-transcript", "version": 1, ...}.
   /// With `replay` non-empty no request leaves the process: each is answered from that
-  /// transcript.  Throws appl::Error for bad options or an unreadable replay file.
+  /// transcript (with options.resume, requests beyond it, or at a recorded failure, go
+  /// to the live model).  Throws appl::Error for bad options or an unreadable replay file.
   ChatClient(LlmOptions options, std::filesystem::path transcript, nlohmann::json header,
              std::filesystem::path replay = {});
   ~ChatClient();
@@ -154,6 +158,7 @@ class ChatClient {
 
   int requests() const { return requests_; }        ///< logical requests answered or failed
   int attempts() const { return attempts_; }        ///< HTTP attempts (0 in replay)
+  int replayed() const { return replayed_; }        ///< requests answered from the recording
   int retries() const { return retries_; }
   int64_t prompt_tokens() const { return prompt_tokens_; }
   int64_t completion_tokens() const { return completion_tokens_; }
@@ -177,7 +182,7 @@ class ChatClient {
   nlohmann::json replay_header_;
   std::filesystem::path replay_path_;
   std::mt19937_64 rng_;
-  int requests_ = 0, attempts_ = 0, retries_ = 0;
+  int requests_ = 0, attempts_ = 0, retries_ = 0, replayed_ = 0;
   int64_t prompt_tokens_ = 0, completion_tokens_ = 0;
   std::vector<double> waits_;
 };
@@ -207,6 +212,7 @@ struct LlmRun {
   std::string stop_detail;   ///< the error text for llm-unavailable
   std::string phase;         ///< the session's phase at the end
   int requests = 0, attempts = 0, retries = 0;
+  int replayed = 0;          ///< requests answered from a recorded transcript
   int64_t prompt_tokens = 0, completion_tokens = 0;
   int tool_calls = 0;        ///< calls passed to the session
   int refusals = 0;          ///< of those, refused by the session

@@ -623,6 +623,54 @@ TEST_F(LlmTest, ReplayDivergenceNamesTheRequestAndTheField) {
   }
 }
 
+TEST_F(LlmTest, AnInterruptedSessionResumesFromItsTranscript) {
+  // The uninterrupted session, for comparison.
+  const std::vector<Scripted> full = FullScript();
+  std::vector<Received> uninterrupted;
+  {
+    ScriptServer server(full);
+    DesignSession session(Options("rec", &eval_));
+    ASSERT_EQ(LlmDesigner(Llm(server.base_url())).Run(session).stop_reason, "complete");
+    uninterrupted = server.received();
+  }
+  // The same session cut off after 4 requests (script entries 0-4: a 429 among them).
+  {
+    ScriptServer server(full);
+    DesignSession session(Options("cut", &eval_));
+    LlmOptions o = Llm(server.base_url());
+    o.max_requests = 4;
+    ASSERT_EQ(LlmDesigner(o).Run(session).stop_reason, "request-budget");
+  }
+  // A plain replay of it stops where the recording ends ...
+  {
+    DesignSession session(Options("replay-only", &eval_));
+    try {
+      LlmDesigner(Llm("http://127.0.0.1:9/v1"), root_ / "cut/llm.jsonl").Run(session);
+      FAIL() << "a replay past the end of its recording was accepted";
+    } catch (const LlmReplayDivergence& e) {
+      EXPECT_NE(std::string(e.what()).find("request 4 was not recorded (the transcript holds 4 requests)"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  // ... and a resumed one answers the 4 from the recording and asks the model for the rest.
+  ScriptServer rest(std::vector<Scripted>(full.begin() + 5, full.end()));
+  DesignSession session(Options("resumed", &eval_));
+  LlmOptions o = Llm(rest.base_url());
+  o.resume = true;
+  const LlmRun run = LlmDesigner(o, root_ / "cut/llm.jsonl").Run(session);
+  EXPECT_EQ(run.stop_reason, "complete") << run.stop_detail;
+  EXPECT_EQ(run.requests, 9);
+  EXPECT_EQ(run.replayed, 4);
+  const std::vector<Received> got = rest.received();
+  ASSERT_EQ(got.size(), 5u);
+  for (size_t k = 0; k < got.size(); ++k)
+    EXPECT_EQ(got[k].body, uninterrupted[5 + k].body) << "resumed request " << 4 + k << " differs";
+  EXPECT_EQ(ReadFile(root_ / "rec/session.json"), ReadFile(root_ / "resumed/session.json"));
+  EXPECT_EQ(WithoutWall(ReadFile(root_ / "rec/transcript.jsonl")),
+            WithoutWall(ReadFile(root_ / "resumed/transcript.jsonl")));
+}
+
 TEST_F(LlmTest, MalformedAndSchemaViolatingArgumentsAreAnsweredWithTheSchema) {
   ScriptServer broken({
       {200, Completion({{"role", "assistant"},
