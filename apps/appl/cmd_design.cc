@@ -125,10 +125,10 @@ int Run(const Args& args) {
   std::printf("%d trainings, %d evaluations (cache %s); transcript %s\n", evaluator.trainings(),
               evaluator.evaluations(), eo.cache_dir.string().c_str(), session.transcript_path().string().c_str());
   if (run.agent == "llm")
-    std::printf("designer %s: %d requests (%d replayed, %d retries), %lld input and %lld output tokens, stopped: %s; "
-                "model transcript %s%s\n",
+    std::printf("designer %s: %d requests (%d replayed, %d retries), %lld input and %lld output tokens (%s USD), "
+                "stopped: %s; model transcript %s%s\n",
                 so.designer.c_str(), run.requests, run.replayed, run.retries, static_cast<long long>(run.input_tokens),
-                static_cast<long long>(run.output_tokens), run.stop_reason.c_str(), run.llm_transcript.string().c_str(),
+                static_cast<long long>(run.output_tokens), FormatFixed(run.usd, 4).c_str(), run.stop_reason.c_str(), run.llm_transcript.string().c_str(),
                 backend.replay.empty() ? "" : (" (replayed from " + backend.replay.string() + ")").c_str());
   if (run.refusals > 0) std::printf("warning: %d tool calls were refused (see the transcript)\n", run.refusals);
   APPL_CHECK(state.at("phase") == "complete", "appl design: the session ended in phase '",

@@ -114,6 +114,8 @@ std::vector<Flag> DesignerBackendFlags() {
           {"llm-max-requests", "N", "model requests per session (the budget)", "200", false},
           {"replay", "FILE", "answer every model request from a recorded llm.jsonl, offline (implies --agent llm)", "",
            false},
+          {"llm-price", "IN,OUT", "USD per million input and output tokens, for the cost in the transcripts", "0,0",
+           false},
           {"resume", "", "with --replay: after the recorded requests (or at a recorded failure) go on with the live model",
            "", false}};
 }
@@ -133,8 +135,8 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
   APPL_CHECK(!args.Has("resume") || args.Has("replay"), "--resume: continues a --replay FILE with the live model; "
              "give --replay");
   APPL_CHECK(b.agent == "embedded" || b.agent == "llm", "--agent '", b.agent, "': expected embedded or llm");
-  const char* llm_flags[] = {"llm-model",   "llm-base-url",    "llm-key-file",     "llm-temperature",
-                             "llm-max-tokens", "llm-timeout", "llm-max-retries", "llm-max-requests"};
+  const char* llm_flags[] = {"llm-model",       "llm-base-url",    "llm-key-file",     "llm-temperature", "llm-max-tokens",
+                             "llm-timeout",     "llm-max-retries", "llm-max-requests", "llm-price"};
   if (b.agent != "llm") {
     for (const char* f : llm_flags)
       APPL_CHECK(!args.Has(f), "--", f, ": only with --agent llm (the embedded designer asks no model)");
@@ -173,6 +175,13 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
   APPL_CHECK(requests >= 1 && requests <= 100000, "--llm-max-requests ", requests,
              ": expected an integer in [1, 100000]");
   o.max_requests = static_cast<int>(requests);
+  const std::vector<std::string> price = Split(args.Get("llm-price"), ',');
+  APPL_CHECK(price.size() == 2, "--llm-price '", args.Get("llm-price"),
+             "': expected IN,OUT (USD per million input and output tokens)");
+  o.usd_per_mtok_input = ParseDouble(price[0], "--llm-price IN");
+  o.usd_per_mtok_output = ParseDouble(price[1], "--llm-price OUT");
+  APPL_CHECK(o.usd_per_mtok_input >= 0 && o.usd_per_mtok_output >= 0, "--llm-price '", args.Get("llm-price"),
+             "': expected prices >= 0");
   b.Validate();
   return b;
 }

@@ -59,6 +59,7 @@ json DesignerSummary::ToJson() const {
           {"replayed", replayed},
           {"input_tokens", input_tokens},
           {"output_tokens", output_tokens},
+          {"usd", usd},
           {"families", families},
           {"llm_transcript", llm_transcript.string()}};
 }
@@ -88,6 +89,7 @@ DesignerSummary RunDesigner(DesignSession& session, const DesignerBackendOptions
   s.replayed = run.replayed;
   s.input_tokens = run.prompt_tokens;
   s.output_tokens = run.completion_tokens;
+  s.usd = run.usd;
   s.llm_transcript = run.transcript;
   return s;
 }

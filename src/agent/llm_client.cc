@@ -38,6 +38,10 @@ void LlmOptions::Validate() const {
              ": expected at least 200");
   APPL_CHECK(max_repeated_failures >= 2, "llm max_repeated_failures ", max_repeated_failures,
              ": expected an integer >= 2");
+  APPL_CHECK(std::isfinite(usd_per_mtok_input) && std::isfinite(usd_per_mtok_output) && usd_per_mtok_input >= 0 &&
+                 usd_per_mtok_output >= 0,
+             "llm prices (", usd_per_mtok_input, ", ", usd_per_mtok_output,
+             " USD per million tokens): expected numbers >= 0");
   APPL_CHECK(max_idle_replies >= 1, "llm max_idle_replies ", max_idle_replies, ": expected an integer >= 1");
 }
 

@@ -207,6 +207,9 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
         if (!cost_given) {  // a reply's tokens are charged to its first session call
           cost.input_tokens = reply.prompt_tokens;
           cost.output_tokens = reply.completion_tokens;
+          cost.usd = (static_cast<double>(reply.prompt_tokens) * opt.usd_per_mtok_input +
+                      static_cast<double>(reply.completion_tokens) * opt.usd_per_mtok_output) /
+                     1e6;
           cost_given = true;
         }
         const ToolResult r = session.Call(call.name, *call.arguments, cost);
@@ -263,6 +266,9 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
   run.replayed = client.replayed();
   run.prompt_tokens = client.prompt_tokens();
   run.completion_tokens = client.completion_tokens();
+  run.usd = (static_cast<double>(run.prompt_tokens) * opt.usd_per_mtok_input +
+             static_cast<double>(run.completion_tokens) * opt.usd_per_mtok_output) /
+            1e6;
   client.Append({{"kind", "end"},
                  {"stop_reason", run.stop_reason},
                  {"stop_detail", run.stop_detail},
@@ -273,7 +279,8 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
                  {"rejected", run.rejected},
                  {"repeated", run.repeated},
                  {"prompt_tokens", run.prompt_tokens},
-                 {"completion_tokens", run.completion_tokens}});
+                 {"completion_tokens", run.completion_tokens},
+                 {"usd", run.usd}});
   return run;
 }
 

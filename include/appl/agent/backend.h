@@ -42,6 +42,7 @@ struct DesignerSummary {
   int requests = 0, retries = 0;     ///< model requests and HTTP retries (0 for embedded)
   int replayed = 0;                  ///< of the requests, those answered from a recording
   int64_t input_tokens = 0, output_tokens = 0;
+  double usd = 0;                    ///< at the llm options' prices
   std::map<std::string, std::string> families;  ///< embedded only: candidate -> family
   std::filesystem::path llm_transcript;         ///< llm only: <out_dir>/llm.jsonl
   nlohmann::json ToJson() const;

@@ -59,6 +59,8 @@ struct LlmOptions {
   /// With a replay: once the recorded requests are used up, or at a recorded failure,
   /// go on with the live model (resuming an interrupted session) instead of failing.
   bool resume = false;
+  /// Prices in USD per million tokens, for the `usd` of each call's cost (0: not priced).
+  double usd_per_mtok_input = 0, usd_per_mtok_output = 0;
   /// Waits between attempts; the default sleeps.  Tests inject one that records.
   std::function<void(double seconds)> sleep;
 
@@ -214,6 +216,7 @@ struct LlmRun {
   int requests = 0, attempts = 0, retries = 0;
   int replayed = 0;          ///< requests answered from a recorded transcript
   int64_t prompt_tokens = 0, completion_tokens = 0;
+  double usd = 0;            ///< the tokens at the options' prices
   int tool_calls = 0;        ///< calls passed to the session
   int refusals = 0;          ///< of those, refused by the session
   int rejected = 0;          ///< calls answered by the client without reaching the session (bad JSON, ...)

@@ -399,9 +399,13 @@ class LlmTest : public ::testing::Test {
 TEST_F(LlmTest, FullSessionThroughTheProtocol) {
   ScriptServer server(FullScript());
   DesignSession session(Options("rec", &eval_));
-  const LlmRun run = LlmDesigner(Llm(server.base_url())).Run(session);
+  LlmOptions o = Llm(server.base_url());
+  o.usd_per_mtok_input = 2;
+  o.usd_per_mtok_output = 8;
+  const LlmRun run = LlmDesigner(o).Run(session);
 
   EXPECT_EQ(run.stop_reason, "complete") << run.stop_detail;
+  EXPECT_NEAR(run.usd, (9000 * 2 + 450 * 8) / 1e6, 1e-12);
   EXPECT_EQ(session.phase(), "complete");
   EXPECT_EQ(run.requests, 9) << "no request after q4";
   EXPECT_EQ(run.attempts, 10) << "one retry after the 429";
@@ -485,12 +489,18 @@ TEST_F(LlmTest, FullSessionThroughTheProtocol) {
   EXPECT_EQ(lines[10].at("stop_reason"), "complete");
   // Tokens reach the session transcript through the call costs.
   std::ifstream st(session.transcript_path());
-  int64_t in_tokens = 0;
+  int64_t in_tokens = 0, out_tokens = 0;
+  double usd = 0;
   for (std::string line; std::getline(st, line);) {
     const json j = json::parse(line);
-    if (j.at("kind") == "call") in_tokens += j.at("cost").at("input_tokens").get<int64_t>();
+    if (j.at("kind") != "call") continue;
+    in_tokens += j.at("cost").at("input_tokens").get<int64_t>();
+    out_tokens += j.at("cost").at("output_tokens").get<int64_t>();
+    usd += j.at("cost").at("usd").get<double>();
   }
   EXPECT_EQ(in_tokens, 9000);
+  EXPECT_EQ(out_tokens, 450);
+  EXPECT_NEAR(usd, run.usd, 1e-12);
 }
 
 TEST_F(LlmTest, TheKeyNeverReachesAFile) {
