@@ -64,7 +64,8 @@ def completion(entry, index, request):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("script")
-    ap.add_argument("--port", type=int, default=8765)
+    ap.add_argument("--port", type=int, default=8765, help="0: any free port (see --port-file)")
+    ap.add_argument("--port-file", default="", help="write the port served on to this file once listening")
     ap.add_argument("--log", default="", help="directory for request_<n>.json files")
     args = ap.parse_args()
     with open(args.script) as f:
@@ -110,7 +111,13 @@ def main():
             self.wfile.write(data)
 
     server = ThreadingHTTPServer(("127.0.0.1", args.port), Handler)
-    sys.stderr.write(f"mock: serving {len(script)} replies on http://127.0.0.1:{args.port}/v1\n")
+    port = server.server_address[1]
+    if args.port_file:
+        tmp = args.port_file + ".tmp"
+        with open(tmp, "w") as f:
+            f.write(f"{port}\n")
+        os.replace(tmp, args.port_file)  # readers never see a half-written number
+    sys.stderr.write(f"mock: serving {len(script)} replies on http://127.0.0.1:{port}/v1\n")
     server.serve_forever()
 
 

@@ -41,3 +41,10 @@ add_executable(panda_demos_test panda_demos_test.cc)
 target_link_libraries(panda_demos_test PRIVATE appl_data GTest::gtest GTest::gtest_main)
 appl_use_pch(panda_demos_test)
 gtest_discover_tests(panda_demos_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+
+# appl exp1 with the LLM designer against a scripted local endpoint, then replayed
+# offline to identical artifacts (python3 serves the endpoint; under a minute).
+add_test(NAME Exp1Llm.LiveRunThenOfflineReplay
+  COMMAND ${CMAKE_COMMAND} -E env APPL=$<TARGET_FILE:appl>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/llm/exp1_llm.sh ${CMAKE_CURRENT_BINARY_DIR}/exp1_llm)
+set_tests_properties(Exp1Llm.LiveRunThenOfflineReplay PROPERTIES LABELS integration TIMEOUT 600)

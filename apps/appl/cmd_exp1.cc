@@ -4,6 +4,7 @@
 #include <map>
 #include <string>
 
+#include "appl/agent/backend.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/eval/exp1.h"
@@ -80,6 +81,7 @@ int Run(const Args& args) {
   }
   o.out = args.Get("out");
   o.demos_dir = args.Get("demos");
+  if (args.Has("cache")) o.cache_dir = args.Get("cache");
   o.priors = args.Get("priors");
   const int64_t jobs = args.GetInt("jobs");
   APPL_CHECK(jobs >= 1 && jobs <= 64, "--jobs ", jobs, ": expected an integer in [1, 64]");
@@ -96,6 +98,43 @@ int Run(const Args& args) {
   o.dev_layouts_per_cell = static_cast<int>(args.GetInt("dev-per-cell"));
   o.test_layouts_per_cell = static_cast<int>(args.GetInt("test-per-cell"));
   o.progress = !args.Has("quiet");
+
+  // Who designs: the embedded designer, or a model (live, or replayed per session from
+  // <replay>/<task>/n<N>/session/llm.jsonl of an earlier run).
+  agent::DesignerBackendOptions backend = DesignerBackendFromArgs(args, /*replay_is_run_dir=*/true);
+  const fs::path replay_dir = backend.replay;
+  const auto session_transcript = [replay_dir](const std::string& task, int n) {
+    return eval::ConditionDir(replay_dir, task, n) / "session" / "llm.jsonl";
+  };
+  if (backend.agent == "llm") {
+    if (!replay_dir.empty()) {
+      for (const auto& t : o.tasks)
+        for (int n : o.ns) {
+          std::error_code ec;
+          APPL_CHECK(fs::is_regular_file(session_transcript(t, n), ec), "--replay '", replay_dir.string(),
+                     "': holds no recorded session for ", t, " N=", n, " (", session_transcript(t, n).string(), ")");
+        }
+      if (backend.llm.model.empty()) backend.llm.model = agent::RecordedModel(session_transcript(o.tasks[0], o.ns[0]));
+      command += " --replay " + replay_dir.string();
+    } else {
+      command += " --agent llm --llm-model " + backend.llm.model;
+    }
+    backend.replay.clear();
+    backend.Validate();
+    o.agent = backend.SessionDesignerName();
+    o.designer = [backend, replay_dir, session_transcript](agent::DesignSession& session) {
+      agent::DesignerBackendOptions b = backend;
+      if (!replay_dir.empty()) b.replay = session_transcript(session.options().task, session.options().n);
+      const agent::DesignerSummary run = agent::RunDesigner(session, b);
+      APPL_CHECK(run.stop_reason == "complete", "the ", b.agent, " designer stopped early: ", run.stop_reason,
+                 run.stop_detail.empty() ? "" : " (" + run.stop_detail + ")");
+      eval::DesignerReport r;
+      r.family = run.families;
+      r.refusals = run.refusals;
+      r.extra = run.ToJson();
+      return r;
+    };
+  }
   command += " --out " + o.out.string();
   o.command = command;
   const eval::Exp1ReportOptions ro = ReportOptions(args);
@@ -140,7 +179,9 @@ Command MakeExp1Command() {
   c.summary = "run Exp. 1 (design sessions, training, dev and test evaluation) over tasks x N; or report a run";
   c.description =
       "Runs the Exp. 1 protocol (docs/exp1.md) for every task of --tasks and every N of --n: a design session with "
-      "the embedded designer (A1-A3, development feedback, q3, A4, q4; docs/agent.md), in which B0, B1 and every "
+      "the embedded designer, or with --agent llm a chat model behind an OpenAI-compatible endpoint (replayable "
+      "offline from the run's transcripts with --replay DIR), in which the designer writes A1-A3, gets development "
+      "feedback, records q3, writes A4 and records q4 (docs/agent.md); B0, B1 and every "
       "valid candidate are trained on D_N with the preset's recipe and evaluated on the 50 development states; then, "
       "outside the session, every trained model is rolled out on the task's 100 test states.  Conditions run on "
       "--jobs worker threads; every training and evaluation is cached under --out by the hash of its inputs, so an "
@@ -151,6 +192,8 @@ Command MakeExp1Command() {
       "the plot ood_vs_n.svg and report.md.  `appl exp1 report DIR` rebuilds them from a run directory.";
   c.examples = {"appl exp1 --tasks drawer-open,door-open --n 2,5 --preset quick --out runs/exp1/q",
                 "appl exp1 report runs/exp1/q",
+                "appl exp1 --tasks drawer-open --n 2 --agent llm --llm-model M --llm-base-url http://127.0.0.1:8080/v1 --out runs/exp1/llm",
+                "appl exp1 --tasks drawer-open --n 2 --replay runs/exp1/llm --out runs/exp1/llm-replayed",
                 "appl exp1 --tasks stick-push --n 2 --preset quick --set updates=200 --jobs 2 --threads 1 --out runs/exp1/s"};
   c.positionals = {{"ACTION", "'report' to rebuild the tables of a run directory (leave out to run)", true},
                    {"DIR", "with report: the run directory (--out of the run)", true}};
@@ -164,6 +207,8 @@ Command MakeExp1Command() {
              {"demos", "DIR", "directory of <task>.h5 demonstration files (missing ones are recorded)", "runs/demos",
               false},
              {"priors", "DIR", "directory holding <task>/B0.json and B1.json", "priors", false},
+             {"cache", "DIR", "trained packages and dev results, shareable between runs (default: DIR/cache under --out; "
+              "a --replay needs the recorded run's, whose measured latencies its feedback quotes)", "", false},
              {"jobs", "J", "conditions run at once (each uses --threads intra-op threads)", "1", false},
              {"threads", "N", "LibTorch intra-op threads (auto: one per hardware thread)", DefaultThreads(), false},
              {"seed", "S", "rollout seed of the dev and test evaluations", "0", false},
@@ -172,6 +217,13 @@ Command MakeExp1Command() {
               false},
              {"resamples", "R", "bootstrap resamples of the report", "20000", false},
              {"no-report", "", "do not write the report at the end of a run", "", false}};
+  for (auto& f : DesignerBackendFlags()) {
+    if (f.name == "replay") {
+      f.value = "DIR";
+      f.help = "answer every model request from the sessions of an earlier llm run (its --out), offline";
+    }
+    c.flags.push_back(std::move(f));
+  }
   c.run = Run;
   return c;
 }

@@ -120,7 +120,7 @@ std::vector<Flag> DesignerBackendFlags() {
            "", false}};
 }
 
-agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
+agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args, bool replay_is_run_dir) {
   agent::DesignerBackendOptions b;
   b.agent = args.Get("agent");
   if (args.Has("replay")) {
@@ -129,8 +129,12 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
     b.agent = "llm";
     b.replay = args.Get("replay");
     std::error_code ec;
-    APPL_CHECK(std::filesystem::is_regular_file(b.replay, ec), "--replay '", b.replay.string(),
-               "': does not exist or is not a file");
+    if (replay_is_run_dir)
+      APPL_CHECK(std::filesystem::is_directory(b.replay, ec), "--replay '", b.replay.string(),
+                 "': does not exist or is not a directory (expected the --out directory of an earlier run)");
+    else
+      APPL_CHECK(std::filesystem::is_regular_file(b.replay, ec), "--replay '", b.replay.string(),
+                 "': does not exist or is not a file");
   }
   APPL_CHECK(!args.Has("resume") || args.Has("replay"), "--resume: continues a --replay FILE with the live model; "
              "give --replay");
@@ -182,7 +186,15 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args) {
   o.usd_per_mtok_output = ParseDouble(price[1], "--llm-price OUT");
   APPL_CHECK(o.usd_per_mtok_input >= 0 && o.usd_per_mtok_output >= 0, "--llm-price '", args.Get("llm-price"),
              "': expected prices >= 0");
-  b.Validate();
+  if (replay_is_run_dir) {
+    // The caller resolves one transcript per session in the directory and validates then.
+    agent::DesignerBackendOptions check = b;
+    check.replay.clear();
+    if (check.llm.model.empty()) check.llm.model = "(recorded)";
+    check.Validate();
+  } else {
+    b.Validate();
+  }
   return b;
 }
 

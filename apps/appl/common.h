@@ -37,7 +37,9 @@ std::vector<Flag> DesignerBackendFlags();
 /// takes the model from the transcript unless --llm-model is given.  Throws appl::Error
 /// naming the flag at fault (an --llm-* flag with --agent embedded, a missing model, a
 /// value out of range, an unreadable key file or replay file).
-agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args);
+/// With replay_is_run_dir (appl exp1), --replay names the --out directory of an earlier
+/// run instead of one llm.jsonl; the command resolves each session's file in it.
+agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args, bool replay_is_run_dir = false);
 
 /// Pads `s` to `width` characters (left-aligned).
 std::string Pad(std::string s, size_t width);

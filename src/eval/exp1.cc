@@ -197,7 +197,7 @@ Exp1Condition RunCondition(const Exp1Options& o, const std::string& task_name, i
 
   agent::TrainingEvaluatorOptions eo;
   eo.demos = demos;
-  eo.cache_dir = o.out / "cache";
+  eo.cache_dir = o.cache_dir.empty() ? o.out / "cache" : o.cache_dir;
   eo.recipe = o.recipe;
   eo.threads = o.threads;
   eo.rollout_seed = o.seed;

@@ -67,6 +67,10 @@ struct Exp1Options {
   std::string preset = "quick";
   policy::Recipe recipe;                   ///< the preset's recipe with any overrides applied
   std::filesystem::path out;
+  /// Trained packages and dev results (default: out/cache).  Runs may share one: a replay
+  /// of a language-model run needs the live run's cache, because its feedback includes
+  /// measured latencies, which a retraining would measure anew.
+  std::filesystem::path cache_dir;
   std::filesystem::path demos_dir;         ///< holds <task>.h5; missing files are recorded under out/demos
   int record_demos = 20;                   ///< demonstrations recorded for a task without a file
   std::filesystem::path priors = "priors"; ///< <task>/B0.json and B1.json
