@@ -108,7 +108,7 @@ std::string OodPlotSvg(const std::vector<std::string>& tasks, const std::vector<
   if (tasks.size() > 1) panels.emplace_back("macro (mean over tasks)", &macro);
   const int pw = 250, ph = 210, cols = std::min<int>(3, static_cast<int>(panels.size()));
   const int rows = (static_cast<int>(panels.size()) + cols - 1) / cols;
-  const int legend_h = 34, width = cols * pw + 20, height = rows * ph + legend_h + 10;
+  const int legend_h = 48, width = std::max(cols * pw + 20, 470), height = rows * ph + legend_h + 10;
   std::ostringstream os;
   os << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
      << "\" viewBox=\"0 0 " << width << " " << height << "\" font-family=\"Helvetica, Arial, sans-serif\">\n";
@@ -121,8 +121,8 @@ std::string OodPlotSvg(const std::vector<std::string>& tasks, const std::vector<
        << "\"/><text x=\"" << lx + 28 << "\" y=\"22\" font-size=\"12\">" << s << "</text>\n";
     lx += 70;
   }
-  os << "<text x=\"" << lx + 10 << "\" y=\"22\" font-size=\"11\" fill=\"#555\">test OOD success (%) vs N; "
-     << "bars: 95% bootstrap intervals</text>\n";
+  os << "<text x=\"20\" y=\"40\" font-size=\"11\" fill=\"#555\">test OOD success (%) against N; "
+     << "bars: 95% paired bootstrap intervals</text>\n";
   for (size_t p = 0; p < panels.size(); ++p) {
     const int ox = 10 + static_cast<int>(p % cols) * pw, oy = legend_h + static_cast<int>(p / cols) * ph;
     const int x0 = ox + 42, x1 = ox + pw - 14, y0 = oy + 28, y1 = oy + ph - 34;
