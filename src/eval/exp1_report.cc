@@ -126,8 +126,10 @@ std::string OodPlotSvg(const std::vector<std::string>& tasks, const std::vector<
   for (size_t p = 0; p < panels.size(); ++p) {
     const int ox = 10 + static_cast<int>(p % cols) * pw, oy = legend_h + static_cast<int>(p / cols) * ph;
     const int x0 = ox + 42, x1 = ox + pw - 14, y0 = oy + 28, y1 = oy + ph - 34;
+    const double pad = 22;  // keeps the first and last N (and their offset markers) inside the frame
     const auto X = [&](size_t i) {
-      return ns.size() == 1 ? 0.5 * (x0 + x1) : x0 + (x1 - x0) * static_cast<double>(i) / (ns.size() - 1);
+      return ns.size() == 1 ? 0.5 * (x0 + x1)
+                            : x0 + pad + (x1 - x0 - 2 * pad) * static_cast<double>(i) / (ns.size() - 1);
     };
     const auto Y = [&](double v) { return y1 - (y1 - y0) * v; };
     os << "<text x=\"" << 0.5 * (x0 + x1) << "\" y=\"" << oy + 18 << "\" font-size=\"13\" text-anchor=\"middle\">"

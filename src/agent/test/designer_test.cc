@@ -21,6 +21,7 @@
 #include "appl/tasks/env.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
+#include "appl/testing/agent_fixtures.h"
 
 namespace appl::agent {
 namespace {
@@ -32,38 +33,8 @@ constexpr int kN = 2;  // D_2: one LL and one HH demonstration
 
 const char* const kTasks[] = {"pick-place-wall", "assembly", "drawer-open", "door-open", "peg-insert-side", "stick-push"};
 
-fs::path DemoPath(const std::string& task) {
-  return fs::temp_directory_path() / ("appl_agent_designer_" + task + "_" + std::to_string(::getpid()) + ".h5");
-}
-
-// kN expert demonstrations of the task, recorded once per process (ctest runs each case as
-// its own process, so every file name carries the pid).
-const fs::path& Demos(const std::string& name) {
-  static std::map<std::string, fs::path> files;
-  auto it = files.find(name);
-  if (it != files.end()) return it->second;
-  const tasks::Task& task = tasks::FindTask(name);
-  std::vector<tasks::EpisodeRecord> eps;
-  for (int i = 0; i < kN; ++i) {
-    tasks::Env env(task, task.Layouts("demo")[i]);
-    auto expert = task.MakeExpert();
-    eps.push_back(tasks::RunEpisode(env, *expert));
-  }
-  const fs::path p = DemoPath(name);
-  data::WriteDemos(p, task, eps, "agent_designer_test");
-  return files[name] = p;
-}
-
-class RemoveDemos : public ::testing::Environment {
- public:
-  void TearDown() override {
-    for (const char* t : kTasks) {
-      std::error_code ec;
-      fs::remove(DemoPath(t), ec);
-    }
-  }
-};
-const auto* const kRemoveDemos = ::testing::AddGlobalTestEnvironment(new RemoveDemos);
+// kN expert demonstrations of the task, recorded once per process.
+const fs::path& Demos(const std::string& name) { return appl::testing::ExpertDemos(name, kN); }
 
 DevResult Result(int c_successes, int e_successes) {
   DevResult r;
@@ -151,7 +122,7 @@ TEST_P(DesignerTaskTest, ThreeFamiliesThroughTheToolsAlone) {
   EmbeddedDesigner designer;
   const DesignerRun run = designer.Run(session);
 
-  EXPECT_EQ(run.refusals, 0) << testing::PrintToString(run.refused);
+  EXPECT_EQ(run.refusals, 0) << ::testing::PrintToString(run.refused);
   ASSERT_EQ(run.proposals.size(), 4u);
   std::cout << task << ":";
   for (const auto& p : run.proposals) std::cout << " " << p.candidate << " " << p.family << " (" << p.status << ")";

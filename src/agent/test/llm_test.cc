@@ -35,6 +35,7 @@
 #include "appl/tasks/env.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
+#include "appl/testing/agent_fixtures.h"
 
 namespace appl::agent {
 namespace {
@@ -207,30 +208,7 @@ Scripted Text(const std::string& content, const std::string& finish = "stop") {
 
 // --------------------------------------------------------------- the session's inputs
 
-const fs::path& Demos() {
-  static const fs::path path = [] {
-    const tasks::Task& task = tasks::FindTask(kTask);
-    std::vector<tasks::EpisodeRecord> eps;
-    for (int i = 0; i < 3; ++i) {
-      tasks::Env env(task, task.Layouts("demo")[i]);
-      auto expert = task.MakeExpert();
-      eps.push_back(tasks::RunEpisode(env, *expert));
-    }
-    const fs::path p = fs::temp_directory_path() / ("appl_agent_llm_demos_" + std::to_string(::getpid()) + ".h5");
-    data::WriteDemos(p, task, eps, "agent_test");
-    return p;
-  }();
-  return path;
-}
-
-class RemoveDemos : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove(fs::temp_directory_path() / ("appl_agent_llm_demos_" + std::to_string(::getpid()) + ".h5"), ec);
-  }
-};
-const auto* const kRemoveDemos = ::testing::AddGlobalTestEnvironment(new RemoveDemos);
+const fs::path& Demos() { return appl::testing::ExpertDemos(kTask, 3); }
 
 class FakeEvaluator : public Evaluator {
  public:
@@ -413,7 +391,7 @@ TEST_F(LlmTest, FullSessionThroughTheProtocol) {
   ASSERT_EQ(slept_.size(), 1u);
   EXPECT_GE(slept_[0], 0.25);
   EXPECT_LE(slept_[0], 0.5);
-  EXPECT_EQ(run.refusals, 0) << testing::PrintToString(run.refused);
+  EXPECT_EQ(run.refusals, 0) << ::testing::PrintToString(run.refused);
   EXPECT_EQ(run.rejected, 0);
   EXPECT_EQ(run.tool_calls, 16);
   EXPECT_EQ(run.notebook_writes, 1);

@@ -18,6 +18,7 @@
 #include "appl/tasks/env.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
+#include "appl/testing/agent_fixtures.h"
 
 namespace appl::agent {
 namespace {
@@ -28,31 +29,7 @@ const fs::path kPriors = fs::path(APPL_SOURCE_DIR) / "priors";
 const char* kTask = "drawer-open";
 
 // Three expert demonstrations (demo/LL/00, demo/HH/01, demo/LL/02), recorded once.
-const fs::path& Demos() {
-  static const fs::path path = [] {
-    const tasks::Task& task = tasks::FindTask(kTask);
-    std::vector<tasks::EpisodeRecord> eps;
-    for (int i = 0; i < 3; ++i) {
-      tasks::Env env(task, task.Layouts("demo")[i]);
-      auto expert = task.MakeExpert();
-      eps.push_back(tasks::RunEpisode(env, *expert));
-    }
-    // One file per process: ctest runs the cases as parallel processes.
-    const fs::path p = fs::temp_directory_path() / ("appl_agent_session_demos_" + std::to_string(::getpid()) + ".h5");
-    data::WriteDemos(p, task, eps, "agent_test");
-    return p;
-  }();
-  return path;
-}
-
-class RemoveDemos : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove(fs::temp_directory_path() / ("appl_agent_session_demos_" + std::to_string(::getpid()) + ".h5"), ec);
-  }
-};
-const auto* const kRemoveDemos = ::testing::AddGlobalTestEnvironment(new RemoveDemos);
+const fs::path& Demos() { return appl::testing::ExpertDemos(kTask, 3); }
 
 // Development results chosen per model; records every request it receives.
 class FakeEvaluator : public Evaluator {

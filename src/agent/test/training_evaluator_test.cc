@@ -18,6 +18,7 @@
 #include "appl/tasks/layout.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
+#include "appl/testing/agent_fixtures.h"
 
 namespace appl::agent {
 namespace {
@@ -27,47 +28,10 @@ using nlohmann::json;
 const fs::path kPriors = fs::path(APPL_SOURCE_DIR) / "priors";
 const char* kTask = "drawer-open";
 
-fs::path DemosPath() {
-  return fs::temp_directory_path() / ("appl_agent_evaluator_demos_" + std::to_string(::getpid()) + ".h5");
-}
+// Three expert demonstrations, recorded once per process.
+const fs::path& Demos() { return appl::testing::ExpertDemos(kTask, 3); }
 
-// Three expert demonstrations, recorded once per process (ctest runs cases in parallel).
-const fs::path& Demos() {
-  static const fs::path path = [] {
-    const tasks::Task& task = tasks::FindTask(kTask);
-    std::vector<tasks::EpisodeRecord> eps;
-    for (int i = 0; i < 3; ++i) {
-      tasks::Env env(task, task.Layouts("demo")[i]);
-      auto expert = task.MakeExpert();
-      eps.push_back(tasks::RunEpisode(env, *expert));
-    }
-    const fs::path p = DemosPath();
-    data::WriteDemos(p, task, eps, "training_evaluator_test");
-    return p;
-  }();
-  return path;
-}
-
-class RemoveDemos : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove(DemosPath(), ec);
-  }
-};
-const auto* const kRemoveDemos = ::testing::AddGlobalTestEnvironment(new RemoveDemos);
-
-policy::Recipe TinyRecipe() {
-  policy::Recipe r = policy::Recipe::Preset("quick");
-  r.network.down_dims = {16, 32};
-  r.network.step_embed_dim = 16;
-  r.updates = 10;
-  r.batch_size = 8;
-  r.checkpoint_every = 10;
-  r.log_every = 5;
-  r.sampling_steps = 4;
-  return r;
-}
+using appl::testing::TinyRecipe;
 
 ModelRequest Request(const std::string& id, const std::string& file) {
   const std::string bytes = ReadFile(kPriors / kTask / file);

@@ -15,6 +15,7 @@
 #include "appl/core/log.h"
 #include "appl/eval/exp1_report.h"
 #include "appl/test_config.h"
+#include "appl/testing/agent_fixtures.h"
 
 namespace appl::eval {
 namespace {
@@ -27,17 +28,7 @@ Exp1ReportOptions Resamples(int n) {
   return o;
 }
 
-policy::Recipe TinyRecipe() {
-  policy::Recipe r = policy::Recipe::Preset("quick");
-  r.network.down_dims = {16, 32};
-  r.network.step_embed_dim = 16;
-  r.updates = 10;
-  r.batch_size = 8;
-  r.checkpoint_every = 10;
-  r.log_every = 5;
-  r.sampling_steps = 4;
-  return r;
-}
+using appl::testing::TinyRecipe;
 
 class Exp1Test : public ::testing::Test {
  protected:

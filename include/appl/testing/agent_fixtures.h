@@ -1,0 +1,66 @@
+// Test fixtures shared by the agent and eval tests: expert demonstrations recorded once
+// per test process, and a tiny training recipe (seconds per model on one core).
+// Header-only; tests link appl_data and appl_policy anyway.
+#pragma once
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "appl/data/demos.h"
+#include "appl/policy/recipe.h"
+#include "appl/tasks/env.h"
+#include "appl/tasks/registry.h"
+
+namespace appl::testing {
+
+/// The first `count` layouts of the task's demo split (alternating LL and HH) recorded by
+/// its expert into a temporary HDF5 file, once per process and (task, count); ctest runs
+/// the cases of a binary as parallel processes, so each file name carries the pid.  The
+/// files are removed when the process exits.
+inline const std::filesystem::path& ExpertDemos(const std::string& task_name, int count) {
+  struct Files {
+    std::map<std::pair<std::string, int>, std::filesystem::path> paths;
+    ~Files() {
+      for (const auto& [key, p] : paths) {
+        std::error_code ec;
+        std::filesystem::remove(p, ec);
+      }
+    }
+  };
+  static Files files;
+  const auto key = std::make_pair(task_name, count);
+  if (auto it = files.paths.find(key); it != files.paths.end()) return it->second;
+  const tasks::Task& task = tasks::FindTask(task_name);
+  std::vector<tasks::EpisodeRecord> eps;
+  for (int i = 0; i < count; ++i) {
+    tasks::Env env(task, task.Layouts("demo")[i]);
+    auto expert = task.MakeExpert();
+    eps.push_back(tasks::RunEpisode(env, *expert));
+  }
+  const std::filesystem::path p = std::filesystem::temp_directory_path() /
+                                  ("appl_test_demos_" + task_name + "_" + std::to_string(count) + "_" +
+                                   std::to_string(::getpid()) + ".h5");
+  data::WriteDemos(p, task, eps, "appl test fixture");
+  return files.paths[key] = p;
+}
+
+/// `quick` shrunk to a 16-32 U-Net, 10 updates of batch 8 and DDIM 4: trains in about a
+/// second, learns nothing; for tests of plumbing, caching and determinism.
+inline policy::Recipe TinyRecipe() {
+  policy::Recipe r = policy::Recipe::Preset("quick");
+  r.network.down_dims = {16, 32};
+  r.network.step_embed_dim = 16;
+  r.updates = 10;
+  r.batch_size = 8;
+  r.checkpoint_every = 10;
+  r.log_every = 5;
+  r.sampling_steps = 4;
+  return r;
+}
+
+}  // namespace appl::testing
