@@ -1,5 +1,6 @@
 // Test fixtures shared by the agent and eval tests: expert demonstrations recorded once
-// per test process, and a tiny training recipe (seconds per model on one core).
+// per test process, a tiny training recipe (seconds per model on one core), and a fake
+// development evaluator with results chosen per model.
 // Header-only; tests link appl_data and appl_policy anyway.
 #pragma once
 
@@ -11,6 +12,8 @@
 #include <utility>
 #include <vector>
 
+#include "appl/agent/evaluator.h"
+#include "appl/core/error.h"
 #include "appl/data/demos.h"
 #include "appl/policy/recipe.h"
 #include "appl/tasks/env.h"
@@ -62,5 +65,30 @@ inline policy::Recipe TinyRecipe() {
   r.sampling_steps = 4;
   return r;
 }
+
+/// Development results chosen per model id; records every request it receives and throws
+/// for an id it has no result for (as a failing evaluation would).
+class FakeEvaluator : public agent::Evaluator {
+ public:
+  std::map<std::string, agent::DevResult> results;
+  std::vector<agent::ModelRequest> requests;
+
+  /// IID 5/5 and 4/5, C cells c_successes/10 each, E cells e_successes/5 each.
+  static agent::DevResult Make(int c_successes, int e_successes, double latency, int64_t params) {
+    agent::DevResult r;
+    r.cells = {{"LL", {5, 5}}, {"HH", {4, 5}}, {"LH", {c_successes, 10}}, {"HL", {c_successes, 10}}};
+    for (const char* e : {"ELL", "ELH", "EHL", "EHH"}) r.cells[e] = {e_successes, 5};
+    r.latency_ms = latency;
+    r.parameters = params;
+    return r;
+  }
+
+  agent::DevResult EvaluateDev(const agent::ModelRequest& m) override {
+    requests.push_back(m);
+    auto it = results.find(m.id);
+    if (it == results.end()) throw Error("fake evaluator: no result for " + m.id);
+    return it->second;
+  }
+};
 
 }  // namespace appl::testing

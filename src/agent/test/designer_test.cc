@@ -45,18 +45,7 @@ DevResult Result(int c_successes, int e_successes) {
   return r;
 }
 
-// Development results per model id; records the requests.
-class FakeEvaluator : public Evaluator {
- public:
-  std::map<std::string, DevResult> results;
-  std::vector<std::string> requested;
-  DevResult EvaluateDev(const ModelRequest& m) override {
-    requested.push_back(m.id);
-    auto it = results.find(m.id);
-    if (it == results.end()) throw Error("fake evaluator: no result for " + m.id);
-    return it->second;
-  }
-};
+using appl::testing::FakeEvaluator;
 
 // A1 best overall but weak on E; A3 best on E.  A4 must combine A1 with A3.
 FakeEvaluator FeedbackA() {
@@ -181,7 +170,9 @@ TEST_P(DesignerTaskTest, ThreeFamiliesThroughTheToolsAlone) {
   EXPECT_EQ(demos_read.size(), static_cast<size_t>(kN));
   for (const auto& d : state.at("demos")) EXPECT_TRUE(demos_read.count(d.get<std::string>()));
   // The evaluator saw B0, B1, A1-A3, then A4 — and nothing was evaluated twice.
-  EXPECT_EQ(eval.requested, (std::vector<std::string>{"B0", "B1", "A1", "A2", "A3", "A4"}));
+  std::vector<std::string> requested;
+  for (const auto& r : eval.requests) requested.push_back(r.id);
+  EXPECT_EQ(requested, (std::vector<std::string>{"B0", "B1", "A1", "A2", "A3", "A4"}));
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTasks, DesignerTaskTest, ::testing::ValuesIn(kTasks),

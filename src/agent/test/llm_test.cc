@@ -210,23 +210,7 @@ Scripted Text(const std::string& content, const std::string& finish = "stop") {
 
 const fs::path& Demos() { return appl::testing::ExpertDemos(kTask, 3); }
 
-class FakeEvaluator : public Evaluator {
- public:
-  std::map<std::string, DevResult> results;
-  static DevResult Make(int c_successes, int e_successes, double latency, int64_t params) {
-    DevResult r;
-    r.cells = {{"LL", {5, 5}}, {"HH", {4, 5}}, {"LH", {c_successes, 10}}, {"HL", {c_successes, 10}}};
-    for (const char* e : {"ELL", "ELH", "EHL", "EHH"}) r.cells[e] = {e_successes, 5};
-    r.latency_ms = latency;
-    r.parameters = params;
-    return r;
-  }
-  DevResult EvaluateDev(const ModelRequest& m) override {
-    auto it = results.find(m.id);
-    if (it == results.end()) throw Error("fake evaluator: no result for " + m.id);
-    return it->second;
-  }
-};
+using appl::testing::FakeEvaluator;
 
 FakeEvaluator StandardEvaluator() {
   FakeEvaluator f;
