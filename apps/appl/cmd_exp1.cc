@@ -5,6 +5,7 @@
 #include <string>
 
 #include "appl/agent/backend.h"
+#include "appl/agent/selection.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/eval/exp1.h"
@@ -27,21 +28,10 @@ eval::Exp1ReportOptions ReportOptions(const Args& args) {
 
 // Test OOD success of one model: mean of C and E, each weighting its cells equally.
 double TestOod(const json& model) {
-  std::map<std::string, std::pair<int, int>> cells;  // cell -> (successes, episodes)
-  for (const auto& e : model.at("test").at("episodes")) {
-    auto& c = cells[e.at("cell").get<std::string>()];
-    ++c.second;
-    if (e.at("success").get<bool>()) ++c.first;
-  }
-  double sum[2] = {0, 0};
-  int count[2] = {0, 0};
-  for (const auto& [cell, c] : cells) {
-    const int g = cell == "LH" || cell == "HL" ? 0 : cell[0] == 'E' ? 1 : -1;
-    if (g < 0) continue;
-    sum[g] += static_cast<double>(c.first) / c.second;
-    ++count[g];
-  }
-  return count[0] > 0 && count[1] > 0 ? 0.5 * (sum[0] / count[0] + sum[1] / count[1]) : 0.0;
+  std::map<std::string, agent::CellOutcome> cells;
+  for (const auto& [name, c] : model.at("test").at("cells").items())
+    cells[name] = {c.at("successes").get<int>(), c.at("episodes").get<int>()};
+  return 0.5 * (agent::GroupSuccess(cells, "c") + agent::GroupSuccess(cells, "e"));
 }
 
 void PrintReport(const eval::Exp1Report& report, const fs::path& out) {

@@ -29,16 +29,6 @@ namespace {
 // The only split this evaluator ever reads.
 constexpr const char* kDevSplit = "dev";
 
-std::vector<tasks::Layout> DevLayouts(const tasks::Task& task, int per_cell) {
-  std::vector<tasks::Layout> all = task.Layouts(kDevSplit);
-  if (per_cell <= 0) return all;
-  std::map<tasks::Cell, int> taken;
-  std::vector<tasks::Layout> out;
-  for (const auto& l : all)
-    if (taken[l.cell]++ < per_cell) out.push_back(l);
-  return out;
-}
-
 double MedianLatencyMs(const policy::Policy& policy, const policy::TrainingSet& data, int calls) {
   // A call at the start of a demonstration: a timeline of its first observation.
   const policy::Episode& ep = data.episodes.at(0);
@@ -177,7 +167,7 @@ DevResult TrainingEvaluator::EvaluateDev(const ModelRequest& m) {
   policy::ConfigureTorch(options_.threads);
   const policy::Policy policy = policy::Policy::Load(package);
   const tasks::Task& task = tasks::FindTask(m.task);
-  const std::vector<tasks::Layout> layouts = DevLayouts(task, options_.dev_layouts_per_cell);
+  const std::vector<tasks::Layout> layouts = tasks::FirstPerCell(task.Layouts(kDevSplit), options_.dev_layouts_per_cell);
   policy::RolloutOptions ro;
   ro.seed = options_.rollout_seed;
   std::unique_ptr<ProgressBar> bar;

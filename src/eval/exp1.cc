@@ -68,15 +68,6 @@ class RecordingEvaluator : public agent::Evaluator {
   std::map<std::string, agent::ModelRequest> requests_;
 };
 
-std::vector<tasks::Layout> FirstPerCell(std::vector<tasks::Layout> all, int per_cell) {
-  if (per_cell <= 0) return all;
-  std::map<tasks::Cell, int> taken;
-  std::vector<tasks::Layout> out;
-  for (auto& l : all)
-    if (taken[l.cell]++ < per_cell) out.push_back(std::move(l));
-  return out;
-}
-
 // Rolls one trained package out on the test states (cached under out/tests/).
 json TestEvaluation(const Exp1Options& o, const std::string& training_key, const fs::path& package,
                     const tasks::Task& task, const std::string& model_id, int* evaluations) {
@@ -98,7 +89,7 @@ json TestEvaluation(const Exp1Options& o, const std::string& training_key, const
 
   policy::ConfigureTorch(o.threads);
   const policy::Policy policy = policy::Policy::Load(package);
-  const std::vector<tasks::Layout> layouts = FirstPerCell(task.Layouts(kTestSplit), o.test_layouts_per_cell);
+  const std::vector<tasks::Layout> layouts = tasks::FirstPerCell(task.Layouts(kTestSplit), o.test_layouts_per_cell);
   policy::RolloutOptions ro;
   ro.seed = o.seed;
   std::unique_ptr<ProgressBar> bar;

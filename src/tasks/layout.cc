@@ -1,6 +1,7 @@
 #include "appl/tasks/layout.h"
 
 #include <cctype>
+#include <map>
 
 #include "appl/core/error.h"
 #include "appl/core/rng.h"
@@ -125,6 +126,15 @@ Layout SampleLayout(std::string_view task, const std::array<FactorSpec, 2>& fact
     l.factors[i] = rng.Uniform(iv.lo, iv.hi);
   }
   return l;
+}
+
+std::vector<Layout> FirstPerCell(std::vector<Layout> layouts, int per_cell) {
+  if (per_cell <= 0) return layouts;
+  std::map<Cell, int> taken;
+  std::vector<Layout> out;
+  for (auto& l : layouts)
+    if (taken[l.cell]++ < per_cell) out.push_back(std::move(l));
+  return out;
 }
 
 int CellCount(std::string_view split, Cell cell) {

@@ -88,4 +88,8 @@ std::vector<Layout> SplitLayouts(std::string_view task, const std::array<FactorS
 /// Number of layouts per cell in a split (e.g. dev: LL 5, HH 5, LH 10, HL 10, E* 5).
 int CellCount(std::string_view split, Cell cell);
 
+/// The first `per_cell` layouts of every cell, in the list's order (all of them when
+/// per_cell <= 0): smaller evaluations for smoke runs and tests.
+std::vector<Layout> FirstPerCell(std::vector<Layout> layouts, int per_cell);
+
 }  // namespace appl::tasks
