@@ -9,7 +9,9 @@ appl_add_module(policy
 # at::parallel_for is an OpenMP pragma in ATen's headers: the small-batch kernels must be
 # compiled with OpenMP to run on several threads.
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-set_source_files_properties(small_conv.cc PROPERTIES COMPILE_OPTIONS "${OpenMP_CXX_FLAGS}"
+# -fno-trapping-math lets the elementwise loops (the exponential's clamps and rounding)
+# vectorize; nothing here relies on floating-point exceptions.
+set_source_files_properties(small_conv.cc PROPERTIES COMPILE_OPTIONS "${OpenMP_CXX_FLAGS};-fno-trapping-math"
                                                    SKIP_PRECOMPILE_HEADERS ON)
 target_link_libraries(appl_policy PUBLIC OpenMP::OpenMP_CXX)
 

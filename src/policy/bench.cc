@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <thread>
+
+#include <torch/csrc/autograd/profiler_legacy.h>
 
 #include "appl/core/rng.h"
 #include "appl/policy/network.h"
@@ -55,6 +58,45 @@ double TheoreticalPeak(int threads, std::string* note) {
   return threads * mhz * 1e-3 * per_cycle;
 }
 
+// Runs `f` n times under LibTorch's profiler; returns the `top` operators by self time per
+// call of `f` and the wall time per call (which includes the profiler's own overhead).
+template <typename F>
+std::vector<OpTime> Profile(int n, int top, double* wall_ms, F&& f) {
+  namespace prof = torch::autograd::profiler;
+  prof::enableProfilerLegacy(torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU));
+  const auto t0 = Clock::now();
+  for (int i = 0; i < n; ++i) f();
+  *wall_ms = Ms(t0, Clock::now()) / n;
+  const prof::thread_event_lists lists = prof::disableProfilerLegacy();
+  std::map<std::string, OpTime> by_name;
+  for (const auto& events : lists) {
+    struct Open {
+      const prof::LegacyEvent* start;
+      double children_us;
+    };
+    std::vector<Open> stack;
+    for (const auto& e : events) {
+      if (e.kind() == prof::EventKind::PushRange) {
+        stack.push_back({&e, 0.0});
+      } else if (e.kind() == prof::EventKind::PopRange && !stack.empty()) {
+        const Open open = stack.back();
+        stack.pop_back();
+        const double us = open.start->cpuElapsedUs(e);
+        if (!stack.empty()) stack.back().children_us += us;
+        OpTime& op = by_name[open.start->name()];
+        op.name = open.start->name();
+        op.self_ms += (us - open.children_us) * 1e-3 / n;
+        op.calls += 1.0 / n;
+      }
+    }
+  }
+  std::vector<OpTime> ops;
+  for (auto& [name, op] : by_name) ops.push_back(op);
+  std::sort(ops.begin(), ops.end(), [](const OpTime& a, const OpTime& b) { return a.self_ms > b.self_ms; });
+  if (static_cast<int>(ops.size()) > top) ops.resize(top);
+  return ops;
+}
+
 }  // namespace
 
 DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
@@ -93,6 +135,7 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
     for (int i = 0; i < 3; ++i) update();
     r.update_ms = MedianMs(o.repeats, o.updates, update);
     r.update_gflop = 3.0 * fwd_flop * b / 1e9;
+    if (o.profile_top > 0) r.update_profile = Profile(o.updates, o.profile_top, &r.update_profiled_ms, update);
   }
 
   // Action chunks: the sampling path of Policy::PredictChunk, without normalization.
@@ -117,6 +160,12 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
     for (int i = 0; i < 2; ++i) chunk(rngs);
     const double ms = MedianMs(o.repeats, o.chunks, [&] { chunk(rngs); });
     const double gflop = fwd_flop * b * rec.sampling_steps / 1e9;
+    if (o.profile_top > 0) {
+      double wall = 0;
+      auto ops = Profile(o.chunks, o.profile_top, &wall, [&] { chunk(rngs); });
+      (pass == 0 ? r.chunk_profile_batch1 : r.chunk_profile_large) = std::move(ops);
+      (pass == 0 ? r.chunk_profiled_ms_batch1 : r.chunk_profiled_ms_large) = wall;
+    }
     if (pass == 0) {
       r.chunk_ms_batch1 = ms;
       r.chunk_gflop_batch1 = gflop;

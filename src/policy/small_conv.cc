@@ -136,16 +136,39 @@ inline float ExpUpTo20(float x) {
   return p * scale;
 }
 
-// dst[i] = mish(src[i]·scale + shift)·film_scale + film_shift (+ res[i]) over one channel
-// row.
+// Mean and variance of src[0..n) by two passes over 16 independent partial sums (so the
+// loops vectorize; one running sum would be a chain of dependent additions).
 __attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
-void AffineMishRow(const float* src, float* dst, int64_t len, float scale, float shift,
-                   float film_scale, float film_shift, const float* res) {
-  for (int64_t l = 0; l < len; ++l) {
-    const float v = src[l] * scale + shift;
-    const float e = ExpUpTo20(std::min(v, 20.0f));
+void MeanVar(const float* src, int64_t n, float* mean, float* var) {
+  constexpr int kLanes = 16;
+  float acc[kLanes] = {};
+  const int64_t whole = n - n % kLanes;
+  for (int64_t i = 0; i < whole; i += kLanes)
+    for (int j = 0; j < kLanes; ++j) acc[j] += src[i + j];
+  double sum = 0;
+  for (int j = 0; j < kLanes; ++j) sum += acc[j];
+  for (int64_t i = whole; i < n; ++i) sum += src[i];
+  const float m = static_cast<float>(sum / n);
+  float sq[kLanes] = {};
+  for (int64_t i = 0; i < whole; i += kLanes)
+    for (int j = 0; j < kLanes; ++j) {
+      const float d = src[i + j] - m;
+      sq[j] += d * d;
+    }
+  double total = 0;
+  for (int j = 0; j < kLanes; ++j) total += sq[j];
+  for (int64_t i = whole; i < n; ++i) total += static_cast<double>(src[i] - m) * (src[i] - m);
+  *mean = m;
+  *var = static_cast<float>(total / n);
+}
+
+// v[i] = mish(v[i]) in place over a contiguous span.
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void MishInPlace(float* v, int64_t n) {
+  for (int64_t i = 0; i < n; ++i) {
+    const float e = ExpUpTo20(std::min(v[i], 20.0f));
     const float m = e * (e + 2.0f);
-    dst[l] = (v * m / (m + 2.0f)) * film_scale + film_shift + (res ? res[l] : 0.0f);
+    v[i] = v[i] * m / (m + 2.0f);
   }
 }
 
@@ -176,25 +199,35 @@ torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, 
       const int64_t bi = bg / groups, gi = bg % groups;
       const int64_t offset = (bi * channels + gi * per_group) * len;
       const float* src = xp + offset;
-      double sum = 0, sq = 0;
-      for (int64_t i = 0; i < n; ++i) {
-        sum += src[i];
-        sq += static_cast<double>(src[i]) * src[i];
-      }
-      const double mean = sum / n;
-      const float rstd = static_cast<float>(1.0 / std::sqrt(std::max(0.0, sq / n - mean * mean) + eps));
+      float mean = 0, var = 0;
+      MeanVar(src, n, &mean, &var);
+      const float rstd = static_cast<float>(1.0 / std::sqrt(static_cast<double>(var) + eps));
+      // Normalize and scale per channel row into the output, apply Mish over the whole group
+      // (contiguous: long enough to vectorize even where rows are 4 long), then FiLM and the
+      // residual per row.
+      float* dst = yp + offset;
       for (int64_t c = 0; c < per_group; ++c) {
         const int64_t ch = gi * per_group + c;
-        const float scale = g[ch] * rstd;
-        float fs = 1.0f, fb = 0.0f;
-        if (fp) {
-          const float* f = fp + bi * film_dim;
-          fs = film_scale ? f[ch] : 1.0f;
-          fb = film_scale ? f[channels + ch] : f[ch];
+        const float scale = g[ch] * rstd, shift = b[ch] - mean * scale;
+        const float* s = src + c * len;
+        float* d = dst + c * len;
+        for (int64_t l = 0; l < len; ++l) d[l] = s[l] * scale + shift;
+      }
+      MishInPlace(dst, n);
+      if (fp || rp) {
+        const float* f = fp ? fp + bi * film_dim : nullptr;
+        for (int64_t c = 0; c < per_group; ++c) {
+          const int64_t ch = gi * per_group + c;
+          const float fs = f && film_scale ? f[ch] : 1.0f;
+          const float fb = f ? (film_scale ? f[channels + ch] : f[ch]) : 0.0f;
+          float* d = dst + c * len;
+          const float* r = rp ? rp + offset + c * len : nullptr;
+          if (r) {
+            for (int64_t l = 0; l < len; ++l) d[l] = d[l] * fs + fb + r[l];
+          } else {
+            for (int64_t l = 0; l < len; ++l) d[l] = d[l] * fs + fb;
+          }
         }
-        AffineMishRow(src + c * len, yp + offset + c * len, len, scale,
-                      b[ch] - static_cast<float>(mean) * scale, fs, fb,
-                      rp ? rp + offset + c * len : nullptr);
       }
     }
   });

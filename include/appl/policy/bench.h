@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "appl/policy/recipe.h"
 
@@ -19,6 +20,15 @@ struct DpBenchOptions {
   int chunks = 10;           ///< timed chunks per batch size (after 2 warm-up chunks)
   int large_batch = 100;
   int repeats = 5;           ///< timed rounds; each figure is the median round (the host is shared)
+  int profile_top = 0;       ///< > 0: also profile each phase and keep its top operators by self time
+};
+
+/// One operator's share of a profiled phase (LibTorch's profiler; self time excludes the
+/// operators it calls).
+struct OpTime {
+  std::string name;
+  double self_ms = 0;   ///< per update or per chunk
+  double calls = 0;     ///< per update or per chunk
 };
 
 struct DpBenchResult {
@@ -34,6 +44,12 @@ struct DpBenchResult {
   double sgemm_gflops = 0;         ///< measured 1024³ float32 matmul rate (attainable peak)
   double peak_gflops = 0;          ///< theoretical peak from /proc/cpuinfo (0 if unknown)
   std::string peak_note;           ///< how peak_gflops was derived
+  std::vector<OpTime> update_profile;       ///< top operators of an update (profile_top > 0)
+  std::vector<OpTime> chunk_profile_batch1; ///< top operators of a batch-1 chunk
+  std::vector<OpTime> chunk_profile_large;  ///< top operators of a large-batch chunk
+  double update_profiled_ms = 0;            ///< wall time per update under the profiler
+  double chunk_profiled_ms_batch1 = 0;
+  double chunk_profiled_ms_large = 0;
 };
 
 DpBenchResult RunDpBenchmark(const DpBenchOptions& options);
