@@ -18,10 +18,12 @@ int Run(const Args& args) {
   o.update_batch = static_cast<int>(args.GetInt("batch"));
   o.updates = static_cast<int>(args.GetInt("updates"));
   o.chunks = static_cast<int>(args.GetInt("chunks"));
+  o.large_batch = static_cast<int>(args.GetInt("chunk-batch"));
   o.repeats = static_cast<int>(args.GetInt("repeats"));
   o.profile_top = static_cast<int>(args.GetInt("profile"));
-  APPL_CHECK(o.threads >= 1 && o.update_batch >= 1 && o.updates >= 1 && o.chunks >= 1 && o.repeats >= 1,
-             "appl bench dp: --threads, --batch, --updates, --chunks and --repeats must be positive");
+  APPL_CHECK(o.threads >= 1 && o.update_batch >= 1 && o.updates >= 1 && o.chunks >= 1 && o.repeats >= 1 &&
+                 o.large_batch >= 1,
+             "appl bench dp: --threads, --batch, --updates, --chunks, --repeats and --chunk-batch must be positive");
   APPL_CHECK(o.profile_top >= 0, "appl bench dp: --profile ", o.profile_top, " must be >= 0");
   const policy::DpBenchResult r = policy::RunDpBenchmark(o);
   const double gf_update = r.update_gflop / (r.update_ms * 1e-3);
@@ -65,7 +67,7 @@ Command MakeBenchCommand() {
   c.summary = "benchmark the diffusion-policy engine (appl bench dp)";
   c.description =
       "Times a training update of the check-figure network (action 4, condition 90) and an "
-      "action chunk at batch 1 and 100, counts their FLOPs from the layer shapes (2 x MACs of "
+      "action chunk at batch 1 and 100 (--chunk-batch), counts their FLOPs from the layer shapes (2 x MACs of "
       "the convolutions and linears; an update is about 3 forward passes), and prints the "
       "achieved rate next to this machine's float32 matmul rate and theoretical peak.";
   c.positionals = {{"WHAT", "dp: the diffusion policy"}};
@@ -75,6 +77,7 @@ Command MakeBenchCommand() {
              {"batch", "B", "training batch size", "128", false},
              {"updates", "N", "timed training updates per round", "10", false},
              {"chunks", "N", "timed chunks per batch size and round", "10", false},
+             {"chunk-batch", "B", "the larger chunk batch (the other is 1)", "100", false},
              {"repeats", "R", "timed rounds; each figure is the median round", "5", false},
              {"profile", "N", "also profile each phase and print its N costliest operators by self time (0: off)", "0", false}};
   c.run = Run;

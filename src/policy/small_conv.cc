@@ -14,34 +14,53 @@ namespace {
 constexpr int kMaxColumns = 64;  // B·L_out
 constexpr int64_t kSmallColumns = 8;
 constexpr int64_t kSmallMinWeightBytes = 256 * 1024;
-constexpr int kBlock = 64;       // output channels per block
+constexpr int kBlock = 32;       // output channels per panel
+constexpr int kTile = 8;         // columns per register tile
 
-// y[co][n] = bias[co] + Σ_j wt[j][co]·cols[j][n] for co in [co_begin, co_end).  The inner
-// loop runs over contiguous output channels, so it vectorizes.  Columns are taken four at
-// a time so the accumulators stay in registers; the weight is read once per column tile
-// (once in all for the deep, bandwidth-bound layers, which have at most four columns).
+// acc[n][c] = bias[c] + Σ_j panel[j][c]·cols[j][n0 + n] for one panel of kBlock output
+// channels and NT columns.  The bounds are compile-time constants, so the NT × kBlock
+// accumulators (at most 16 AVX-512 registers) stay in registers and the panel, which is
+// contiguous, is streamed once from start to end.
+template <int NT>
+__attribute__((always_inline)) inline void PanelTile(const float* panel, const float* cols, const float* bias,
+                                                     float* y, int k_total, int n_cols, int n0, int nc) {
+  float acc[NT][kBlock];
+  for (int n = 0; n < NT; ++n)
+    for (int c = 0; c < kBlock; ++c) acc[n][c] = bias[c];
+  for (int j = 0; j < k_total; ++j) {
+    const float* w = panel + static_cast<size_t>(j) * kBlock;
+    const float* xj = cols + static_cast<size_t>(j) * n_cols + n0;
+    for (int n = 0; n < NT; ++n) {
+      const float xv = xj[n];
+      for (int c = 0; c < kBlock; ++c) acc[n][c] += w[c] * xv;
+    }
+  }
+  for (int n = 0; n < NT; ++n)
+    for (int c = 0; c < nc; ++c) y[static_cast<size_t>(c) * n_cols + n0 + n] = acc[n][c];
+}
+
+// y[co][n] = bias[co] + Σ_j W[co][j]·cols[j][n] for the panels [panel_begin, panel_end) of
+// the packed weight.  The weight is read once per tile of kTile columns: once in all for
+// the layers it is used on (at most 8 columns).
 __attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
-void GemmSmallN(const float* wt, const float* cols, const float* bias, float* y, int k_total,
-                int cout, int n_cols, int co_begin, int co_end) {
-  constexpr int kTile = 4;
-  alignas(64) float acc[kTile][kBlock];
-  for (int co0 = co_begin; co0 < co_end; co0 += kBlock) {
-    const int nc = std::min(kBlock, co_end - co0);
+void GemmSmallN(const float* panels, const float* cols, const float* bias, float* y, int k_total,
+                int cout, int n_cols, int panel_begin, int panel_end) {
+  for (int pi = panel_begin; pi < panel_end; ++pi) {
+    const float* panel = panels + static_cast<size_t>(pi) * k_total * kBlock;
+    const int co0 = pi * kBlock, nc = std::min(kBlock, cout - co0);
+    float* yb = y + static_cast<size_t>(co0) * n_cols;
+    const float* bb = bias + co0;
     for (int n0 = 0; n0 < n_cols; n0 += kTile) {
-      const int nt = std::min(kTile, n_cols - n0);
-      for (int n = 0; n < nt; ++n)
-        for (int c = 0; c < nc; ++c) acc[n][c] = bias[co0 + c];
-      for (int j = 0; j < k_total; ++j) {
-        const float* w = wt + static_cast<size_t>(j) * cout + co0;
-        const float* xj = cols + static_cast<size_t>(j) * n_cols + n0;
-        for (int n = 0; n < nt; ++n) {
-          const float xv = xj[n];
-          float* a = acc[n];
-          for (int c = 0; c < nc; ++c) a[c] += w[c] * xv;
-        }
+      switch (std::min(kTile, n_cols - n0)) {
+        case 8: PanelTile<8>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
+        case 7: PanelTile<7>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
+        case 6: PanelTile<6>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
+        case 5: PanelTile<5>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
+        case 4: PanelTile<4>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
+        case 3: PanelTile<3>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
+        case 2: PanelTile<2>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
+        default: PanelTile<1>(panel, cols, bb, yb, k_total, n_cols, n0, nc); break;
       }
-      for (int n = 0; n < nt; ++n)
-        for (int c = 0; c < nc; ++c) y[static_cast<size_t>(co0 + c) * n_cols + n0 + n] = acc[n][c];
     }
   }
 }
@@ -60,8 +79,15 @@ void PackConv(const torch::Tensor& w, const torch::Tensor& b, PackedConv& packed
   packed.cout = static_cast<int>(w.size(0));
   packed.cin = static_cast<int>(w.size(1));
   packed.kernel = static_cast<int>(w.size(2));
-  packed.wt = w.permute({1, 2, 0}).reshape({packed.cin * packed.kernel, packed.cout}).contiguous();
-  packed.bias = b.defined() ? b.contiguous().clone() : torch::zeros({packed.cout});
+  // (Cout, Cin, K) -> panels of kBlock output channels, each (Cin·K, kBlock) and contiguous;
+  // the last panel and the bias are zero-padded to whole panels.
+  const int64_t panels = (packed.cout + kBlock - 1) / kBlock, padded = panels * kBlock;
+  const int64_t k_total = static_cast<int64_t>(packed.cin) * packed.kernel;
+  auto wp = torch::zeros({padded, k_total});
+  wp.narrow(0, 0, packed.cout).copy_(w.reshape({packed.cout, k_total}));
+  packed.wt = wp.view({panels, kBlock, k_total}).permute({0, 2, 1}).contiguous();
+  packed.bias = torch::zeros({padded});
+  if (b.defined()) packed.bias.narrow(0, 0, packed.cout).copy_(b);
   packed.source = w.data_ptr();
   packed.version = version;
 }
@@ -91,10 +117,10 @@ torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& p, int 
   float* yp = y.data_ptr<float>();
   const float* wt = p.wt.data_ptr<float>();
   const float* bias = p.bias.data_ptr<float>();
-  const int blocks = (p.cout + kBlock - 1) / kBlock;
-  at::parallel_for(0, blocks, 1, [&](int64_t begin, int64_t end) {
-    GemmSmallN(wt, cols.data(), bias, yp, k_total, p.cout, n_cols, static_cast<int>(begin * kBlock),
-               static_cast<int>(std::min<int64_t>(end * kBlock, p.cout)));
+  const int panels = (p.cout + kBlock - 1) / kBlock;
+  at::parallel_for(0, panels, 1, [&](int64_t begin, int64_t end) {
+    GemmSmallN(wt, cols.data(), bias, yp, k_total, p.cout, n_cols, static_cast<int>(begin),
+               static_cast<int>(end));
   });
   return y.view({p.cout, batch, lout}).permute({1, 0, 2}).contiguous();
 }

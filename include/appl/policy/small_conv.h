@@ -1,9 +1,9 @@
 // Convolutions for small inference batches.  At batch 1 a U-Net pass is bound by reading
 // the weights (19 MB for the check-figure network): LibTorch's generic CPU path packs the
 // weights anew on every call and reaches ~9 GB/s.  Here a weight is repacked once (when it
-// changes) to (Cin·K, Cout) and streamed once per call by a kernel compiled for AVX-512,
-// AVX2+FMA and baseline x86-64 (chosen at run time), split over threads by output
-// channel.  Results agree with torch::conv1d to float rounding (sums in another order).
+// changes) into contiguous panels of 32 output channels and streamed once per call by a
+// kernel compiled for AVX-512, AVX2+FMA and baseline x86-64 (chosen at run time), split
+// over threads by panel.  Results agree with torch::conv1d to float rounding (sums in another order).
 #pragma once
 
 #include <torch/torch.h>
@@ -14,8 +14,8 @@ namespace appl::policy {
 
 /// A conv weight repacked for SmallBatchConv1d; refreshed when the weight changes.
 struct PackedConv {
-  torch::Tensor wt;    ///< (Cin·K, Cout), contiguous
-  torch::Tensor bias;  ///< (Cout), contiguous (zeros when the conv has none)
+  torch::Tensor wt;    ///< (ceil(Cout/32), Cin·K, 32): panels of 32 output channels, zero-padded
+  torch::Tensor bias;  ///< (32·ceil(Cout/32)), zero-padded (zeros when the conv has none)
   const void* source = nullptr;
   int64_t version = -1;
   int cin = 0, cout = 0, kernel = 0;
