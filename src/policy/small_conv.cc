@@ -12,8 +12,8 @@ namespace appl::policy {
 namespace {
 
 constexpr int kMaxColumns = 64;  // B·L_out
-constexpr int64_t kSmallColumns = 8;
-constexpr int64_t kSmallMinWeightBytes = 256 * 1024;
+constexpr int64_t kSmallColumns = 16;
+constexpr int64_t kSmallMinWeightBytes = 16 * 1024;
 constexpr int kBlock = 32;       // output channels per panel
 constexpr int kTile = 8;         // columns per register tile
 
@@ -127,8 +127,8 @@ torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& p, int 
 
 torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x) {
   const auto& opt = conv->options;
-  // The kernel wins where reading the weight dominates: few columns (B·L ≤ 8) and a
-  // weight of at least 256 KB; elsewhere LibTorch's kernels are as fast or faster.
+  // The kernel wins where reading the weight dominates: few columns (B·L ≤ 16) and a
+  // weight of at least 16 KB; elsewhere LibTorch's kernels are as fast or faster.
   const int64_t weight_bytes = conv->weight.numel() * 4;
   if (torch::GradMode::is_enabled() || x.size(0) * x.size(2) > kSmallColumns ||
       weight_bytes < kSmallMinWeightBytes ||

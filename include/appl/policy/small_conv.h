@@ -29,8 +29,8 @@ void PackConv(const torch::Tensor& w, const torch::Tensor& b, PackedConv& packed
 /// conv1d(x, w, b, stride, padding) for x (B, Cin, L) with B·L_out ≤ 64.
 torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& packed, int stride, int padding);
 
-/// torch::conv1d, or SmallBatchConv1d when gradients are off, B·L ≤ 8 and the weight is
-/// at least 256 KB (where reading the weight dominates).
+/// torch::conv1d, or SmallBatchConv1d when gradients are off, B·L ≤ 16 and the weight is
+/// at least 16 KB (where reading the weight dominates).
 torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x);
 
 /// Mish(GroupNorm(x)) in one pass for inference (x (B, C, L)), with a vectorized
