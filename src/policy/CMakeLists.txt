@@ -9,13 +9,14 @@ appl_add_module(policy
 # at::parallel_for is an OpenMP pragma in ATen's headers: the small-batch kernels must be
 # compiled with OpenMP to run on several threads.
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-# -fno-trapping-math lets the elementwise loops (the exponential's clamps and rounding)
-# vectorize; nothing here relies on floating-point exceptions.
-set_source_files_properties(small_conv.cc PROPERTIES COMPILE_OPTIONS "${OpenMP_CXX_FLAGS};-fno-trapping-math"
+# -fno-trapping-math and -fno-math-errno let the elementwise loops (the exponential's clamps
+# and rounding, AdamW's square root) vectorize; nothing here reads floating-point
+# exceptions or errno.
+set_source_files_properties(small_conv.cc optimizer.cc PROPERTIES COMPILE_OPTIONS "${OpenMP_CXX_FLAGS};-fno-trapping-math;-fno-math-errno"
                                                    SKIP_PRECOMPILE_HEADERS ON)
 target_link_libraries(appl_policy PUBLIC OpenMP::OpenMP_CXX)
 
 appl_add_test(policy_test LABEL unit PCH_FROM appl_policy
   SOURCES test/recipe_test.cc test/normalizer_test.cc test/unet_test.cc test/scheduler_test.cc
-          test/dataset_test.cc test/trainer_test.cc test/rollout_test.cc
+          test/dataset_test.cc test/trainer_test.cc test/rollout_test.cc test/optimizer_test.cc
   DEPS appl_policy)

@@ -128,9 +128,7 @@ DpBenchResult RunDpBenchmark(const DpBenchOptions& o) {
       auto loss = (pred - eps).pow(2).mean();
       loss.backward();
       opt.ClipGradNorm(rec.grad_clip);
-      opt.Step(rec.lr);
-      torch::NoGradGuard ng;
-      ema.mul_(rec.ema_decay).add_(opt.params(), 1.0 - rec.ema_decay);
+      opt.Step(rec.lr, &ema, rec.ema_decay);
     };
     for (int i = 0; i < 3; ++i) update();
     r.update_ms = MedianMs(o.repeats, o.updates, update);

@@ -1,10 +1,59 @@
 #include "appl/policy/optimizer.h"
 
+#include <ATen/Parallel.h>
+#include <ATen/record_function.h>
+
 #include <cmath>
 
 #include "appl/core/error.h"
 
 namespace appl::policy {
+namespace {
+
+struct AdamWConstants {
+  float decay_factor;  // 1 − lr·wd
+  float beta1, one_minus_beta1, beta2, one_minus_beta2;
+  float sqrt_bc2, eps, step_size;  // step_size = lr / (1 − β1ᵗ)
+  float grad_scale;
+  float ema_decay, one_minus_ema_decay;
+};
+
+// The AdamW step (and the EMA when `ema` is non-null) over [0, n); see optimizer.h.  The
+// constants are copied to locals: read through the reference, they could alias the
+// arrays, which keeps the loop from vectorizing.
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void AdamWSpan(float* __restrict p, float* __restrict g, float* __restrict m, float* __restrict v,
+               float* __restrict ema, int64_t n, const AdamWConstants& k) {
+  const float decay_factor = k.decay_factor, beta1 = k.beta1, one_minus_beta1 = k.one_minus_beta1;
+  const float beta2 = k.beta2, one_minus_beta2 = k.one_minus_beta2, sqrt_bc2 = k.sqrt_bc2;
+  const float eps = k.eps, step_size = k.step_size, grad_scale = k.grad_scale;
+  const float ema_decay = k.ema_decay, one_minus_ema_decay = k.one_minus_ema_decay;
+  auto update = [&](int64_t i) {
+    const float gi = g[i] * grad_scale;
+    const float mi = m[i] * beta1 + one_minus_beta1 * gi;
+    const float vi = v[i] * beta2 + one_minus_beta2 * gi * gi;
+    m[i] = mi;
+    v[i] = vi;
+    g[i] = 0.0f;
+    return p[i] * decay_factor - step_size * (mi / (std::sqrt(vi) / sqrt_bc2 + eps));
+  };
+  if (ema) {
+    for (int64_t i = 0; i < n; ++i) {
+      const float pi = update(i);
+      p[i] = pi;
+      ema[i] = ema[i] * ema_decay + one_minus_ema_decay * pi;
+    }
+  } else {
+    for (int64_t i = 0; i < n; ++i) p[i] = update(i);
+  }
+}
+
+int64_t VersionOf(const torch::Tensor& t) {
+  return t.unsafeGetTensorImpl()->version_counter().current_version();
+}
+
+}  // namespace
+
 
 FlatAdamW::FlatAdamW(const std::vector<torch::Tensor>& params, const Options& options)
     : options_(options) {
@@ -36,24 +85,54 @@ void FlatAdamW::MarkParamsChanged() {
   for (auto& p : views_) p.unsafeGetTensorImpl()->bump_version();
 }
 
+void FlatAdamW::ZeroGrad() {
+  if (VersionOf(grads_) != zeroed_version_) grads_.zero_();
+}
+
 double FlatAdamW::ClipGradNorm(double max_norm) {
   const double norm = grads_.norm().item<double>();
   const double coef = max_norm / (norm + 1e-6);
-  if (coef < 1.0) grads_.mul_(coef);
+  grad_scale_ = coef < 1.0 ? coef : 1.0;
   return norm;
 }
 
-void FlatAdamW::Step(double lr) {
+void FlatAdamW::Step(double lr, torch::Tensor* ema, double ema_decay) {
+  RECORD_FUNCTION("appl::adamw_step", std::vector<c10::IValue>());
   torch::NoGradGuard no_grad;
   ++steps_;
   const double b1 = options_.beta1, b2 = options_.beta2;
-  if (options_.weight_decay != 0) params_.mul_(1.0 - lr * options_.weight_decay);
-  exp_avg_.mul_(b1).add_(grads_, 1.0 - b1);
-  exp_avg_sq_.mul_(b2).addcmul_(grads_, grads_, 1.0 - b2);
   const double bc1 = 1.0 - std::pow(b1, static_cast<double>(steps_));
   const double bc2 = 1.0 - std::pow(b2, static_cast<double>(steps_));
-  auto denom = (exp_avg_sq_.sqrt() / std::sqrt(bc2)).add_(options_.eps);
-  params_.addcdiv_(exp_avg_, denom, -lr / bc1);
+  const AdamWConstants k{static_cast<float>(1.0 - lr * options_.weight_decay),
+                         static_cast<float>(b1),
+                         static_cast<float>(1.0 - b1),
+                         static_cast<float>(b2),
+                         static_cast<float>(1.0 - b2),
+                         static_cast<float>(std::sqrt(bc2)),
+                         static_cast<float>(options_.eps),
+                         static_cast<float>(lr / bc1),
+                         static_cast<float>(grad_scale_),
+                         static_cast<float>(ema_decay),
+                         static_cast<float>(1.0 - ema_decay)};
+  if (ema) {
+    APPL_DEMAND(ema->sizes() == params_.sizes() && ema->is_contiguous() && ema->scalar_type() == torch::kFloat32,
+                "FlatAdamW::Step: the EMA must be a contiguous float32 tensor of ", params_.numel(), " values");
+  }
+  float* p = params_.data_ptr<float>();
+  float* g = grads_.data_ptr<float>();
+  float* m = exp_avg_.data_ptr<float>();
+  float* v = exp_avg_sq_.data_ptr<float>();
+  float* e = ema ? ema->data_ptr<float>() : nullptr;
+  constexpr int64_t kGrain = 1 << 15;
+  at::parallel_for(0, params_.numel(), kGrain, [&](int64_t begin, int64_t end) {
+    AdamWSpan(p + begin, g + begin, m + begin, v + begin, e ? e + begin : nullptr, end - begin, k);
+  });
+  grad_scale_ = 1.0;
+  // Raw writes bypass the version counters: bump the gradient's (so a later ZeroGrad knows
+  // it is zero exactly while nothing else writes it) and the parameters'.
+  grads_.unsafeGetTensorImpl()->bump_version();
+  zeroed_version_ = VersionOf(grads_);
+  if (ema) ema->unsafeGetTensorImpl()->bump_version();
   MarkParamsChanged();
 }
 

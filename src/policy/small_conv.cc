@@ -1,6 +1,7 @@
 #include "appl/policy/small_conv.h"
 
 #include <ATen/Parallel.h>
+#include <ATen/record_function.h>
 
 #include <algorithm>
 #include <cmath>
@@ -93,6 +94,7 @@ void PackConv(const torch::Tensor& w, const torch::Tensor& b, PackedConv& packed
 }
 
 torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& p, int stride, int padding) {
+  RECORD_FUNCTION("appl::small_batch_conv1d", std::vector<c10::IValue>());
   const int64_t batch = x.size(0), len = x.size(2);
   APPL_DEMAND(x.size(1) == p.cin && x.scalar_type() == torch::kFloat32);
   const int64_t lout = (len + 2 * padding - p.kernel) / stride + 1;
@@ -203,6 +205,7 @@ void MishInPlace(float* v, int64_t n) {
 torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
                             int groups, double eps, const torch::Tensor& film, bool film_scale,
                             const torch::Tensor& residual) {
+  RECORD_FUNCTION("appl::group_norm_mish", std::vector<c10::IValue>());
   const auto xc = x.contiguous();
   const int64_t batch = xc.size(0), channels = xc.size(1), len = xc.size(2);
   APPL_DEMAND(channels % groups == 0 && xc.scalar_type() == torch::kFloat32);

@@ -297,12 +297,7 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
     }
     loss.backward();
     if (recipe.grad_clip > 0) optimizer.ClipGradNorm(recipe.grad_clip);
-    optimizer.Step(LearningRate(recipe, step));
-    {
-      torch::NoGradGuard no_grad;
-      const double decay = EmaDecay(recipe, step);
-      ema.mul_(decay).add_(optimizer.params(), 1.0 - decay);
-    }
+    optimizer.Step(LearningRate(recipe, step), &ema, EmaDecay(recipe, step));
     loss_sum += loss_value;
     ++loss_count;
     const int done = step + 1;
