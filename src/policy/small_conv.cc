@@ -200,17 +200,15 @@ void MishInPlace(float* v, int64_t n) {
   }
 }
 
-}  // namespace
-
-torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
-                            int groups, double eps, const torch::Tensor& film, bool film_scale,
-                            const torch::Tensor& residual) {
-  RECORD_FUNCTION("appl::group_norm_mish", std::vector<c10::IValue>());
-  const auto xc = x.contiguous();
+// The forward pass of GroupNormMish on contiguous tensors; when `mean_out` and `rstd_out`
+// are given, also the per-(sample, group) statistics ((B, G) each) for the backward pass.
+torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor& gamma, const torch::Tensor& beta,
+                                   int groups, double eps, const torch::Tensor& film, bool film_scale,
+                                   const torch::Tensor& residual, float* mean_out, float* rstd_out) {
   const int64_t batch = xc.size(0), channels = xc.size(1), len = xc.size(2);
   APPL_DEMAND(channels % groups == 0 && xc.scalar_type() == torch::kFloat32);
-  const auto fc = film.defined() ? film.contiguous() : film;
-  const auto rc = residual.defined() ? residual.contiguous() : residual;
+  const auto& fc = film;
+  const auto& rc = residual;
   APPL_DEMAND(!fc.defined() || (fc.size(0) == batch && fc.size(1) == (film_scale ? 2 : 1) * channels));
   APPL_DEMAND(!rc.defined() || rc.sizes() == xc.sizes());
   auto y = torch::empty_like(xc);
@@ -231,6 +229,10 @@ torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, 
       float mean = 0, var = 0;
       MeanVar(src, n, &mean, &var);
       const float rstd = static_cast<float>(1.0 / std::sqrt(static_cast<double>(var) + eps));
+      if (mean_out) {
+        mean_out[bg] = mean;
+        rstd_out[bg] = rstd;
+      }
       // Normalize and scale per channel row into the output, apply Mish over the whole group
       // (contiguous: long enough to vectorize even where rows are 4 long), then FiLM and the
       // residual per row.
@@ -261,6 +263,149 @@ torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, 
     }
   });
   return y;
+}
+
+// One (sample, group) span of n = (C/G)·L contiguous values, backward: from x, the
+// statistics and the per-element γ, β and FiLM scale (expanded per channel row), computes
+// the normalized input xh, the gradient at Mish's input gv and gy·Mish(v) (for the FiLM
+// scale's gradient).  Mish'(v) = t + v·(1 − t²)·σ(v) with t = tanh(softplus(v)); both t
+// and σ come from the one exponential e = exp(min(v, 20)).
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void MishBackwardSpan(const float* __restrict x, const float* __restrict gy, const float* __restrict gam,
+                      const float* __restrict bet, const float* __restrict fsc, float mean, float rstd,
+                      int64_t n, float* __restrict xh, float* __restrict gv, float* __restrict gyu) {
+  for (int64_t i = 0; i < n; ++i) {
+    const float h = (x[i] - mean) * rstd;
+    const float v = gam[i] * h + bet[i];
+    const float e = ExpUpTo20(v < 20.0f ? v : 20.0f);
+    const float m = e * (e + 2.0f);
+    const float t = m / (m + 2.0f);
+    const float sig = e / (1.0f + e);
+    xh[i] = h;
+    gyu[i] = gy[i] * v * t;
+    gv[i] = gy[i] * fsc[i] * (t + v * (1.0f - t * t) * sig);
+  }
+}
+
+// gx[i] = rstd·(gv·γ − mean(gv·γ) − xh·mean(gv·γ·xh)) over one span: GroupNorm's backward
+// to its input (the means over the span, by 16 partial sums).
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void GroupNormInputGradSpan(const float* __restrict gv, const float* __restrict gam, const float* __restrict xh,
+                            float rstd, int64_t n, float* __restrict gx) {
+  constexpr int kLanes = 16;
+  float s1[kLanes] = {}, s2[kLanes] = {};
+  const int64_t whole = n - n % kLanes;
+  for (int64_t i = 0; i < whole; i += kLanes)
+    for (int j = 0; j < kLanes; ++j) {
+      const float d = gv[i + j] * gam[i + j];
+      s1[j] += d;
+      s2[j] += d * xh[i + j];
+    }
+  double t1 = 0, t2 = 0;
+  for (int j = 0; j < kLanes; ++j) {
+    t1 += s1[j];
+    t2 += s2[j];
+  }
+  for (int64_t i = whole; i < n; ++i) {
+    t1 += gv[i] * gam[i];
+    t2 += static_cast<double>(gv[i]) * gam[i] * xh[i];
+  }
+  const float m1 = static_cast<float>(t1 / n), m2 = static_cast<float>(t2 / n);
+  for (int64_t i = 0; i < n; ++i) gx[i] = rstd * (gv[i] * gam[i] - m1 - xh[i] * m2);
+}
+
+class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& gamma, const torch::Tensor& beta,
+                               const c10::optional<torch::Tensor>& film_opt, int64_t groups, double eps,
+                               bool film_scale) {
+    // An optional: LibTorch's custom functions take an absent tensor only in this form.
+    const torch::Tensor film = film_opt.has_value() ? *film_opt : torch::Tensor();
+    const auto xc = x.contiguous();
+    auto mean = torch::empty({xc.size(0), groups});
+    auto rstd = torch::empty({xc.size(0), groups});
+    auto y = GroupNormMishForward(xc, gamma, beta, static_cast<int>(groups), eps, film, film_scale, {},
+                                  mean.data_ptr<float>(), rstd.data_ptr<float>());
+    ctx->save_for_backward({xc, gamma, beta, film, mean, rstd});
+    ctx->saved_data["groups"] = groups;
+    ctx->saved_data["film_scale"] = film_scale;
+    return y;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    RECORD_FUNCTION("appl::group_norm_mish_backward", std::vector<c10::IValue>());
+    const auto saved = ctx->get_saved_variables();
+    const auto& x = saved[0];
+    const auto& gamma = saved[1];
+    const auto& beta = saved[2];
+    const auto& film = saved[3];
+    const auto& mean = saved[4];
+    const auto& rstd = saved[5];
+    const int64_t groups = ctx->saved_data["groups"].toInt();
+    const bool film_scale = ctx->saved_data["film_scale"].toBool();
+    const auto gy = grads[0].contiguous();
+    const int64_t batch = x.size(0), channels = x.size(1), len = x.size(2);
+    const int64_t per_group = channels / groups, n = per_group * len;
+    auto gx = torch::empty_like(x);
+    // γ and β expanded along the length once (the same for every sample); the spans write
+    // the normalized input, the gradient at Mish's input and gy·Mish(v) in full, and the
+    // per-channel sums over the length (and batch) are LibTorch reductions afterwards.
+    const auto gam_full = gamma.repeat_interleave(len).contiguous();
+    const auto bet_full = beta.repeat_interleave(len).contiguous();
+    auto xh = torch::empty_like(x), gv = torch::empty_like(x), gyu = torch::empty_like(x);
+    const int64_t film_dim = film.defined() ? film.size(1) : 0;
+    const float* xp = x.data_ptr<float>();
+    const float* gyp = gy.data_ptr<float>();
+    const float* gam = gam_full.data_ptr<float>();
+    const float* bet = bet_full.data_ptr<float>();
+    const float* fp = film.defined() && film_scale ? film.data_ptr<float>() : nullptr;
+    const float* mp = mean.data_ptr<float>();
+    const float* rp = rstd.data_ptr<float>();
+    float* gxp = gx.data_ptr<float>();
+    float* xhp = xh.data_ptr<float>();
+    float* gvp = gv.data_ptr<float>();
+    float* gyup = gyu.data_ptr<float>();
+    at::parallel_for(0, batch * groups, 16, [&](int64_t begin, int64_t end) {
+      std::vector<float> fsc(static_cast<size_t>(n), 1.0f);  // the FiLM scale along the span
+      for (int64_t bg = begin; bg < end; ++bg) {
+        const int64_t bi = bg / groups, gi = bg % groups;
+        const int64_t offset = (bi * channels + gi * per_group) * len;
+        if (fp) {
+          const float* f = fp + bi * film_dim + gi * per_group;
+          for (int64_t c = 0; c < per_group; ++c)
+            for (int64_t l = 0; l < len; ++l) fsc[c * len + l] = f[c];
+        }
+        MishBackwardSpan(xp + offset, gyp + offset, gam + gi * n, bet + gi * n, fsc.data(), mp[bg], rp[bg], n,
+                         xhp + offset, gvp + offset, gyup + offset);
+        GroupNormInputGradSpan(gvp + offset, gam + gi * n, xhp + offset, rp[bg], n, gxp + offset);
+      }
+    });
+    torch::Tensor dfilm;
+    if (film.defined()) dfilm = film_scale ? torch::cat({gyu.sum(2), gy.sum(2)}, 1) : gy.sum(2);
+    const std::vector<int64_t> batch_and_length = {0, 2};
+    return {gx, (gv * xh).sum(batch_and_length), gv.sum(batch_and_length), dfilm, torch::Tensor(), torch::Tensor(), torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
+                            int groups, double eps, const torch::Tensor& film, bool film_scale,
+                            const torch::Tensor& residual) {
+  RECORD_FUNCTION("appl::group_norm_mish", std::vector<c10::IValue>());
+  const bool grad = torch::GradMode::is_enabled() &&
+                    (x.requires_grad() || gamma.requires_grad() || beta.requires_grad() ||
+                     (film.defined() && film.requires_grad()));
+  if (grad) {
+    const c10::optional<torch::Tensor> f = film.defined() ? c10::optional<torch::Tensor>(film.contiguous())
+                                                          : c10::nullopt;
+    auto y = GroupNormMishFunction::apply(x, gamma, beta, f, static_cast<int64_t>(groups), eps, film_scale);
+    return residual.defined() ? y + residual : y;
+  }
+  return GroupNormMishForward(x.contiguous(), gamma, beta, groups, eps, film.defined() ? film.contiguous() : film,
+                              film_scale, residual.defined() ? residual.contiguous() : residual, nullptr, nullptr);
 }
 
 }  // namespace appl::policy

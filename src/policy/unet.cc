@@ -90,7 +90,7 @@ Conv1dBlockImpl::Conv1dBlockImpl(int in, int out, int kernel, int groups) {
 }
 
 torch::Tensor Conv1dBlockImpl::forward(const torch::Tensor& x) {
-  if (!torch::GradMode::is_enabled() && x.is_cpu()) return ForwardFused(x, {}, true, {});
+  if (x.is_cpu()) return ForwardFused(x, {}, true, {});
   return Mish(norm_(Conv1dAuto(conv_, packed_, x)));
 }
 
@@ -125,7 +125,7 @@ torch::Tensor ResidualBlockImpl::FilmGlobalPart(const torch::Tensor& mish_global
 }
 
 torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& film) {
-  if (!torch::GradMode::is_enabled() && x.is_cpu()) {
+  if (x.is_cpu()) {
     const auto h = block0_->ForwardFused(x, film, predict_scale_, {});
     return block1_->ForwardFused(h, {}, true, residual_ ? Conv1dAuto(residual_, residual_packed_, x) : x);
   }

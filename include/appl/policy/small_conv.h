@@ -33,10 +33,13 @@ torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& packed,
 /// at least 16 KB (where reading the weight dominates).
 torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x);
 
-/// Mish(GroupNorm(x)) in one pass for inference (x (B, C, L)), with a vectorized
-/// exponential; optionally followed by FiLM (`film` (B, 2C) = [scale | bias], or (B, C) bias
-/// only when !film_scale) and a residual add (`residual` (B, C, L)).  Replaces up to ten
-/// LibTorch operations and their temporaries.  Agrees with the module path to ~1e-6.
+/// Mish(GroupNorm(x)) in one pass (x (B, C, L), CPU), with a vectorized exponential;
+/// optionally followed by FiLM (`film` (B, 2C) = [scale | bias], or (B, C) bias only when
+/// !film_scale) and a residual add (`residual` (B, C, L)).  Replaces up to ten LibTorch
+/// operations and their temporaries.  Differentiable: when gradients are on and an input
+/// requires them, it is one autograd node whose backward is as fused (gradients to x, γ, β
+/// and the FiLM vector; deterministic for a given thread count).  Agrees with the module
+/// path to ~1e-6 (forward) and ~1e-5 (gradients).
 torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
                             int groups, double eps = 1e-5, const torch::Tensor& film = {},
                             bool film_scale = true, const torch::Tensor& residual = {});

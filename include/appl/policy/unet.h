@@ -44,7 +44,8 @@ class Conv1dBlockImpl : public torch::nn::Module {
  public:
   Conv1dBlockImpl(int in, int out, int kernel, int groups);
   torch::Tensor forward(const torch::Tensor& x);
-  /// Inference only: forward() followed by FiLM and/or a residual add, fused.
+  /// On the CPU: forward() followed by FiLM and/or a residual add, fused (GroupNormMish),
+  /// for training and inference alike.
   torch::Tensor ForwardFused(const torch::Tensor& x, const torch::Tensor& film, bool film_scale,
                              const torch::Tensor& residual);
 

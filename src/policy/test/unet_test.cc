@@ -145,6 +145,42 @@ TEST(UnetTest, FusedGroupNormMishMatchesTheModules) {
   EXPECT_LT(((fused - unfused).abs() / unfused.abs().clamp_min(1)).max().item<float>(), 1e-5);
 }
 
+TEST(UnetTest, FusedGroupNormMishGradientsMatchAutograd) {
+  torch::manual_seed(6);
+  // (batch, channels, length, FiLM: 0 none, 1 bias only, 2 scale and bias); lengths 4 and
+  // 5 make rows shorter than a vector and groups not a multiple of one.
+  const int cases[][4] = {{3, 64, 16, 2}, {2, 32, 5, 1}, {4, 16, 4, 0}};
+  for (const auto& c : cases) {
+    const int b = c[0], ch = c[1], len = c[2], film_kind = c[3];
+    auto x = (torch::randn({b, ch, len}) * 2 + 0.5).requires_grad_(true);
+    auto gamma = torch::empty({ch}).uniform_(0.5, 3.0).requires_grad_(true);
+    auto beta = torch::empty({ch}).uniform_(-1.0, 1.0).requires_grad_(true);
+    torch::Tensor film;
+    if (film_kind > 0) film = torch::randn({b, film_kind * ch}).requires_grad_(true);
+    auto res = torch::randn({b, ch, len}).requires_grad_(true);
+    auto gy = torch::randn({b, ch, len});
+
+    auto fused = GroupNormMish(x, gamma, beta, 8, 1e-5, film, film_kind == 2, res);
+    auto h = torch::mish(torch::group_norm(x, 8, gamma, beta, 1e-5));
+    if (film_kind == 2) h = film.narrow(1, 0, ch).unsqueeze(2) * h + film.narrow(1, ch, ch).unsqueeze(2);
+    if (film_kind == 1) h = h + film.unsqueeze(2);
+    auto ref = h + res;
+    EXPECT_LT((fused - ref).abs().max().item<float>(), 1e-5);
+
+    std::vector<torch::Tensor> inputs = {x, gamma, beta, res};
+    if (film.defined()) inputs.push_back(film);
+    const auto ours = torch::autograd::grad({fused}, inputs, {gy});
+    const auto theirs = torch::autograd::grad({ref}, inputs, {gy});
+    const char* names[] = {"x", "gamma", "beta", "residual", "film"};
+    for (size_t i = 0; i < inputs.size(); ++i) {
+      const double scale = theirs[i].abs().max().item<double>();
+      EXPECT_GT(scale, 0) << names[i];
+      EXPECT_LT((ours[i] - theirs[i]).abs().max().item<double>(), 1e-4 * std::max(1.0, scale))
+          << "gradient to " << names[i] << ", case " << b << "x" << ch << "x" << len << " film " << film_kind;
+    }
+  }
+}
+
 TEST(UnetTest, SmallAndLargeBatchSamplingPathsAgree) {
   torch::manual_seed(3);
   ConditionalUnet1D net(4, 90, NetworkConfig{});
