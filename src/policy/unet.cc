@@ -110,10 +110,6 @@ ResidualBlockImpl::ResidualBlockImpl(int in, int out, int cond_dim, int kernel, 
   if (in != out) residual_ = register_module("residual", nn::Conv1d(nn::Conv1dOptions(in, out, 1)));
 }
 
-torch::Tensor ResidualBlockImpl::Film(const torch::Tensor& cond) {
-  return cond_encoder_(Mish(cond));
-}
-
 torch::Tensor ResidualBlockImpl::FilmStepPart(const torch::Tensor& mish_step, int step_dim) {
   return torch::matmul(mish_step, cond_encoder_->weight.narrow(1, 0, step_dim).t());
 }
@@ -232,8 +228,19 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample, const 
   auto t = timesteps.dim() == 0 ? timesteps.expand({b}) : timesteps;
   auto step = step_fc2_(Mish(step_fc1_(SinusoidalEmbedding(t, config_.step_embed_dim))));
   const auto cond = torch::cat({step, global_cond}, 1);
-  std::vector<torch::Tensor> films;
-  for (auto& block : AllBlocks()) films.push_back(block->Film(cond));
+  // Every block's FiLM vector Linear_i(Mish(cond)) from one Mish and one matrix product
+  // with the blocks' weights stacked (12 small products, and their backward, were mostly
+  // per-call overhead).
+  const auto blocks = AllBlocks();
+  std::vector<torch::Tensor> weights, biases;
+  std::vector<int64_t> dims;
+  for (const auto& block : blocks) {
+    weights.push_back(block->film_weight());
+    biases.push_back(block->film_bias());
+    dims.push_back(block->film_dim());
+  }
+  const auto all = torch::addmm(torch::cat(biases), Mish(cond), torch::cat(weights).t());
+  const std::vector<torch::Tensor> films = all.split_with_sizes(dims, 1);
   return Run(sample.transpose(1, 2), films, nullptr).transpose(1, 2);
 }
 

@@ -62,9 +62,11 @@ class ResidualBlockImpl : public torch::nn::Module {
   ResidualBlockImpl(int in, int out, int cond_dim, int kernel, int groups, bool predict_scale);
   /// `film` is the FiLM vector (B, film_dim()) = Linear(Mish(cond)).
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& film);
-  /// Linear(Mish(cond)) for a full condition (B, cond_dim).
-  torch::Tensor Film(const torch::Tensor& cond);
-  /// The two parts of Film: the step part from Mish(step embedding) (first `step_dim`
+  /// The FiLM layer's weight (film_dim, cond_dim) and bias, for computing every block's
+  /// FiLM vector in one matrix product.
+  const torch::Tensor& film_weight() const { return cond_encoder_->weight; }
+  const torch::Tensor& film_bias() const { return cond_encoder_->bias; }
+  /// The two parts of the FiLM vector: the step part from Mish(step embedding) (first `step_dim`
   /// input columns) without bias, and the global part from Mish(global) with bias.
   torch::Tensor FilmStepPart(const torch::Tensor& mish_step, int step_dim);
   torch::Tensor FilmGlobalPart(const torch::Tensor& mish_global, int step_dim);
