@@ -273,7 +273,8 @@ torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor&
 __attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
 void MishBackwardSpan(const float* __restrict x, const float* __restrict gy, const float* __restrict gam,
                       const float* __restrict bet, const float* __restrict fsc, float mean, float rstd,
-                      int64_t n, float* __restrict xh, float* __restrict gv, float* __restrict gyu) {
+                      int64_t n, float* __restrict xh, float* __restrict gv, float* __restrict gyu,
+                      float* __restrict gvxh) {
   for (int64_t i = 0; i < n; ++i) {
     const float h = (x[i] - mean) * rstd;
     const float v = gam[i] * h + bet[i];
@@ -281,9 +282,38 @@ void MishBackwardSpan(const float* __restrict x, const float* __restrict gy, con
     const float m = e * (e + 2.0f);
     const float t = m / (m + 2.0f);
     const float sig = e / (1.0f + e);
+    const float d = gy[i] * fsc[i] * (t + v * (1.0f - t * t) * sig);
     xh[i] = h;
     gyu[i] = gy[i] * v * t;
-    gv[i] = gy[i] * fsc[i] * (t + v * (1.0f - t * t) * sig);
+    gv[i] = d;
+    gvxh[i] = d * h;
+  }
+}
+
+// out[r] = Σ_l a[r·LEN + l], in order, for `rows` rows of a compile-time length: the loop
+// over rows vectorizes (grouped loads), which it cannot for a run-time length.
+template <int LEN>
+__attribute__((always_inline)) inline void RowSumsOf(const float* __restrict a, int64_t rows, float* __restrict out) {
+  for (int64_t r = 0; r < rows; ++r) {
+    float s = 0;
+    for (int l = 0; l < LEN; ++l) s += a[r * LEN + l];
+    out[r] = s;
+  }
+}
+
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void RowSums(const float* a, int64_t rows, int64_t len, float* out) {
+  switch (len) {
+    case 4: RowSumsOf<4>(a, rows, out); return;
+    case 8: RowSumsOf<8>(a, rows, out); return;
+    case 16: RowSumsOf<16>(a, rows, out); return;
+    case 32: RowSumsOf<32>(a, rows, out); return;
+    default:
+      for (int64_t r = 0; r < rows; ++r) {
+        float s = 0;
+        for (int64_t l = 0; l < len; ++l) s += a[r * len + l];
+        out[r] = s;
+      }
   }
 }
 
@@ -349,12 +379,16 @@ class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunc
     const int64_t batch = x.size(0), channels = x.size(1), len = x.size(2);
     const int64_t per_group = channels / groups, n = per_group * len;
     auto gx = torch::empty_like(x);
-    // γ and β expanded along the length once (the same for every sample); the spans write
-    // the normalized input, the gradient at Mish's input and gy·Mish(v) in full, and the
-    // per-channel sums over the length (and batch) are LibTorch reductions afterwards.
+    // γ and β expanded along the length once (the same for every sample).  Per (sample,
+    // group) span: the gradient at Mish's input, then per channel the sums over the length
+    // (of gy·Mish(v) and gy for FiLM, of gv·xh and gv for γ and β), then the input gradient.
+    // γ's and β's per-sample sums are added over the batch afterwards.
     const auto gam_full = gamma.repeat_interleave(len).contiguous();
     const auto bet_full = beta.repeat_interleave(len).contiguous();
-    auto xh = torch::empty_like(x), gv = torch::empty_like(x), gyu = torch::empty_like(x);
+    auto dgamma_part = torch::empty({batch, channels});
+    auto dbeta_part = torch::empty({batch, channels});
+    auto dscale = torch::empty({batch, channels});  // Σ_l gy·Mish(v): FiLM scale's gradient
+    auto dshift = torch::empty({batch, channels});  // Σ_l gy: FiLM shift's gradient
     const int64_t film_dim = film.defined() ? film.size(1) : 0;
     const float* xp = x.data_ptr<float>();
     const float* gyp = gy.data_ptr<float>();
@@ -364,28 +398,39 @@ class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunc
     const float* mp = mean.data_ptr<float>();
     const float* rp = rstd.data_ptr<float>();
     float* gxp = gx.data_ptr<float>();
-    float* xhp = xh.data_ptr<float>();
-    float* gvp = gv.data_ptr<float>();
-    float* gyup = gyu.data_ptr<float>();
+    float* dgp = dgamma_part.data_ptr<float>();
+    float* dbp = dbeta_part.data_ptr<float>();
+    float* dsp = dscale.data_ptr<float>();
+    float* dhp = dshift.data_ptr<float>();
     at::parallel_for(0, batch * groups, 16, [&](int64_t begin, int64_t end) {
-      std::vector<float> fsc(static_cast<size_t>(n), 1.0f);  // the FiLM scale along the span
+      std::vector<float> buf(5 * static_cast<size_t>(n));
+      float* fsc = buf.data();  // the FiLM scale along the span
+      float* xh = fsc + n;
+      float* gv = xh + n;
+      float* gyu = gv + n;
+      float* gvxh = gyu + n;
+      std::fill(fsc, fsc + n, 1.0f);
       for (int64_t bg = begin; bg < end; ++bg) {
         const int64_t bi = bg / groups, gi = bg % groups;
         const int64_t offset = (bi * channels + gi * per_group) * len;
+        const int64_t row0 = bi * channels + gi * per_group;
         if (fp) {
           const float* f = fp + bi * film_dim + gi * per_group;
           for (int64_t c = 0; c < per_group; ++c)
             for (int64_t l = 0; l < len; ++l) fsc[c * len + l] = f[c];
         }
-        MishBackwardSpan(xp + offset, gyp + offset, gam + gi * n, bet + gi * n, fsc.data(), mp[bg], rp[bg], n,
-                         xhp + offset, gvp + offset, gyup + offset);
-        GroupNormInputGradSpan(gvp + offset, gam + gi * n, xhp + offset, rp[bg], n, gxp + offset);
+        MishBackwardSpan(xp + offset, gyp + offset, gam + gi * n, bet + gi * n, fsc, mp[bg], rp[bg], n, xh, gv,
+                         gyu, gvxh);
+        RowSums(gyu, per_group, len, dsp + row0);
+        RowSums(gyp + offset, per_group, len, dhp + row0);
+        RowSums(gvxh, per_group, len, dgp + row0);
+        RowSums(gv, per_group, len, dbp + row0);
+        GroupNormInputGradSpan(gv, gam + gi * n, xh, rp[bg], n, gxp + offset);
       }
     });
     torch::Tensor dfilm;
-    if (film.defined()) dfilm = film_scale ? torch::cat({gyu.sum(2), gy.sum(2)}, 1) : gy.sum(2);
-    const std::vector<int64_t> batch_and_length = {0, 2};
-    return {gx, (gv * xh).sum(batch_and_length), gv.sum(batch_and_length), dfilm, torch::Tensor(), torch::Tensor(), torch::Tensor()};
+    if (film.defined()) dfilm = film_scale ? torch::cat({dscale, dshift}, 1) : dshift;
+    return {gx, dgamma_part.sum(0), dbeta_part.sum(0), dfilm, torch::Tensor(), torch::Tensor(), torch::Tensor()};
   }
 };
 
