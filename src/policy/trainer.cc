@@ -192,7 +192,15 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
   if (fs::exists(dir / "manifest.json", ec)) {
     APPL_CHECK(options.force, "'", dir.string(),
                "' already holds a trained policy; use --force to train it again");
-    APPL_CHECK(!ReadManifest(dir).frozen, "'", dir.string(), "' holds a frozen policy package; it cannot be retrained");
+    // Only the frozen flag matters here, so the manifest is not validated: --force also
+    // replaces a policy of an older format version, which ReadManifest refuses.
+    bool frozen = false;
+    try {
+      frozen = nlohmann::json::parse(ReadFile(dir / "manifest.json")).value("frozen", false);
+    } catch (const std::exception&) {
+      // unreadable: not a frozen package this build could have written
+    }
+    APPL_CHECK(!frozen, "'", dir.string(), "' holds a frozen policy package; it cannot be retrained");
     fs::remove(dir / "manifest.json", ec);
     for (const auto& f : PackageFiles()) fs::remove(dir / f, ec);
     for (const char* f : {"train_log.csv", "run.json"}) fs::remove(dir / f, ec);

@@ -134,6 +134,19 @@ TEST(TrainerTest, ExistingRunsAreProtected) {
   other.lr = 5e-4;
   APPL_EXPECT_THROWS_MESSAGE(Train(data, other, Options(half)), Error,
                              "holds a checkpoint of a different run (recipe.lr: 0.0005 vs 0.0003)");
+  // --force replaces a policy of another format version, never a frozen package
+  TrainOptions force = Options(dir);
+  force.force = true;
+  auto manifest = nlohmann::json::parse(ReadFile(dir / "manifest.json"));
+  manifest["version"] = 1;
+  WriteFileAtomic(dir / "manifest.json", manifest.dump());
+  EXPECT_THROW(ReadManifest(dir), Error);
+  Train(data, Tiny(), force);
+  EXPECT_FALSE(ReadManifest(dir).frozen);
+  manifest = nlohmann::json::parse(ReadFile(dir / "manifest.json"));
+  manifest["frozen"] = true;
+  WriteFileAtomic(dir / "manifest.json", manifest.dump());
+  APPL_EXPECT_THROWS_MESSAGE(Train(data, Tiny(), force), Error, "holds a frozen policy package");
 }
 
 TEST(TrainerTest, CorruptOrMismatchedCheckpointsAreClearErrors) {
