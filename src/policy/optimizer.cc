@@ -3,7 +3,9 @@
 #include <ATen/Parallel.h>
 #include <ATen/record_function.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "appl/core/error.h"
 
@@ -48,6 +50,22 @@ void AdamWSpan(float* __restrict p, float* __restrict g, float* __restrict m, fl
   }
 }
 
+// Σ g[i]² over [0, n) in double, by 16 partial sums (so the loop vectorizes).
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+double SumOfSquares(const float* g, int64_t n) {
+  constexpr int kLanes = 16;
+  double acc[kLanes] = {};
+  const int64_t whole = n - n % kLanes;
+  for (int64_t i = 0; i < whole; i += kLanes)
+    for (int j = 0; j < kLanes; ++j) acc[j] += static_cast<double>(g[i + j]) * g[i + j];
+  double total = 0;
+  for (int j = 0; j < kLanes; ++j) total += acc[j];
+  for (int64_t i = whole; i < n; ++i) total += static_cast<double>(g[i]) * g[i];
+  return total;
+}
+
+constexpr int64_t kGrain = 1 << 15;
+
 int64_t VersionOf(const torch::Tensor& t) {
   return t.unsafeGetTensorImpl()->version_counter().current_version();
 }
@@ -90,7 +108,18 @@ void FlatAdamW::ZeroGrad() {
 }
 
 double FlatAdamW::ClipGradNorm(double max_norm) {
-  const double norm = grads_.norm().item<double>();
+  // The global norm from fixed blocks' partial sums added in order: the same value
+  // whatever the thread count.
+  const int64_t n = grads_.numel(), blocks = (n + kGrain - 1) / kGrain;
+  std::vector<double> partial(static_cast<size_t>(blocks));
+  const float* g = grads_.data_ptr<float>();
+  at::parallel_for(0, blocks, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t blk = begin; blk < end; ++blk)
+      partial[blk] = SumOfSquares(g + blk * kGrain, std::min(kGrain, n - blk * kGrain));
+  });
+  double sum = 0;
+  for (double p : partial) sum += p;
+  const double norm = std::sqrt(sum);
   const double coef = max_norm / (norm + 1e-6);
   grad_scale_ = coef < 1.0 ? coef : 1.0;
   return norm;
@@ -123,7 +152,6 @@ void FlatAdamW::Step(double lr, torch::Tensor* ema, double ema_decay) {
   float* m = exp_avg_.data_ptr<float>();
   float* v = exp_avg_sq_.data_ptr<float>();
   float* e = ema ? ema->data_ptr<float>() : nullptr;
-  constexpr int64_t kGrain = 1 << 15;
   at::parallel_for(0, params_.numel(), kGrain, [&](int64_t begin, int64_t end) {
     AdamWSpan(p + begin, g + begin, m + begin, v + begin, e ? e + begin : nullptr, end - begin, k);
   });

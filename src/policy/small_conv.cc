@@ -383,8 +383,18 @@ class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunc
     // group) span: the gradient at Mish's input, then per channel the sums over the length
     // (of gy·Mish(v) and gy for FiLM, of gv·xh and gv for γ and β), then the input gradient.
     // γ's and β's per-sample sums are added over the batch afterwards.
-    const auto gam_full = gamma.repeat_interleave(len).contiguous();
-    const auto bet_full = beta.repeat_interleave(len).contiguous();
+    auto gam_full = torch::empty({channels * len}), bet_full = torch::empty({channels * len});
+    {
+      const float* g = gamma.data_ptr<float>();
+      const float* b = beta.data_ptr<float>();
+      float* gf = gam_full.data_ptr<float>();
+      float* bf = bet_full.data_ptr<float>();
+      for (int64_t c = 0; c < channels; ++c)
+        for (int64_t l = 0; l < len; ++l) {
+          gf[c * len + l] = g[c];
+          bf[c * len + l] = b[c];
+        }
+    }
     auto dgamma_part = torch::empty({batch, channels});
     auto dbeta_part = torch::empty({batch, channels});
     auto dscale = torch::empty({batch, channels});  // Σ_l gy·Mish(v): FiLM scale's gradient
