@@ -200,6 +200,35 @@ void MishInPlace(float* v, int64_t n) {
   }
 }
 
+// dst[r·LEN + l] = src[r·LEN + l]·scale[r] + shift[r] (+ res[r·LEN + l]) for `rows` rows
+// of a compile-time length (so the loop over rows vectorizes; src may be dst).
+template <int LEN>
+__attribute__((always_inline)) inline void AffineRowsOf(const float* src, float* dst, int64_t rows, const float* scale,
+                                                        const float* shift, const float* res) {
+  if (res) {
+    for (int64_t r = 0; r < rows; ++r)
+      for (int l = 0; l < LEN; ++l) dst[r * LEN + l] = src[r * LEN + l] * scale[r] + shift[r] + res[r * LEN + l];
+  } else {
+    for (int64_t r = 0; r < rows; ++r)
+      for (int l = 0; l < LEN; ++l) dst[r * LEN + l] = src[r * LEN + l] * scale[r] + shift[r];
+  }
+}
+
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void AffineRows(const float* src, float* dst, int64_t rows, int64_t len, const float* scale, const float* shift,
+                const float* res) {
+  switch (len) {
+    case 4: AffineRowsOf<4>(src, dst, rows, scale, shift, res); return;
+    case 8: AffineRowsOf<8>(src, dst, rows, scale, shift, res); return;
+    case 16: AffineRowsOf<16>(src, dst, rows, scale, shift, res); return;
+    case 32: AffineRowsOf<32>(src, dst, rows, scale, shift, res); return;
+    default:
+      for (int64_t r = 0; r < rows; ++r)
+        for (int64_t l = 0; l < len; ++l)
+          dst[r * len + l] = src[r * len + l] * scale[r] + shift[r] + (res ? res[r * len + l] : 0.0f);
+  }
+}
+
 // The forward pass of GroupNormMish on contiguous tensors; when `mean_out` and `rstd_out`
 // are given, also the per-(sample, group) statistics ((B, G) each) for the backward pass.
 torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor& gamma, const torch::Tensor& beta,
@@ -222,6 +251,11 @@ torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor&
   const int64_t per_group = channels / groups;
   const int64_t n = per_group * len;
   at::parallel_for(0, batch * groups, 16, [&](int64_t begin, int64_t end) {
+    std::vector<float> coef(4 * static_cast<size_t>(per_group));
+    float* scale = coef.data();
+    float* shift = scale + per_group;
+    float* fs = shift + per_group;
+    float* fb = fs + per_group;
     for (int64_t bg = begin; bg < end; ++bg) {
       const int64_t bi = bg / groups, gi = bg % groups;
       const int64_t offset = (bi * channels + gi * per_group) * len;
@@ -239,26 +273,19 @@ torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor&
       float* dst = yp + offset;
       for (int64_t c = 0; c < per_group; ++c) {
         const int64_t ch = gi * per_group + c;
-        const float scale = g[ch] * rstd, shift = b[ch] - mean * scale;
-        const float* s = src + c * len;
-        float* d = dst + c * len;
-        for (int64_t l = 0; l < len; ++l) d[l] = s[l] * scale + shift;
+        scale[c] = g[ch] * rstd;
+        shift[c] = b[ch] - mean * scale[c];
       }
+      AffineRows(src, dst, per_group, len, scale, shift, nullptr);
       MishInPlace(dst, n);
       if (fp || rp) {
         const float* f = fp ? fp + bi * film_dim : nullptr;
         for (int64_t c = 0; c < per_group; ++c) {
           const int64_t ch = gi * per_group + c;
-          const float fs = f && film_scale ? f[ch] : 1.0f;
-          const float fb = f ? (film_scale ? f[channels + ch] : f[ch]) : 0.0f;
-          float* d = dst + c * len;
-          const float* r = rp ? rp + offset + c * len : nullptr;
-          if (r) {
-            for (int64_t l = 0; l < len; ++l) d[l] = d[l] * fs + fb + r[l];
-          } else {
-            for (int64_t l = 0; l < len; ++l) d[l] = d[l] * fs + fb;
-          }
+          fs[c] = f && film_scale ? f[ch] : 1.0f;
+          fb[c] = f ? (film_scale ? f[channels + ch] : f[ch]) : 0.0f;
         }
+        AffineRows(dst, dst, per_group, len, fs, fb, rp ? rp + offset : nullptr);
       }
     }
   });
@@ -269,7 +296,7 @@ torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor&
 // statistics and the per-element γ, β and FiLM scale (expanded per channel row), computes
 // the normalized input xh, the gradient at Mish's input gv and gy·Mish(v) (for the FiLM
 // scale's gradient).  Mish'(v) = t + v·(1 − t²)·σ(v) with t = tanh(softplus(v)); both t
-// and σ come from the one exponential e = exp(min(v, 20)).
+// and σ come from the one exponential e = exp(min(v, 20)) and one reciprocal.
 __attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
 void MishBackwardSpan(const float* __restrict x, const float* __restrict gy, const float* __restrict gam,
                       const float* __restrict bet, const float* __restrict fsc, float mean, float rstd,
@@ -280,9 +307,10 @@ void MishBackwardSpan(const float* __restrict x, const float* __restrict gy, con
     const float v = gam[i] * h + bet[i];
     const float e = ExpUpTo20(v < 20.0f ? v : 20.0f);
     const float m = e * (e + 2.0f);
-    const float t = m / (m + 2.0f);
-    const float sig = e / (1.0f + e);
-    const float d = gy[i] * fsc[i] * (t + v * (1.0f - t * t) * sig);
+    const float r = 1.0f / (m + 2.0f);
+    const float t = m * r;
+    // t + v·(1 − t²)·σ(v) with 1 − t² = 4(e + 1)²·r² and σ = e/(e + 1): one division.
+    const float d = gy[i] * fsc[i] * (m + 4.0f * v * e * (e + 1.0f) * r) * r;
     xh[i] = h;
     gyu[i] = gy[i] * v * t;
     gv[i] = d;
