@@ -63,7 +63,8 @@ std::string TrainingCacheKey(const std::string& task, const std::string& program
                     {"recipe", recipe.ToJson()},
                     {"rollout_seed", rollout_seed},
                     {"split", kDevSplit},
-                    {"dev_layouts_per_cell", dev_layouts_per_cell}};
+                    {"dev_layouts_per_cell", dev_layouts_per_cell},
+                    {"engine", policy::kEngineVersion}};
   return Sha256Hex(key.dump());
 }
 

@@ -25,6 +25,12 @@ class ProgressBar;
 
 namespace appl::policy {
 
+/// The engine's arithmetic version: bumped whenever training or sampling computes anything
+/// differently, rounding included (2: the fused GroupNorm/FiLM/Mish, AdamW and FiLM
+/// kernels).  Caches keyed on it (agent::TrainingCacheKey, hence Exp. 1's test results)
+/// never mix models of two engines, so a cached result is what this build would compute.
+inline constexpr int kEngineVersion = 2;
+
 struct TrainOptions {
   std::filesystem::path out_dir;
   int threads = 0;           ///< intra-op threads; 0 = one per hardware thread
