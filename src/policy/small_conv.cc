@@ -294,8 +294,8 @@ torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor&
 
 // One (sample, group) span of n = (C/G)·L contiguous values, backward: from x, the
 // statistics and the per-element γ, β and FiLM scale (expanded per channel row), computes
-// the normalized input xh, the gradient at Mish's input gv and gy·Mish(v) (for the FiLM
-// scale's gradient).  Mish'(v) = t + v·(1 − t²)·σ(v) with t = tanh(softplus(v)); both t
+// the normalized input xh, the gradient at Mish's input gv, gv·xh (for γ's gradient) and
+// gy·Mish(v) (for the FiLM scale's gradient).  Mish'(v) = t + v·(1 − t²)·σ(v) with t = tanh(softplus(v)); both t
 // and σ come from the one exponential e = exp(min(v, 20)) and one reciprocal.
 __attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
 void MishBackwardSpan(const float* __restrict x, const float* __restrict gy, const float* __restrict gam,
