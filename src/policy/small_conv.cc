@@ -13,8 +13,6 @@ namespace appl::policy {
 namespace {
 
 constexpr int kMaxColumns = 64;  // B·L_out
-constexpr int64_t kSmallColumns = 16;
-constexpr int64_t kSmallMinWeightBytes = 16 * 1024;
 constexpr int kBlock = 32;       // output channels per panel
 constexpr int kTile = 8;         // columns per register tile
 
@@ -127,14 +125,18 @@ torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& p, int 
   return y.view({p.cout, batch, lout}).permute({1, 0, 2}).contiguous();
 }
 
-torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x) {
-  const auto& opt = conv->options;
+bool UseSmallBatchConv(const torch::Tensor& x, const torch::Tensor& weight) {
   // The kernel wins where reading the weight dominates: few columns (B·L ≤ 16) and a
   // weight of at least 16 KB; elsewhere LibTorch's kernels are as fast or faster.
-  const int64_t weight_bytes = conv->weight.numel() * 4;
-  if (torch::GradMode::is_enabled() || x.size(0) * x.size(2) > kSmallColumns ||
-      weight_bytes < kSmallMinWeightBytes ||
-      opt.groups() != 1 || (*opt.dilation())[0] != 1 ||
+  constexpr int64_t kSmallColumns = 16;
+  constexpr int64_t kSmallMinWeightBytes = 16 * 1024;
+  return !torch::GradMode::is_enabled() && x.size(0) * x.size(2) <= kSmallColumns &&
+         weight.numel() * 4 >= kSmallMinWeightBytes;
+}
+
+torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x) {
+  const auto& opt = conv->options;
+  if (!UseSmallBatchConv(x, conv->weight) || opt.groups() != 1 || (*opt.dilation())[0] != 1 ||
       !c10::holds_alternative<torch::ExpandingArray<1>>(opt.padding())) {
     return conv(x);
   }

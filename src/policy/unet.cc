@@ -58,7 +58,7 @@ torch::Tensor Interleave(const torch::Tensor& y, int64_t n, int64_t c, int64_t l
 torch::Tensor Upsample2xWith(const torch::Tensor& x, const torch::Tensor& conv_w,
                              const torch::Tensor& conv_b, PackedConv& packed) {
   const int64_t n = x.size(0), c = conv_w.size(0) / 2, len = x.size(2);
-  if (!torch::GradMode::is_enabled() && n * len <= 16 && conv_w.numel() * 4 >= 16 * 1024) {
+  if (UseSmallBatchConv(x, conv_w)) {
     PackConv(conv_w, conv_b, packed);
     return Interleave(SmallBatchConv1d(x, packed, 1, 1), n, c, len);
   }

@@ -29,8 +29,12 @@ void PackConv(const torch::Tensor& w, const torch::Tensor& b, PackedConv& packed
 /// conv1d(x, w, b, stride, padding) for x (B, Cin, L) with B·L_out ≤ 64.
 torch::Tensor SmallBatchConv1d(const torch::Tensor& x, const PackedConv& packed, int stride, int padding);
 
-/// torch::conv1d, or SmallBatchConv1d when gradients are off, B·L ≤ 16 and the weight is
-/// at least 16 KB (where reading the weight dominates).
+/// Whether SmallBatchConv1d is the faster kernel for input `x` (B, Cin, L) and `weight`:
+/// gradients off, B·L ≤ 16 and a weight of at least 16 KB (where reading it dominates).
+bool UseSmallBatchConv(const torch::Tensor& x, const torch::Tensor& weight);
+
+/// SmallBatchConv1d where UseSmallBatchConv holds (and the conv has groups 1, dilation 1
+/// and a numeric padding), otherwise the module itself.
 torch::Tensor Conv1dAuto(torch::nn::Conv1d& conv, PackedConv& cache, const torch::Tensor& x);
 
 /// Mish(GroupNorm(x)) in one pass (x (B, C, L), CPU), with a vectorized exponential;
