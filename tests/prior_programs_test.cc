@@ -18,6 +18,7 @@
 #include "appl/tasks/panda/task.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
+#include "appl/testing/tiny_recipe.h"
 
 namespace appl {
 namespace {
@@ -101,14 +102,7 @@ TEST_P(ExampleTest, CompilesChecksTrainsAndActs) {
   const std::string task_name = GetParam().substr(0, GetParam().find('.'));
   const tasks::Task& task = tasks::FindTask(task_name);
   const policy::TrainingSet set = policy::LoadTrainingSet(Demos(task_name), 3);
-  policy::Recipe recipe = policy::Recipe::Preset("quick");
-  recipe.network.down_dims = {16, 32};
-  recipe.network.step_embed_dim = 16;
-  recipe.updates = 10;
-  recipe.batch_size = 8;
-  recipe.checkpoint_every = 10;
-  recipe.log_every = 5;
-  recipe.sampling_steps = 4;
+  const policy::Recipe recipe = testing::TinyRecipe();
   const prior::Program program = Load(file, set);
   ExpectPasses(policy::CheckInterface(program, set, recipe));
 

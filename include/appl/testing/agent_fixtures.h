@@ -1,5 +1,5 @@
 // Test fixtures shared by the agent and eval tests: expert demonstrations recorded once
-// per test process, a tiny training recipe (seconds per model on one core), and a fake
+// per test process, the tiny training recipe (tiny_recipe.h), and a fake
 // development evaluator with results chosen per model.
 // Header-only; tests link appl_data and appl_policy anyway.
 #pragma once
@@ -16,6 +16,7 @@
 #include "appl/core/error.h"
 #include "appl/data/demos.h"
 #include "appl/policy/recipe.h"
+#include "appl/testing/tiny_recipe.h"
 #include "appl/tasks/env.h"
 #include "appl/tasks/registry.h"
 
@@ -50,20 +51,6 @@ inline const std::filesystem::path& ExpertDemos(const std::string& task_name, in
                                    std::to_string(::getpid()) + ".h5");
   data::WriteDemos(p, task, eps, "appl test fixture");
   return files.paths[key] = p;
-}
-
-/// `quick` shrunk to a 16-32 U-Net, 10 updates of batch 8 and DDIM 4: trains in about a
-/// second, learns nothing; for tests of plumbing, caching and determinism.
-inline policy::Recipe TinyRecipe() {
-  policy::Recipe r = policy::Recipe::Preset("quick");
-  r.network.down_dims = {16, 32};
-  r.network.step_embed_dim = 16;
-  r.updates = 10;
-  r.batch_size = 8;
-  r.checkpoint_every = 10;
-  r.log_every = 5;
-  r.sampling_steps = 4;
-  return r;
 }
 
 /// Development results chosen per model id; records every request it receives and throws
