@@ -15,6 +15,7 @@ PACKAGES=(
   libcurl4-openssl-dev                # the LLM designer's Chat Completions client (HTTP/HTTPS)
   libegl-dev libopengl-dev libegl1 libegl-mesa0 libgl1-mesa-dri   # headless EGL rendering
   libtorch-dev libopenblas0-openmp    # LibTorch 1.13; OpenBLAS (not netlib) behind its Linear layers
+  libdnnl-dev                         # oneDNN 2.6 headers: the blocked sampling pass calls it directly
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-h5py python3-numpy  # the robomimic-style reader used by the tests
 )

@@ -251,43 +251,42 @@ torch::Tensor GroupNormMishForward(const torch::Tensor& xc, const torch::Tensor&
   const float* rp = rc.defined() ? rc.data_ptr<float>() : nullptr;
   const int64_t film_dim = fc.defined() ? fc.size(1) : 0;
   const int64_t per_group = channels / groups;
-  const int64_t n = per_group * len;
-  at::parallel_for(0, batch * groups, 16, [&](int64_t begin, int64_t end) {
-    std::vector<float> coef(4 * static_cast<size_t>(per_group));
+  const int64_t n = per_group * len, sample = channels * len;
+  // One sample at a time (all its groups): the per-row and element-wise steps then run over
+  // the whole sample, (C, L) contiguous, instead of one short group span per call.
+  at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
+    std::vector<float> coef(4 * static_cast<size_t>(channels));
     float* scale = coef.data();
-    float* shift = scale + per_group;
-    float* fs = shift + per_group;
-    float* fb = fs + per_group;
-    for (int64_t bg = begin; bg < end; ++bg) {
-      const int64_t bi = bg / groups, gi = bg % groups;
-      const int64_t offset = (bi * channels + gi * per_group) * len;
-      const float* src = xp + offset;
-      float mean = 0, var = 0;
-      MeanVar(src, n, &mean, &var);
-      const float rstd = static_cast<float>(1.0 / std::sqrt(static_cast<double>(var) + eps));
-      if (mean_out) {
-        mean_out[bg] = mean;
-        rstd_out[bg] = rstd;
+    float* shift = scale + channels;
+    float* fs = shift + channels;
+    float* fb = fs + channels;
+    for (int64_t bi = begin; bi < end; ++bi) {
+      const float* src = xp + bi * sample;
+      float* dst = yp + bi * sample;
+      for (int64_t gi = 0; gi < groups; ++gi) {
+        float mean = 0, var = 0;
+        MeanVar(src + gi * n, n, &mean, &var);
+        const float rstd = static_cast<float>(1.0 / std::sqrt(static_cast<double>(var) + eps));
+        if (mean_out) {
+          mean_out[bi * groups + gi] = mean;
+          rstd_out[bi * groups + gi] = rstd;
+        }
+        for (int64_t ch = gi * per_group; ch < (gi + 1) * per_group; ++ch) {
+          scale[ch] = g[ch] * rstd;
+          shift[ch] = b[ch] - mean * scale[ch];
+        }
       }
-      // Normalize and scale per channel row into the output, apply Mish over the whole group
-      // (contiguous: long enough to vectorize even where rows are 4 long), then FiLM and the
+      // Normalize and scale per channel row, Mish over the sample, then FiLM and the
       // residual per row.
-      float* dst = yp + offset;
-      for (int64_t c = 0; c < per_group; ++c) {
-        const int64_t ch = gi * per_group + c;
-        scale[c] = g[ch] * rstd;
-        shift[c] = b[ch] - mean * scale[c];
-      }
-      AffineRows(src, dst, per_group, len, scale, shift, nullptr);
-      MishInPlace(dst, n);
+      AffineRows(src, dst, channels, len, scale, shift, nullptr);
+      MishInPlace(dst, sample);
       if (fp || rp) {
         const float* f = fp ? fp + bi * film_dim : nullptr;
-        for (int64_t c = 0; c < per_group; ++c) {
-          const int64_t ch = gi * per_group + c;
-          fs[c] = f && film_scale ? f[ch] : 1.0f;
-          fb[c] = f ? (film_scale ? f[channels + ch] : f[ch]) : 0.0f;
+        for (int64_t ch = 0; ch < channels; ++ch) {
+          fs[ch] = f && film_scale ? f[ch] : 1.0f;
+          fb[ch] = f ? (film_scale ? f[channels + ch] : f[ch]) : 0.0f;
         }
-        AffineRows(dst, dst, per_group, len, fs, fb, rp ? rp + offset : nullptr);
+        AffineRows(dst, dst, channels, len, fs, fb, rp ? rp + bi * sample : nullptr);
       }
     }
   });
@@ -409,10 +408,11 @@ class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunc
     const int64_t batch = x.size(0), channels = x.size(1), len = x.size(2);
     const int64_t per_group = channels / groups, n = per_group * len;
     auto gx = torch::empty_like(x);
-    // γ and β expanded along the length once (the same for every sample).  Per (sample,
-    // group) span: the gradient at Mish's input, then per channel the sums over the length
-    // (of gy·Mish(v) and gy for FiLM, of gv·xh and gv for γ and β), then the input gradient.
-    // γ's and β's per-sample sums are added over the batch afterwards.
+    // γ and β expanded along the length once (the same for every sample).  Per sample: the
+    // gradient at Mish's input (per group span, which has its own statistics), then per
+    // channel the sums over the length (of gy·Mish(v) and gy for FiLM, of gv·xh and gv for γ
+    // and β), then the input gradient per group span.  γ's and β's per-sample sums are added
+    // over the batch afterwards.
     auto gam_full = torch::empty({channels * len}), bet_full = torch::empty({channels * len});
     {
       const float* g = gamma.data_ptr<float>();
@@ -442,30 +442,35 @@ class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunc
     float* dbp = dbeta_part.data_ptr<float>();
     float* dsp = dscale.data_ptr<float>();
     float* dhp = dshift.data_ptr<float>();
-    at::parallel_for(0, batch * groups, 16, [&](int64_t begin, int64_t end) {
-      std::vector<float> buf(5 * static_cast<size_t>(n));
-      float* fsc = buf.data();  // the FiLM scale along the span
-      float* xh = fsc + n;
-      float* gv = xh + n;
-      float* gyu = gv + n;
-      float* gvxh = gyu + n;
-      std::fill(fsc, fsc + n, 1.0f);
-      for (int64_t bg = begin; bg < end; ++bg) {
-        const int64_t bi = bg / groups, gi = bg % groups;
-        const int64_t offset = (bi * channels + gi * per_group) * len;
-        const int64_t row0 = bi * channels + gi * per_group;
+    const int64_t sample = channels * len;
+    at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
+      std::vector<float> buf(5 * static_cast<size_t>(sample));
+      float* fsc = buf.data();  // the FiLM scale along the sample
+      float* xh = fsc + sample;
+      float* gv = xh + sample;
+      float* gyu = gv + sample;
+      float* gvxh = gyu + sample;
+      std::fill(fsc, fsc + sample, 1.0f);
+      for (int64_t bi = begin; bi < end; ++bi) {
+        const int64_t offset = bi * sample, row0 = bi * channels;
         if (fp) {
-          const float* f = fp + bi * film_dim + gi * per_group;
-          for (int64_t c = 0; c < per_group; ++c)
+          const float* f = fp + bi * film_dim;
+          for (int64_t c = 0; c < channels; ++c)
             for (int64_t l = 0; l < len; ++l) fsc[c * len + l] = f[c];
         }
-        MishBackwardSpan(xp + offset, gyp + offset, gam + gi * n, bet + gi * n, fsc, mp[bg], rp[bg], n, xh, gv,
-                         gyu, gvxh);
-        RowSums(gyu, per_group, len, dsp + row0);
-        RowSums(gyp + offset, per_group, len, dhp + row0);
-        RowSums(gvxh, per_group, len, dgp + row0);
-        RowSums(gv, per_group, len, dbp + row0);
-        GroupNormInputGradSpan(gv, gam + gi * n, xh, rp[bg], n, gxp + offset);
+        for (int64_t gi = 0; gi < groups; ++gi) {
+          const int64_t at = gi * n, bg = bi * groups + gi;
+          MishBackwardSpan(xp + offset + at, gyp + offset + at, gam + at, bet + at, fsc + at, mp[bg], rp[bg], n,
+                           xh + at, gv + at, gyu + at, gvxh + at);
+        }
+        RowSums(gyu, channels, len, dsp + row0);
+        RowSums(gyp + offset, channels, len, dhp + row0);
+        RowSums(gvxh, channels, len, dgp + row0);
+        RowSums(gv, channels, len, dbp + row0);
+        for (int64_t gi = 0; gi < groups; ++gi) {
+          const int64_t at = gi * n;
+          GroupNormInputGradSpan(gv + at, gam + at, xh + at, rp[bi * groups + gi], n, gxp + offset + at);
+        }
       }
     });
     torch::Tensor dfilm;
@@ -474,7 +479,115 @@ class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunc
   }
 };
 
+// The blocked layout's rows: 16 channels of one position, contiguous.
+constexpr int kLanes16 = 16;
+
+// sum[j] = Σ_r src[r·16 + j] over `rows` rows of 16 (one channel block's positions).
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void BlockChannelSums(const float* __restrict src, int64_t rows, float* __restrict sum) {
+  float s[kLanes16] = {};
+  for (int64_t r = 0; r < rows; ++r)
+    for (int j = 0; j < kLanes16; ++j) s[j] += src[r * kLanes16 + j];
+  for (int j = 0; j < kLanes16; ++j) sum[j] = s[j];
+}
+
+// sq[j] = Σ_r (src[r·16 + j] − center[j])² over `rows` rows of 16.
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void BlockChannelDeviations(const float* __restrict src, int64_t rows, const float* __restrict center,
+                            float* __restrict sq) {
+  float q[kLanes16] = {};
+  for (int64_t r = 0; r < rows; ++r)
+    for (int j = 0; j < kLanes16; ++j) {
+      const float d = src[r * kLanes16 + j] - center[j];
+      q[j] += d * d;
+    }
+  for (int j = 0; j < kLanes16; ++j) sq[j] = q[j];
+}
+
+// dst = mish(src·scale + shift)·fs + fb (+ res) over `rows` rows of 16 channels, with
+// per-channel (per-lane) coefficients.
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void BlockNormMish(const float* __restrict src, float* __restrict dst, const float* __restrict res, int64_t rows,
+                   const float* __restrict scale, const float* __restrict shift, const float* __restrict fs,
+                   const float* __restrict fb) {
+  for (int64_t r = 0; r < rows; ++r)
+    for (int j = 0; j < kLanes16; ++j) {
+      const float v = src[r * kLanes16 + j] * scale[j] + shift[j];
+      const float e = ExpUpTo20(std::min(v, 20.0f));
+      const float m = e * (e + 2.0f);
+      const float y = v * m / (m + 2.0f) * fs[j] + fb[j];
+      dst[r * kLanes16 + j] = res ? y + res[r * kLanes16 + j] : y;
+    }
+}
+
 }  // namespace
+
+torch::Tensor GroupNormMishBlocked(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
+                                   int groups, double eps, const torch::Tensor& film, bool film_scale,
+                                   const torch::Tensor& residual) {
+  RECORD_FUNCTION("appl::group_norm_mish_blocked", std::vector<c10::IValue>());
+  APPL_DEMAND(x.dim() == 4 && x.size(3) == kLanes16 && x.is_contiguous() && x.scalar_type() == torch::kFloat32,
+              "GroupNormMishBlocked: x must be a contiguous (B, C/16, L, 16) float tensor");
+  const int64_t batch = x.size(0), blocks = x.size(1), len = x.size(2), channels = blocks * kLanes16;
+  APPL_DEMAND(channels % groups == 0 && gamma.numel() == channels && beta.numel() == channels);
+  APPL_DEMAND(!film.defined() || (film.is_contiguous() && film.size(0) == batch &&
+                                  film.size(1) == (film_scale ? 2 : 1) * channels));
+  APPL_DEMAND(!residual.defined() || (residual.is_contiguous() && residual.sizes() == x.sizes()));
+  const int64_t per_group = channels / groups, sample = channels * len;
+  const double count = static_cast<double>(per_group * len);
+  auto y = torch::empty_like(x);
+  const float* xp = x.data_ptr<float>();
+  float* yp = y.data_ptr<float>();
+  const float* g = gamma.data_ptr<float>();
+  const float* b = beta.data_ptr<float>();
+  const float* fp = film.defined() ? film.data_ptr<float>() : nullptr;
+  const float* rp = residual.defined() ? residual.data_ptr<float>() : nullptr;
+  const int64_t film_dim = film.defined() ? film.size(1) : 0;
+  at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
+    // Per channel: the sum, then the group means spread per channel, the squared
+    // deviations, and the four coefficients of the fused step.
+    std::vector<float> buf(7 * static_cast<size_t>(channels));
+    float* sum = buf.data();
+    float* center = sum + channels;
+    float* sq = center + channels;
+    float* scale = sq + channels;
+    float* shift = scale + channels;
+    float* fs = shift + channels;
+    float* fb = fs + channels;
+    for (int64_t bi = begin; bi < end; ++bi) {
+      const float* src = xp + bi * sample;
+      for (int64_t cb = 0; cb < blocks; ++cb) BlockChannelSums(src + cb * len * kLanes16, len, sum + cb * kLanes16);
+      for (int64_t gi = 0; gi < groups; ++gi) {
+        double total = 0;
+        for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) total += sum[c];
+        const float mean = static_cast<float>(total / count);
+        for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) center[c] = mean;
+      }
+      for (int64_t cb = 0; cb < blocks; ++cb)
+        BlockChannelDeviations(src + cb * len * kLanes16, len, center + cb * kLanes16, sq + cb * kLanes16);
+      for (int64_t gi = 0; gi < groups; ++gi) {
+        double total = 0;
+        for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) total += sq[c];
+        const float rstd = static_cast<float>(1.0 / std::sqrt(total / count + eps));
+        for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
+          scale[c] = g[c] * rstd;
+          shift[c] = b[c] - center[c] * scale[c];
+        }
+      }
+      const float* f = fp ? fp + bi * film_dim : nullptr;
+      for (int64_t c = 0; c < channels; ++c) {
+        fs[c] = f && film_scale ? f[c] : 1.0f;
+        fb[c] = f ? (film_scale ? f[channels + c] : f[c]) : 0.0f;
+      }
+      for (int64_t cb = 0; cb < blocks; ++cb) {
+        const int64_t at = bi * sample + cb * len * kLanes16;
+        const int64_t co = cb * kLanes16;
+        BlockNormMish(xp + at, yp + at, rp ? rp + at : nullptr, len, scale + co, shift + co, fs + co, fb + co);
+      }
+    }
+  });
+  return y;
+}
 
 torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
                             int groups, double eps, const torch::Tensor& film, bool film_scale,

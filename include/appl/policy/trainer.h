@@ -27,9 +27,9 @@ namespace appl::policy {
 
 /// The engine's arithmetic version: bumped whenever training or sampling computes anything
 /// differently, rounding included (2: the fused GroupNorm/FiLM/Mish, AdamW and FiLM
-/// kernels).  Caches keyed on it (agent::TrainingCacheKey, hence Exp. 1's test results)
+/// kernels; 3: GroupNorm's passes per sample, sampling on oneDNN's blocked layout).  Caches keyed on it (agent::TrainingCacheKey, hence Exp. 1's test results)
 /// never mix models of two engines, so a cached result is what this build would compute.
-inline constexpr int kEngineVersion = 2;
+inline constexpr int kEngineVersion = 3;
 
 struct TrainOptions {
   std::filesystem::path out_dir;

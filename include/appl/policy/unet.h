@@ -15,6 +15,7 @@
 #include <map>
 #include <vector>
 
+#include "appl/policy/blocked_conv.h"
 #include "appl/policy/recipe.h"
 #include "appl/policy/small_conv.h"
 
@@ -50,6 +51,7 @@ class Conv1dBlockImpl : public torch::nn::Module {
                              const torch::Tensor& residual);
 
  private:
+  friend class ConditionalUnet1DImpl;  // its blocked sampling pass reads the layers
   torch::nn::Conv1d conv_{nullptr};
   torch::nn::GroupNorm norm_{nullptr};
   PackedConv packed_;
@@ -73,6 +75,7 @@ class ResidualBlockImpl : public torch::nn::Module {
   int film_dim() const { return film_dim_; }
 
  private:
+  friend class ConditionalUnet1DImpl;  // its blocked sampling pass reads the layers
   Conv1dBlock block0_{nullptr}, block1_{nullptr};
   torch::nn::Linear cond_encoder_{nullptr};
   torch::nn::Conv1d residual_{nullptr};
@@ -101,9 +104,17 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
                         const torch::Tensor& global_cond);
 
   /// Sampling path: prepare once per chunk, then denoise at scalar timestep `t` for the
-  /// whole batch.  Equal to forward() up to float rounding.
+  /// whole batch.  Equal to forward() up to float rounding.  On the CPU it runs with
+  /// activations in oneDNN's blocked layout (BlockedConvs) where UsesBlockedSampling says so;
+  /// that is faster at every batch size (by 1.2x at batch 1 to 2x at batch 8).
   PreparedCondition PrepareCondition(const torch::Tensor& global_cond);
   torch::Tensor Denoise(const torch::Tensor& sample, int64_t t, const PreparedCondition& cond);
+  /// Whether Denoise takes the blocked pass for this sample (B, T, C): on the CPU without
+  /// gradients, every level's width a multiple of 16, oneDNN's fast kernels present
+  /// (BlockedConvs::Supported) and set_blocked_sampling on (the default; off: the
+  /// small-batch kernels and LibTorch's convolutions, e.g. to compare the two).
+  bool UsesBlockedSampling(const torch::Tensor& sample) const;
+  void set_blocked_sampling(bool on) { blocked_sampling_ = on; }
 
   int input_dim() const { return input_dim_; }
   int global_cond_dim() const { return global_cond_dim_; }
@@ -116,6 +127,9 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
  private:
   torch::Tensor Run(torch::Tensor x, const std::vector<torch::Tensor>& films,
                     const PreparedCondition* prepared);
+  // Run's topology for the sampling pass on the blocked layout (blocked_unet.cc): x is the
+  // plain (B, C, T) sample, the result too.
+  torch::Tensor RunBlocked(const torch::Tensor& x, const std::vector<torch::Tensor>& films);
   // Step parts of every block's FiLM vector at timestep t, (1, film_dim) each, cached per
   // t while the weights are unchanged (they depend on t and the weights only).
   const std::vector<torch::Tensor>& StepFilms(int64_t t);
@@ -134,6 +148,13 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   PackedConv final_packed_;
   std::map<int64_t, std::vector<torch::Tensor>> step_films_;
   int64_t step_films_version_ = -1;
+  bool blocked_sampling_ = true;
+  std::shared_ptr<BlockedConvs> blocked_convs_;
+  struct UpsampleConv {  // Upsample2x's kernel-3 conv, recomputed when the weights change
+    int64_t version = -1;
+    torch::Tensor weight, bias;
+  };
+  std::vector<UpsampleConv> blocked_up_;
 };
 TORCH_MODULE(ConditionalUnet1D);
 

@@ -28,8 +28,12 @@ TEST(UnetTest, ForwardShapesAndFastPathAgree) {
   torch::NoGradGuard no_grad;
   auto y = net->forward(x, torch::full({5}, 37, torch::kInt64), g);
   EXPECT_EQ(y.sizes(), x.sizes());
-  auto fast = net->Denoise(x, 37, net->PrepareCondition(g));
-  EXPECT_LT((fast - y).abs().max().item<float>(), 1e-5);
+  for (bool blocked : {true, false}) {  // oneDNN's blocked layout; LibTorch's convolutions
+    net->set_blocked_sampling(blocked);
+    EXPECT_EQ(net->UsesBlockedSampling(x), blocked && BlockedConvs::Supported());
+    auto fast = net->Denoise(x, 37, net->PrepareCondition(g));
+    EXPECT_LT((fast - y).abs().max().item<float>(), 1e-5) << "blocked " << blocked;
+  }
   // the output depends on the timestep and on the condition
   auto y2 = net->forward(x, torch::full({5}, 5, torch::kInt64), g);
   EXPECT_GT((y2 - y).abs().max().item<float>(), 1e-3);
@@ -188,9 +192,84 @@ TEST(UnetTest, SmallAndLargeBatchSamplingPathsAgree) {
   auto x = torch::randn({1, 16, 4});
   auto g = torch::randn({1, 90});
   torch::NoGradGuard no_grad;
+  net->set_blocked_sampling(false);
   auto small = net->Denoise(x, 20, net->PrepareCondition(g));  // small-batch kernels
   auto big = net->Denoise(x.repeat({16, 1, 1}), 20, net->PrepareCondition(g.repeat({16, 1})));  // LibTorch path
   EXPECT_LT((small[0] - big[0]).abs().max().item<float>(), 1e-4);
+}
+
+TEST(UnetTest, BlockedGroupNormMishMatchesThePlainOne) {
+  if (!BlockedConvs::Supported()) GTEST_SKIP() << "oneDNN has no fast blocked kernels on this machine";
+  torch::manual_seed(7);
+  torch::NoGradGuard no_grad;
+  // (channels, groups): 4, 8, 16 and 32 channels per group, i.e. part of a block of 16,
+  // one block and two; lengths 16 and 4; FiLM none, bias only, scale and bias.
+  const int shapes[][3] = {{32, 8, 16}, {64, 8, 4}, {128, 8, 16}, {256, 8, 4}};
+  for (const auto& s : shapes) {
+    const int c = s[0], groups = s[1], len = s[2];
+    auto x = torch::randn({3, c, len}) * 2 + 0.5;
+    auto gamma = torch::rand({c}) + 0.5, beta = torch::rand({c}) - 0.5;
+    auto res = torch::randn({3, c, len});
+    for (int film_kind = 0; film_kind < 3; ++film_kind) {
+      const bool scale = film_kind == 2;
+      torch::Tensor film;
+      if (film_kind > 0) film = torch::randn({3, (scale ? 2 : 1) * c});
+      for (bool with_res : {false, true}) {
+        const torch::Tensor r = with_res ? res : torch::Tensor();
+        auto plain = GroupNormMish(x, gamma, beta, groups, 1e-5, film, scale, r);
+        auto blocked = GroupNormMishBlocked(ToBlocked(x), gamma, beta, groups, 1e-5, film, scale,
+                                            with_res ? ToBlocked(res) : torch::Tensor());
+        EXPECT_LT((FromBlocked(blocked) - plain).abs().max().item<float>(), 2e-5)
+            << c << " channels, " << len << " long, FiLM " << film_kind << ", residual " << with_res;
+      }
+    }
+  }
+  EXPECT_TRUE(torch::equal(FromBlocked(ToBlocked(torch::arange(2 * 32 * 3).view({2, 32, 3}).to(torch::kFloat32))),
+                           torch::arange(2 * 32 * 3).view({2, 32, 3}).to(torch::kFloat32)));
+}
+
+TEST(UnetTest, BlockedSamplingMatchesLibTorchPath) {
+  if (!BlockedConvs::Supported()) GTEST_SKIP() << "oneDNN has no fast blocked kernels on this machine";
+  torch::manual_seed(8);
+  torch::NoGradGuard no_grad;
+  struct Case {
+    int input_dim;
+    std::vector<int> down_dims;
+    int groups;
+    bool predict_scale;
+  };
+  // the check-figure shape; a trajectory width that is itself a multiple of 16 (enters
+  // blocked); bias-only FiLM with 4 groups and a width of 3 blocks
+  const Case cases[] = {{4, {64, 128, 256}, 8, true}, {16, {32, 64}, 8, true}, {7, {48, 96}, 4, false}};
+  for (const auto& c : cases) {
+    NetworkConfig cfg;
+    cfg.down_dims = c.down_dims;
+    cfg.n_groups = c.groups;
+    cfg.cond_predict_scale = c.predict_scale;
+    ConditionalUnet1D net(c.input_dim, 12, cfg);
+    net->eval();
+    for (int64_t batch : {1, 3, 16}) {
+      auto x = torch::randn({batch, 16, c.input_dim});
+      auto g = torch::randn({batch, 12});
+      const auto prepared = net->PrepareCondition(g);
+      net->set_blocked_sampling(true);
+      ASSERT_TRUE(net->UsesBlockedSampling(x));
+      auto blocked = net->Denoise(x, 40, prepared);
+      auto again = net->Denoise(x, 40, prepared);
+      net->set_blocked_sampling(false);
+      auto plain = net->Denoise(x, 40, prepared);
+      EXPECT_TRUE(torch::equal(blocked, again)) << "the blocked pass is deterministic";
+      EXPECT_LT((blocked - plain).abs().max().item<float>(), 1e-4)
+          << "input " << c.input_dim << ", batch " << batch;
+      EXPECT_GT(plain.abs().max().item<float>(), 1e-2);
+    }
+  }
+  // a width that is not a multiple of 16 keeps LibTorch's path
+  NetworkConfig odd;
+  odd.down_dims = {8, 24};
+  odd.n_groups = 4;
+  ConditionalUnet1D net(4, 12, odd);
+  EXPECT_FALSE(net->UsesBlockedSampling(torch::zeros({2, 16, 4})));
 }
 
 }  // namespace
@@ -202,22 +281,27 @@ namespace appl::policy {
 namespace {
 
 TEST(UnetTest, InferenceCachesFollowOptimizerUpdates) {
-  torch::manual_seed(5);
-  ConditionalUnet1D net(4, 90, NetworkConfig{});
-  FlatAdamW opt(net->parameters(), {});
-  auto x = torch::randn({1, 16, 4});
-  auto g = torch::randn({1, 90});
-  auto t = torch::full({1}, 30, torch::kInt64);
-  {
+  // The step-FiLM cache, the packed small-batch weights and the blocked pass's converted
+  // weights all follow the weights' version counters.
+  for (bool blocked : {true, false}) {
+    torch::manual_seed(5);
+    ConditionalUnet1D net(4, 90, NetworkConfig{});
+    net->set_blocked_sampling(blocked);
+    FlatAdamW opt(net->parameters(), {});
+    auto x = torch::randn({1, 16, 4});
+    auto g = torch::randn({1, 90});
+    auto t = torch::full({1}, 30, torch::kInt64);
+    {
+      torch::NoGradGuard no_grad;
+      net->Denoise(x, 30, net->PrepareCondition(g));  // fills the caches
+    }
+    opt.grads().normal_();
+    opt.Step(1e-2);  // changes every weight through the flat buffer
     torch::NoGradGuard no_grad;
-    net->Denoise(x, 30, net->PrepareCondition(g));  // fills the caches
+    auto cached = net->Denoise(x, 30, net->PrepareCondition(g));
+    auto fresh = net->forward(x, t, g);
+    EXPECT_LT((cached - fresh).abs().max().item<float>(), 1e-4) << "blocked " << blocked;
   }
-  opt.grads().normal_();
-  opt.Step(1e-2);  // changes every weight through the flat buffer
-  torch::NoGradGuard no_grad;
-  auto cached = net->Denoise(x, 30, net->PrepareCondition(g));
-  auto fresh = net->forward(x, t, g);
-  EXPECT_LT((cached - fresh).abs().max().item<float>(), 1e-4);
 }
 
 }  // namespace
