@@ -1,5 +1,6 @@
-// ConditionalUnet1D's sampling pass on oneDNN's channel-blocked layout (see blocked_conv.h).
-// The topology is Run's (unet.cc), layer for layer; UnetTest compares the two passes.
+// ConditionalUnet1D's pass on oneDNN's channel-blocked layout (see blocked_conv.h), for
+// sampling and training.  The topology is Run's (unet.cc), layer for layer; UnetTest
+// compares the two passes, values and gradients.
 #include <ATen/record_function.h>
 
 #include "appl/core/error.h"
@@ -7,9 +8,8 @@
 
 namespace appl::policy {
 
-bool ConditionalUnet1DImpl::UsesBlockedSampling(const torch::Tensor& sample) const {
-  if (!blocked_sampling_ || !sample.is_cpu() || torch::GradMode::is_enabled() || !BlockedConvs::Supported())
-    return false;
+bool ConditionalUnet1DImpl::UsesBlockedLayout(const torch::Tensor& sample) const {
+  if (!blocked_layout_ || !sample.is_cpu() || !BlockedConvs::Supported()) return false;
   for (int d : config_.down_dims)
     if (d % 16 != 0) return false;
   return true;
@@ -56,15 +56,23 @@ torch::Tensor ConditionalUnet1DImpl::RunBlocked(const torch::Tensor& x, const st
     h = block(*up_b_[i], h, films[f++]);
     // Upsample2x: one kernel-3 conv to 2C channels, even outputs then odd ones, interleaved
     // along the length (whole rows of 16 channels move).
-    auto& up = blocked_up_[i];
-    const int64_t version = upsample_[i]->weight.unsafeGetTensorImpl()->version_counter().current_version() +
-                            upsample_[i]->bias.unsafeGetTensorImpl()->version_counter().current_version();
-    if (!up.weight.defined() || up.version != version) {
-      torch::NoGradGuard no_grad;
-      std::tie(up.weight, up.bias) = UpsampleAsConv(upsample_[i]->weight, upsample_[i]->bias);
-      up.version = version;
+    // With gradients on, the conv's weights are derived anew (and differentiably) on each
+    // pass; for sampling, once per change of the weights.
+    torch::Tensor up_w, up_b;
+    if (torch::GradMode::is_enabled()) {
+      std::tie(up_w, up_b) = UpsampleAsConv(upsample_[i]->weight, upsample_[i]->bias);
+    } else {
+      auto& up = blocked_up_[i];
+      const int64_t version = upsample_[i]->weight.unsafeGetTensorImpl()->version_counter().current_version() +
+                              upsample_[i]->bias.unsafeGetTensorImpl()->version_counter().current_version();
+      if (!up.weight.defined() || up.version != version) {
+        std::tie(up.weight, up.bias) = UpsampleAsConv(upsample_[i]->weight, upsample_[i]->bias);
+        up.version = version;
+      }
+      up_w = up.weight;
+      up_b = up.bias;
     }
-    const auto y = convs.Run(layer++, h, up.weight, up.bias, 1, 1);  // (B, 2C/16, L, 16)
+    const auto y = convs.Run(layer++, h, up_w, up_b, 1, 1);  // (B, 2C/16, L, 16)
     const int64_t n = y.size(0), cb = y.size(1) / 2, len = y.size(2);
     h = y.view({n, 2, cb, len, 16}).permute({0, 2, 3, 1, 4}).reshape({n, cb, 2 * len, 16});
   }

@@ -520,12 +520,11 @@ void BlockNormMish(const float* __restrict src, float* __restrict dst, const flo
     }
 }
 
-}  // namespace
-
-torch::Tensor GroupNormMishBlocked(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
-                                   int groups, double eps, const torch::Tensor& film, bool film_scale,
-                                   const torch::Tensor& residual) {
-  RECORD_FUNCTION("appl::group_norm_mish_blocked", std::vector<c10::IValue>());
+// GroupNormMishBlocked's forward pass; when `mean_out` and `rstd_out` are given, also the
+// per-(sample, group) statistics ((B, G) each) for the backward pass.
+torch::Tensor GroupNormMishBlockedForward(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
+                                          int groups, double eps, const torch::Tensor& film, bool film_scale,
+                                          const torch::Tensor& residual, float* mean_out, float* rstd_out) {
   APPL_DEMAND(x.dim() == 4 && x.size(3) == kLanes16 && x.is_contiguous() && x.scalar_type() == torch::kFloat32,
               "GroupNormMishBlocked: x must be a contiguous (B, C/16, L, 16) float tensor");
   const int64_t batch = x.size(0), blocks = x.size(1), len = x.size(2), channels = blocks * kLanes16;
@@ -569,6 +568,10 @@ torch::Tensor GroupNormMishBlocked(const torch::Tensor& x, const torch::Tensor& 
         double total = 0;
         for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) total += sq[c];
         const float rstd = static_cast<float>(1.0 / std::sqrt(total / count + eps));
+        if (mean_out) {
+          mean_out[bi * groups + gi] = center[gi * per_group];
+          rstd_out[bi * groups + gi] = rstd;
+        }
         for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
           scale[c] = g[c] * rstd;
           shift[c] = b[c] - center[c] * scale[c];
@@ -587,6 +590,173 @@ torch::Tensor GroupNormMishBlocked(const torch::Tensor& x, const torch::Tensor& 
     }
   });
   return y;
+}
+
+
+// One channel block's backward over `rows` positions: from x, the upstream gradient gy and
+// the block's per-lane statistics and coefficients, the gradient at Mish's input gv (kept
+// for the input gradient) and the per-lane sums over the positions of gy·Mish(v) (FiLM
+// scale), gy (FiLM shift), gv·xh (γ) and gv (β).  The arithmetic is MishBackwardSpan's.
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void BlockMishBackward(const float* __restrict x, const float* __restrict gy, int64_t rows,
+                       const float* __restrict mean, const float* __restrict rstd, const float* __restrict gam,
+                       const float* __restrict bet, const float* __restrict fsc, float* __restrict gv,
+                       float* __restrict sum_gyu, float* __restrict sum_gy, float* __restrict sum_gvxh,
+                       float* __restrict sum_gv) {
+  float a[kLanes16] = {}, b[kLanes16] = {}, c[kLanes16] = {}, d[kLanes16] = {};
+  for (int64_t r = 0; r < rows; ++r)
+    for (int j = 0; j < kLanes16; ++j) {
+      const int64_t i = r * kLanes16 + j;
+      const float h = (x[i] - mean[j]) * rstd[j];
+      const float v = gam[j] * h + bet[j];
+      const float e = ExpUpTo20(v < 20.0f ? v : 20.0f);
+      const float m = e * (e + 2.0f);
+      const float q = 1.0f / (m + 2.0f);
+      const float g = gy[i] * fsc[j] * (m + 4.0f * v * e * (e + 1.0f) * q) * q;
+      gv[i] = g;
+      a[j] += gy[i] * v * (m * q);
+      b[j] += gy[i];
+      c[j] += g * h;
+      d[j] += g;
+    }
+  for (int j = 0; j < kLanes16; ++j) {
+    sum_gyu[j] = a[j];
+    sum_gy[j] = b[j];
+    sum_gvxh[j] = c[j];
+    sum_gv[j] = d[j];
+  }
+}
+
+// gx = rstd·(gv·γ − m1 − xh·m2) over one channel block's positions, with the group means
+// m1 = mean(gv·γ) and m2 = mean(gv·γ·xh) spread per lane (GroupNorm's input gradient).
+__attribute__((target_clones("avx512f", "avx2", "default"), optimize("O3")))
+void BlockNormInputGrad(const float* __restrict x, const float* __restrict gv, int64_t rows,
+                        const float* __restrict mean, const float* __restrict rstd, const float* __restrict gam,
+                        const float* __restrict m1, const float* __restrict m2, float* __restrict gx) {
+  for (int64_t r = 0; r < rows; ++r)
+    for (int j = 0; j < kLanes16; ++j) {
+      const int64_t i = r * kLanes16 + j;
+      const float h = (x[i] - mean[j]) * rstd[j];
+      gx[i] = rstd[j] * (gv[i] * gam[j] - m1[j] - h * m2[j]);
+    }
+}
+
+class GroupNormMishBlockedFunction : public torch::autograd::Function<GroupNormMishBlockedFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& gamma, const torch::Tensor& beta,
+                               const c10::optional<torch::Tensor>& film_opt, int64_t groups, double eps,
+                               bool film_scale) {
+    const torch::Tensor film = film_opt.has_value() ? *film_opt : torch::Tensor();
+    const auto xc = x.contiguous();
+    auto mean = torch::empty({xc.size(0), groups});
+    auto rstd = torch::empty({xc.size(0), groups});
+    auto y = GroupNormMishBlockedForward(xc, gamma, beta, static_cast<int>(groups), eps, film, film_scale, {},
+                                         mean.data_ptr<float>(), rstd.data_ptr<float>());
+    ctx->save_for_backward({xc, gamma, beta, film, mean, rstd});
+    ctx->saved_data["groups"] = groups;
+    ctx->saved_data["film_scale"] = film_scale;
+    return y;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    RECORD_FUNCTION("appl::group_norm_mish_blocked_backward", std::vector<c10::IValue>());
+    const auto saved = ctx->get_saved_variables();
+    const auto& x = saved[0];
+    const auto& gamma = saved[1];
+    const auto& beta = saved[2];
+    const auto& film = saved[3];
+    const auto& mean = saved[4];
+    const auto& rstd = saved[5];
+    const int64_t groups = ctx->saved_data["groups"].toInt();
+    const bool film_scale = ctx->saved_data["film_scale"].toBool();
+    const auto gy = grads[0].contiguous();
+    const int64_t batch = x.size(0), blocks = x.size(1), len = x.size(2), channels = blocks * kLanes16;
+    const int64_t per_group = channels / groups, sample = channels * len;
+    const double count = static_cast<double>(per_group * len);
+    auto gx = torch::empty_like(x);
+    auto dgamma_part = torch::empty({batch, channels});
+    auto dbeta_part = torch::empty({batch, channels});
+    auto dscale = torch::empty({batch, channels});
+    auto dshift = torch::empty({batch, channels});
+    const int64_t film_dim = film.defined() ? film.size(1) : 0;
+    const float* xp = x.data_ptr<float>();
+    const float* gyp = gy.data_ptr<float>();
+    const float* g = gamma.data_ptr<float>();
+    const float* b = beta.data_ptr<float>();
+    const float* fp = film.defined() && film_scale ? film.data_ptr<float>() : nullptr;
+    const float* mp = mean.data_ptr<float>();
+    const float* rp = rstd.data_ptr<float>();
+    float* gxp = gx.data_ptr<float>();
+    float* dgp = dgamma_part.data_ptr<float>();
+    float* dbp = dbeta_part.data_ptr<float>();
+    float* dsp = dscale.data_ptr<float>();
+    float* dhp = dshift.data_ptr<float>();
+    at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
+      // Per channel: the statistics and FiLM scale spread from the groups, the group means
+      // m1 and m2 spread likewise; per sample: gv.
+      std::vector<float> buf(5 * static_cast<size_t>(channels) + static_cast<size_t>(sample));
+      float* mean_c = buf.data();
+      float* rstd_c = mean_c + channels;
+      float* fsc = rstd_c + channels;
+      float* m1 = fsc + channels;
+      float* m2 = m1 + channels;
+      float* gv = m2 + channels;
+      for (int64_t bi = begin; bi < end; ++bi) {
+        const int64_t offset = bi * sample, row0 = bi * channels;
+        for (int64_t c = 0; c < channels; ++c) {
+          mean_c[c] = mp[bi * groups + c / per_group];
+          rstd_c[c] = rp[bi * groups + c / per_group];
+          fsc[c] = fp ? fp[bi * film_dim + c] : 1.0f;
+        }
+        for (int64_t cb = 0; cb < blocks; ++cb) {
+          const int64_t at = cb * len * kLanes16, co = cb * kLanes16;
+          BlockMishBackward(xp + offset + at, gyp + offset + at, len, mean_c + co, rstd_c + co, g + co, b + co,
+                            fsc + co, gv + at, dsp + row0 + co, dhp + row0 + co, dgp + row0 + co, dbp + row0 + co);
+        }
+        for (int64_t gi = 0; gi < groups; ++gi) {
+          double t1 = 0, t2 = 0;
+          for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
+            t1 += static_cast<double>(g[c]) * dbp[row0 + c];
+            t2 += static_cast<double>(g[c]) * dgp[row0 + c];
+          }
+          for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
+            m1[c] = static_cast<float>(t1 / count);
+            m2[c] = static_cast<float>(t2 / count);
+          }
+        }
+        for (int64_t cb = 0; cb < blocks; ++cb) {
+          const int64_t at = cb * len * kLanes16, co = cb * kLanes16;
+          BlockNormInputGrad(xp + offset + at, gv + at, len, mean_c + co, rstd_c + co, g + co, m1 + co, m2 + co,
+                             gxp + offset + at);
+        }
+      }
+    });
+    torch::Tensor dfilm;
+    if (film.defined()) dfilm = film_scale ? torch::cat({dscale, dshift}, 1) : dshift;
+    return {gx, dgamma_part.sum(0), dbeta_part.sum(0), dfilm, torch::Tensor(), torch::Tensor(), torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor GroupNormMishBlocked(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
+                                   int groups, double eps, const torch::Tensor& film, bool film_scale,
+                                   const torch::Tensor& residual) {
+  RECORD_FUNCTION("appl::group_norm_mish_blocked", std::vector<c10::IValue>());
+  const bool grad = torch::GradMode::is_enabled() &&
+                    (x.requires_grad() || gamma.requires_grad() || beta.requires_grad() ||
+                     (film.defined() && film.requires_grad()));
+  if (grad) {
+    const c10::optional<torch::Tensor> f = film.defined() ? c10::optional<torch::Tensor>(film.contiguous())
+                                                          : c10::nullopt;
+    auto y = GroupNormMishBlockedFunction::apply(x, gamma, beta, f, static_cast<int64_t>(groups), eps, film_scale);
+    return residual.defined() ? y + residual : y;
+  }
+  return GroupNormMishBlockedForward(x.contiguous(), gamma, beta, groups, eps,
+                                     film.defined() ? film.contiguous() : film, film_scale,
+                                     residual.defined() ? residual.contiguous() : residual, nullptr, nullptr);
 }
 
 torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,

@@ -241,6 +241,7 @@ torch::Tensor ConditionalUnet1DImpl::forward(const torch::Tensor& sample, const 
   }
   const auto all = torch::addmm(torch::cat(biases), Mish(cond), torch::cat(weights).t());
   const std::vector<torch::Tensor> films = all.split_with_sizes(dims, 1);
+  if (UsesBlockedLayout(sample)) return RunBlocked(sample.transpose(1, 2), films).transpose(1, 2);
   return Run(sample.transpose(1, 2), films, nullptr).transpose(1, 2);
 }
 
@@ -288,7 +289,7 @@ torch::Tensor ConditionalUnet1DImpl::Denoise(const torch::Tensor& sample, int64_
   const auto& step = StepFilms(t);
   std::vector<torch::Tensor> films;
   for (size_t i = 0; i < step.size(); ++i) films.push_back(cond.global_film[i] + step[i]);
-  if (UsesBlockedSampling(sample)) return RunBlocked(sample.transpose(1, 2), films).transpose(1, 2);
+  if (UsesBlockedLayout(sample)) return RunBlocked(sample.transpose(1, 2), films).transpose(1, 2);
   return Run(sample.transpose(1, 2), films, &cond).transpose(1, 2);
 }
 

@@ -1,4 +1,4 @@
-// Convolutions for the U-Net's sampling pass at larger batches, through oneDNN directly.
+// Convolutions for the U-Net on the CPU (sampling and training), through oneDNN directly.
 // LibTorch hands oneDNN plain (B, C, L) tensors, so every call converts the input and the
 // output to oneDNN's channel-blocked layout and back, and the weights to the primitive's
 // layout: about a fifth of a batch-100 chunk.  Here activations stay blocked from layer to
@@ -17,8 +17,9 @@ torch::Tensor ToBlocked(const torch::Tensor& x);
 /// (B, C/16, L, 16) -> (B, C, L).
 torch::Tensor FromBlocked(const torch::Tensor& x);
 
-/// oneDNN convolution primitives (one per layer and input shape) and each layer's weights
-/// in the layout its primitive reads.  Not thread-safe: one per network.
+/// oneDNN convolution primitives (one per layer, input shape and inference or training)
+/// and each layer's weights in the layouts its primitives read.  Not thread-safe: one per
+/// network.
 class BlockedConvs {
  public:
   BlockedConvs();
@@ -34,12 +35,15 @@ class BlockedConvs {
   /// integer that names the same convolution on every call.  x is blocked (4-D) or, when
   /// its channel count is not a multiple of 16, plain (B, Cin, L); the result is blocked
   /// when Cout is a multiple of 16, else plain.  The weights are converted again when `w`
-  /// is another tensor or its version changed.
+  /// is another tensor or its version changed.  Differentiable when gradients are on and
+  /// an input requires them: one autograd node whose backward runs oneDNN's backward-data
+  /// (for a blocked x) and backward-weights kernels; deterministic for a thread count.
   torch::Tensor Run(int layer, const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
                     int stride, int padding);
 
+  struct Impl;  // primitives and converted weights (blocked_conv.cc)
+
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

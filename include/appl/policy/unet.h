@@ -99,22 +99,23 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   ConditionalUnet1DImpl(int input_dim, int global_cond_dim, const NetworkConfig& config);
 
   /// Training / reference path.  sample (B, T, input_dim), timesteps (B,) (any numeric
-  /// dtype), global_cond (B, global_cond_dim) -> (B, T, input_dim).
+  /// dtype), global_cond (B, global_cond_dim) -> (B, T, input_dim).  On the CPU it runs on
+  /// oneDNN's blocked layout where UsesBlockedLayout says so, gradients included.
   torch::Tensor forward(const torch::Tensor& sample, const torch::Tensor& timesteps,
                         const torch::Tensor& global_cond);
 
   /// Sampling path: prepare once per chunk, then denoise at scalar timestep `t` for the
   /// whole batch.  Equal to forward() up to float rounding.  On the CPU it runs with
-  /// activations in oneDNN's blocked layout (BlockedConvs) where UsesBlockedSampling says so;
+  /// activations in oneDNN's blocked layout (BlockedConvs) where UsesBlockedLayout says so;
   /// that is faster at every batch size (by 1.2x at batch 1 to 2x at batch 8).
   PreparedCondition PrepareCondition(const torch::Tensor& global_cond);
   torch::Tensor Denoise(const torch::Tensor& sample, int64_t t, const PreparedCondition& cond);
-  /// Whether Denoise takes the blocked pass for this sample (B, T, C): on the CPU without
-  /// gradients, every level's width a multiple of 16, oneDNN's fast kernels present
-  /// (BlockedConvs::Supported) and set_blocked_sampling on (the default; off: the
-  /// small-batch kernels and LibTorch's convolutions, e.g. to compare the two).
-  bool UsesBlockedSampling(const torch::Tensor& sample) const;
-  void set_blocked_sampling(bool on) { blocked_sampling_ = on; }
+  /// Whether forward() and Denoise take the blocked pass for this sample (B, T, C): on the
+  /// CPU, every level's width a multiple of 16, oneDNN's fast kernels present
+  /// (BlockedConvs::Supported) and set_blocked_layout on (the default; off: LibTorch's
+  /// convolutions and, for sampling, the small-batch kernels, e.g. to compare the two).
+  bool UsesBlockedLayout(const torch::Tensor& sample) const;
+  void set_blocked_layout(bool on) { blocked_layout_ = on; }
 
   int input_dim() const { return input_dim_; }
   int global_cond_dim() const { return global_cond_dim_; }
@@ -127,8 +128,8 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
  private:
   torch::Tensor Run(torch::Tensor x, const std::vector<torch::Tensor>& films,
                     const PreparedCondition* prepared);
-  // Run's topology for the sampling pass on the blocked layout (blocked_unet.cc): x is the
-  // plain (B, C, T) sample, the result too.
+  // Run's topology on the blocked layout (blocked_unet.cc), for sampling and training: x is
+  // the plain (B, C, T) sample, the result too.
   torch::Tensor RunBlocked(const torch::Tensor& x, const std::vector<torch::Tensor>& films);
   // Step parts of every block's FiLM vector at timestep t, (1, film_dim) each, cached per
   // t while the weights are unchanged (they depend on t and the weights only).
@@ -148,9 +149,9 @@ class ConditionalUnet1DImpl : public torch::nn::Module {
   PackedConv final_packed_;
   std::map<int64_t, std::vector<torch::Tensor>> step_films_;
   int64_t step_films_version_ = -1;
-  bool blocked_sampling_ = true;
+  bool blocked_layout_ = true;
   std::shared_ptr<BlockedConvs> blocked_convs_;
-  struct UpsampleConv {  // Upsample2x's kernel-3 conv, recomputed when the weights change
+  struct UpsampleConv {  // Upsample2x's kernel-3 conv for sampling, recomputed when the weights change
     int64_t version = -1;
     torch::Tensor weight, bias;
   };

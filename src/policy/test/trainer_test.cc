@@ -43,9 +43,11 @@ TrainingSet Synthetic(int episodes, int length) {
   return set;
 }
 
-Recipe Tiny() {
+// An 8-16 U-Net runs on LibTorch's convolutions; a 16-32 one (widths multiples of 16) on
+// oneDNN's blocked layout where this machine has its kernels.
+Recipe Tiny(std::vector<int> down_dims = {8, 16}) {
   Recipe r = Recipe::Preset("quick");
-  r.network.down_dims = {8, 16};
+  r.network.down_dims = std::move(down_dims);
   r.network.step_embed_dim = 8;
   r.horizon = 8;
   r.batch_size = 8;
@@ -86,6 +88,12 @@ std::string WeightsHash(const fs::path& dir) { return Sha256Hex(ReadFile(dir / "
 TEST(TrainerTest, SameSeedsGiveBitwiseIdenticalWeights) {
   const TrainingSet data = Synthetic(3, 40);
   const fs::path a = Dir("same_a"), b = Dir("same_b"), c = Dir("same_c");
+  {
+    const fs::path d = Dir("same_blocked_a"), e = Dir("same_blocked_b");
+    ASSERT_TRUE(Train(data, Tiny({16, 32}), Options(d)).complete);
+    ASSERT_TRUE(Train(data, Tiny({16, 32}), Options(e)).complete);
+    EXPECT_EQ(WeightsHash(d), WeightsHash(e)) << "the blocked layout";
+  }
   ASSERT_TRUE(Train(data, Tiny(), Options(a)).complete);
   ASSERT_TRUE(Train(data, Tiny(), Options(b)).complete);
   EXPECT_EQ(WeightsHash(a), WeightsHash(b));
@@ -103,20 +111,23 @@ TEST(TrainerTest, SameSeedsGiveBitwiseIdenticalWeights) {
 
 TEST(TrainerTest, KilledAndResumedRunEndsBitwiseEqual) {
   const TrainingSet data = Synthetic(3, 40);
-  const fs::path full = Dir("resume_full"), killed = Dir("resume_killed");
-  Train(data, Tiny(), Options(full));
-  TrainOptions kill = Options(killed);
-  kill.stop_after = 13;  // killed after update 13; the last checkpoint is at 10
-  const TrainSummary first = Train(data, Tiny(), kill);
-  EXPECT_FALSE(first.complete);
-  EXPECT_FALSE(fs::exists(killed / "manifest.json"));
-  const TrainSummary second = Train(data, Tiny(), Options(killed));
-  EXPECT_TRUE(second.complete);
-  EXPECT_EQ(second.resumed_from, 10);
-  EXPECT_EQ(WeightsHash(killed), WeightsHash(full));
-  // the log holds each row once, with the losses of the uninterrupted run
-  EXPECT_EQ(LossColumns(killed / "train_log.csv"), LossColumns(full / "train_log.csv"));
-  EXPECT_EQ(LossColumns(killed / "train_log.csv").size(), 1u + 20 / 5);
+  for (const std::vector<int>& dims : {std::vector<int>{8, 16}, std::vector<int>{16, 32}}) {
+    SCOPED_TRACE("down dims " + std::to_string(dims[0]) + "-" + std::to_string(dims[1]));
+    const fs::path full = Dir("resume_full"), killed = Dir("resume_killed");
+    Train(data, Tiny(dims), Options(full));
+    TrainOptions kill = Options(killed);
+    kill.stop_after = 13;  // killed after update 13; the last checkpoint is at 10
+    const TrainSummary first = Train(data, Tiny(dims), kill);
+    EXPECT_FALSE(first.complete);
+    EXPECT_FALSE(fs::exists(killed / "manifest.json"));
+    const TrainSummary second = Train(data, Tiny(dims), Options(killed));
+    EXPECT_TRUE(second.complete);
+    EXPECT_EQ(second.resumed_from, 10);
+    EXPECT_EQ(WeightsHash(killed), WeightsHash(full));
+    // the log holds each row once, with the losses of the uninterrupted run
+    EXPECT_EQ(LossColumns(killed / "train_log.csv"), LossColumns(full / "train_log.csv"));
+    EXPECT_EQ(LossColumns(killed / "train_log.csv").size(), 1u + 20 / 5);
+  }
 }
 
 TEST(TrainerTest, ExistingRunsAreProtected) {

@@ -26,13 +26,16 @@ TEST(UnetTest, ForwardShapesAndFastPathAgree) {
   auto x = torch::randn({5, 16, 3});
   auto g = torch::randn({5, 10});
   torch::NoGradGuard no_grad;
+  net->set_blocked_layout(false);  // the reference: LibTorch's convolutions
   auto y = net->forward(x, torch::full({5}, 37, torch::kInt64), g);
   EXPECT_EQ(y.sizes(), x.sizes());
   for (bool blocked : {true, false}) {  // oneDNN's blocked layout; LibTorch's convolutions
-    net->set_blocked_sampling(blocked);
-    EXPECT_EQ(net->UsesBlockedSampling(x), blocked && BlockedConvs::Supported());
+    net->set_blocked_layout(blocked);
+    EXPECT_EQ(net->UsesBlockedLayout(x), blocked && BlockedConvs::Supported());
     auto fast = net->Denoise(x, 37, net->PrepareCondition(g));
     EXPECT_LT((fast - y).abs().max().item<float>(), 1e-5) << "blocked " << blocked;
+    auto full = net->forward(x, torch::full({5}, 37, torch::kInt64), g);
+    EXPECT_LT((full - y).abs().max().item<float>(), 1e-5) << "blocked " << blocked;
   }
   // the output depends on the timestep and on the condition
   auto y2 = net->forward(x, torch::full({5}, 5, torch::kInt64), g);
@@ -192,10 +195,17 @@ TEST(UnetTest, SmallAndLargeBatchSamplingPathsAgree) {
   auto x = torch::randn({1, 16, 4});
   auto g = torch::randn({1, 90});
   torch::NoGradGuard no_grad;
-  net->set_blocked_sampling(false);
+  net->set_blocked_layout(false);
   auto small = net->Denoise(x, 20, net->PrepareCondition(g));  // small-batch kernels
   auto big = net->Denoise(x.repeat({16, 1, 1}), 20, net->PrepareCondition(g.repeat({16, 1})));  // LibTorch path
   EXPECT_LT((small[0] - big[0]).abs().max().item<float>(), 1e-4);
+}
+
+TEST(UnetTest, BlockedKernelsArePresentWithAvx512) {
+  // Where this machine has AVX-512, oneDNN has fast kernels for every blocked convolution,
+  // so the tests below run rather than skip.
+  if (!__builtin_cpu_supports("avx512f")) GTEST_SKIP() << "no AVX-512 on this machine";
+  EXPECT_TRUE(BlockedConvs::Supported());
 }
 
 TEST(UnetTest, BlockedGroupNormMishMatchesThePlainOne) {
@@ -228,6 +238,100 @@ TEST(UnetTest, BlockedGroupNormMishMatchesThePlainOne) {
                            torch::arange(2 * 32 * 3).view({2, 32, 3}).to(torch::kFloat32)));
 }
 
+TEST(UnetTest, BlockedConvolutionGradientsMatchLibTorch) {
+  if (!BlockedConvs::Supported()) GTEST_SKIP() << "oneDNN has no fast blocked kernels on this machine";
+  torch::manual_seed(9);
+  BlockedConvs convs;
+  // (in, out, kernel, stride, length): blocked to blocked, strided, 1x1, plain input (no
+  // input gradient), plain output
+  const int shapes[][5] = {{32, 48, 5, 1, 8}, {64, 64, 3, 2, 16}, {32, 16, 1, 1, 4}, {4, 32, 5, 1, 16}, {32, 4, 1, 1, 16}};
+  int layer = 0;
+  for (const auto& s : shapes) {
+    const int cin = s[0], cout = s[1], k = s[2], stride = s[3], len = s[4];
+    const bool plain_in = cin % 16 != 0;
+    auto x = torch::randn({3, cin, len}).requires_grad_(!plain_in);
+    auto w = (torch::randn({cout, cin, k}) * 0.2).requires_grad_(true);
+    auto b = torch::randn({cout}).requires_grad_(true);
+    auto ref = torch::conv1d(x, w, b, stride, k / 2);
+    auto gy = torch::randn_like(ref);
+    auto grads = torch::autograd::grad({ref}, plain_in ? std::vector<torch::Tensor>{w, b} : std::vector<torch::Tensor>{x, w, b}, {gy});
+    auto xb = plain_in ? x.detach() : ToBlocked(x.detach()).requires_grad_(true);
+    auto y = convs.Run(layer, xb, w, b, stride, k / 2);
+    auto y_plain = cout % 16 == 0 ? FromBlocked(y) : y;
+    EXPECT_LT((y_plain - ref).abs().max().item<float>(), 1e-4) << "layer " << layer;
+    auto ours = torch::autograd::grad({y_plain}, plain_in ? std::vector<torch::Tensor>{w, b} : std::vector<torch::Tensor>{xb, w, b}, {gy});
+    for (size_t i = 0; i < ours.size(); ++i) {
+      auto mine = (!plain_in && i == 0) ? FromBlocked(ours[i]) : ours[i];
+      EXPECT_LT((mine - grads[i]).abs().max().item<float>(), 1e-3 * (1 + grads[i].abs().max().item<float>()))
+          << "layer " << layer << ", gradient " << i;
+    }
+    ++layer;
+  }
+}
+
+TEST(UnetTest, BlockedGroupNormMishGradientsMatchThePlainOne) {
+  if (!BlockedConvs::Supported()) GTEST_SKIP() << "oneDNN has no fast blocked kernels on this machine";
+  torch::manual_seed(10);
+  const int shapes[][3] = {{32, 8, 16}, {64, 8, 4}, {256, 8, 4}};  // (channels, groups, length)
+  for (const auto& s : shapes) {
+    const int c = s[0], groups = s[1], len = s[2];
+    for (int film_kind = 0; film_kind < 3; ++film_kind) {
+      const bool scale = film_kind == 2;
+      auto x = (torch::randn({3, c, len}) * 2).requires_grad_(true);
+      auto gamma = (torch::rand({c}) + 0.5).requires_grad_(true);
+      auto beta = (torch::rand({c}) - 0.5).requires_grad_(true);
+      auto film = torch::randn({3, (scale ? 2 : 1) * c}).requires_grad_(true);
+      auto res = torch::randn({3, c, len}).requires_grad_(true);
+      const torch::Tensor f = film_kind > 0 ? film : torch::Tensor();
+      auto gy = torch::randn({3, c, len});
+      std::vector<torch::Tensor> inputs = {x, gamma, beta, res};
+      if (film_kind > 0) inputs.push_back(film);
+      auto ref = torch::autograd::grad({GroupNormMish(x, gamma, beta, groups, 1e-5, f, scale, res)}, inputs, {gy});
+      auto xb = ToBlocked(x.detach()).requires_grad_(true);
+      auto rb = ToBlocked(res.detach()).requires_grad_(true);
+      std::vector<torch::Tensor> ours_in = {xb, gamma, beta, rb};
+      if (film_kind > 0) ours_in.push_back(film);
+      auto y = GroupNormMishBlocked(xb, gamma, beta, groups, 1e-5, f, scale, rb);
+      auto ours = torch::autograd::grad({y}, ours_in, {ToBlocked(gy)});
+      for (size_t i = 0; i < ours.size(); ++i) {
+        auto mine = (i == 0 || i == 3) ? FromBlocked(ours[i]) : ours[i];
+        EXPECT_LT((mine - ref[i]).abs().max().item<float>(), 1e-4 * (1 + ref[i].abs().max().item<float>()))
+            << c << " channels, FiLM " << film_kind << ", gradient " << i;
+      }
+    }
+  }
+}
+
+TEST(UnetTest, BlockedTrainingPassMatchesLibTorchPath) {
+  if (!BlockedConvs::Supported()) GTEST_SKIP() << "oneDNN has no fast blocked kernels on this machine";
+  torch::manual_seed(11);
+  NetworkConfig cfg;
+  cfg.down_dims = {32, 64, 128};
+  cfg.step_embed_dim = 32;
+  ConditionalUnet1D net(4, 12, cfg);
+  auto x = torch::randn({6, 16, 4});
+  auto t = torch::randint(0, 100, {6}, torch::kInt64);
+  auto g = torch::randn({6, 12});
+  auto target = torch::randn({6, 16, 4});
+  std::vector<std::vector<torch::Tensor>> grads;
+  std::vector<float> losses;
+  for (bool blocked : {false, true}) {
+    net->set_blocked_layout(blocked);
+    ASSERT_EQ(net->UsesBlockedLayout(x), blocked);
+    auto loss = (net->forward(x, t, g) - target).pow(2).mean();
+    grads.push_back(torch::autograd::grad({loss}, net->parameters()));
+    losses.push_back(loss.item<float>());
+  }
+  EXPECT_NEAR(losses[0], losses[1], 1e-5 * (1 + losses[0]));
+  for (size_t i = 0; i < grads[0].size(); ++i) {
+    const float scale = grads[0][i].abs().max().item<float>();
+    EXPECT_LT((grads[0][i] - grads[1][i]).abs().max().item<float>(), 1e-3 * scale + 1e-7) << "parameter " << i;
+  }
+  // the same inputs give bitwise the same gradients
+  auto again = torch::autograd::grad({(net->forward(x, t, g) - target).pow(2).mean()}, net->parameters());
+  for (size_t i = 0; i < again.size(); ++i) EXPECT_TRUE(torch::equal(again[i], grads[1][i])) << "parameter " << i;
+}
+
 TEST(UnetTest, BlockedSamplingMatchesLibTorchPath) {
   if (!BlockedConvs::Supported()) GTEST_SKIP() << "oneDNN has no fast blocked kernels on this machine";
   torch::manual_seed(8);
@@ -252,11 +356,11 @@ TEST(UnetTest, BlockedSamplingMatchesLibTorchPath) {
       auto x = torch::randn({batch, 16, c.input_dim});
       auto g = torch::randn({batch, 12});
       const auto prepared = net->PrepareCondition(g);
-      net->set_blocked_sampling(true);
-      ASSERT_TRUE(net->UsesBlockedSampling(x));
+      net->set_blocked_layout(true);
+      ASSERT_TRUE(net->UsesBlockedLayout(x));
       auto blocked = net->Denoise(x, 40, prepared);
       auto again = net->Denoise(x, 40, prepared);
-      net->set_blocked_sampling(false);
+      net->set_blocked_layout(false);
       auto plain = net->Denoise(x, 40, prepared);
       EXPECT_TRUE(torch::equal(blocked, again)) << "the blocked pass is deterministic";
       EXPECT_LT((blocked - plain).abs().max().item<float>(), 1e-4)
@@ -269,7 +373,7 @@ TEST(UnetTest, BlockedSamplingMatchesLibTorchPath) {
   odd.down_dims = {8, 24};
   odd.n_groups = 4;
   ConditionalUnet1D net(4, 12, odd);
-  EXPECT_FALSE(net->UsesBlockedSampling(torch::zeros({2, 16, 4})));
+  EXPECT_FALSE(net->UsesBlockedLayout(torch::zeros({2, 16, 4})));
 }
 
 }  // namespace
@@ -286,7 +390,7 @@ TEST(UnetTest, InferenceCachesFollowOptimizerUpdates) {
   for (bool blocked : {true, false}) {
     torch::manual_seed(5);
     ConditionalUnet1D net(4, 90, NetworkConfig{});
-    net->set_blocked_sampling(blocked);
+    net->set_blocked_layout(blocked);
     FlatAdamW opt(net->parameters(), {});
     auto x = torch::randn({1, 16, 4});
     auto g = torch::randn({1, 90});
