@@ -544,15 +544,18 @@ torch::Tensor GroupNormMishBlockedForward(const torch::Tensor& x, const torch::T
   const int64_t film_dim = film.defined() ? film.size(1) : 0;
   at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
     // Per channel: the sum, then the group means spread per channel, the squared
-    // deviations, and the four coefficients of the fused step.
+    // deviations, the normalization's scale and shift, and FiLM's (ones and zeros where
+    // there is no FiLM).
     std::vector<float> buf(7 * static_cast<size_t>(channels));
     float* sum = buf.data();
     float* center = sum + channels;
     float* sq = center + channels;
     float* scale = sq + channels;
     float* shift = scale + channels;
-    float* fs = shift + channels;
-    float* fb = fs + channels;
+    float* ones = shift + channels;
+    float* zeros = ones + channels;
+    std::fill(ones, ones + channels, 1.0f);
+    std::fill(zeros, zeros + channels, 0.0f);
     for (int64_t bi = begin; bi < end; ++bi) {
       const float* src = xp + bi * sample;
       for (int64_t cb = 0; cb < blocks; ++cb) BlockChannelSums(src + cb * len * kLanes16, len, sum + cb * kLanes16);
@@ -578,10 +581,8 @@ torch::Tensor GroupNormMishBlockedForward(const torch::Tensor& x, const torch::T
         }
       }
       const float* f = fp ? fp + bi * film_dim : nullptr;
-      for (int64_t c = 0; c < channels; ++c) {
-        fs[c] = f && film_scale ? f[c] : 1.0f;
-        fb[c] = f ? (film_scale ? f[channels + c] : f[c]) : 0.0f;
-      }
+      const float* fs = f && film_scale ? f : ones;
+      const float* fb = f ? (film_scale ? f + channels : f) : zeros;
       for (int64_t cb = 0; cb < blocks; ++cb) {
         const int64_t at = bi * sample + cb * len * kLanes16;
         const int64_t co = cb * kLanes16;
@@ -699,17 +700,18 @@ class GroupNormMishBlockedFunction : public torch::autograd::Function<GroupNormM
       std::vector<float> buf(5 * static_cast<size_t>(channels) + static_cast<size_t>(sample));
       float* mean_c = buf.data();
       float* rstd_c = mean_c + channels;
-      float* fsc = rstd_c + channels;
-      float* m1 = fsc + channels;
+      float* ones = rstd_c + channels;
+      float* m1 = ones + channels;
       float* m2 = m1 + channels;
       float* gv = m2 + channels;
+      std::fill(ones, ones + channels, 1.0f);
       for (int64_t bi = begin; bi < end; ++bi) {
         const int64_t offset = bi * sample, row0 = bi * channels;
-        for (int64_t c = 0; c < channels; ++c) {
-          mean_c[c] = mp[bi * groups + c / per_group];
-          rstd_c[c] = rp[bi * groups + c / per_group];
-          fsc[c] = fp ? fp[bi * film_dim + c] : 1.0f;
+        for (int64_t gi = 0; gi < groups; ++gi) {
+          std::fill(mean_c + gi * per_group, mean_c + (gi + 1) * per_group, mp[bi * groups + gi]);
+          std::fill(rstd_c + gi * per_group, rstd_c + (gi + 1) * per_group, rp[bi * groups + gi]);
         }
+        const float* fsc = fp ? fp + bi * film_dim : ones;
         for (int64_t cb = 0; cb < blocks; ++cb) {
           const int64_t at = cb * len * kLanes16, co = cb * kLanes16;
           BlockMishBackward(xp + offset + at, gyp + offset + at, len, mean_c + co, rstd_c + co, g + co, b + co,
