@@ -51,7 +51,7 @@ class Conv1dBlockImpl : public torch::nn::Module {
                              const torch::Tensor& residual);
 
  private:
-  friend class ConditionalUnet1DImpl;  // its blocked sampling pass reads the layers
+  friend class ConditionalUnet1DImpl;  // its blocked pass (blocked_unet.cc) reads the layers
   torch::nn::Conv1d conv_{nullptr};
   torch::nn::GroupNorm norm_{nullptr};
   PackedConv packed_;
@@ -75,7 +75,7 @@ class ResidualBlockImpl : public torch::nn::Module {
   int film_dim() const { return film_dim_; }
 
  private:
-  friend class ConditionalUnet1DImpl;  // its blocked sampling pass reads the layers
+  friend class ConditionalUnet1DImpl;  // its blocked pass (blocked_unet.cc) reads the layers
   Conv1dBlock block0_{nullptr}, block1_{nullptr};
   torch::nn::Linear cond_encoder_{nullptr};
   torch::nn::Conv1d residual_{nullptr};
