@@ -74,7 +74,7 @@ torch::Tensor Buffer(const memory::desc& d) {
   return torch::empty({static_cast<int64_t>(d.get_size() / sizeof(float))}, torch::kFloat32);
 }
 
-// Our tensor for an output of descriptor `d` (B, C, L): blocked or plain.
+// Our tensor for an output of dimensions (B, C, L): blocked or plain.
 torch::Tensor OutputTensor(const memory::dims& dims, bool blocked) {
   return blocked ? torch::empty({dims[0], dims[1] / kBlock, dims[2], kBlock}) : torch::empty({dims[0], dims[1], dims[2]});
 }
@@ -126,10 +126,16 @@ struct BlockedConvs::Impl {
   std::map<std::tuple<int, bool, int64_t, int64_t>, Plan> plans;  // (layer, training, batch, length)
   std::map<std::pair<int, int>, Weights> weights;                // (layer, use)
 
+  // Batched rollouts shrink the batch as episodes finish, so a long evaluation meets many
+  // shapes; past this many plans all are dropped (oneDNN's own primitive cache makes
+  // recreating them cheap).
+  static constexpr size_t kMaxPlans = 1024;
+
   const Plan& PlanFor(int layer, bool training, const Shape& s) {
     const auto key = std::make_tuple(layer, training, s.batch, s.len);
     auto it = plans.find(key);
     if (it != plans.end()) return it->second;
+    if (plans.size() >= kMaxPlans) plans.clear();
     Plan p;
     const auto fwd = Forward(engine, s, training ? dnnl::prop_kind::forward_training : dnnl::prop_kind::forward_inference);
     p.forward = dnnl::convolution_forward(fwd);

@@ -368,6 +368,20 @@ TEST(UnetTest, BlockedSamplingMatchesLibTorchPath) {
       EXPECT_GT(plain.abs().max().item<float>(), 1e-2);
     }
   }
+  // many input shapes (a rollout's batch shrinks as episodes finish): past its limit the
+  // plan cache starts afresh and the results stay the same
+  {
+    NetworkConfig cfg;
+    cfg.down_dims = {16, 32};
+    ConditionalUnet1D net(4, 12, cfg);  // 23 convolutions: 50 batch sizes exceed 1024 plans
+    net->eval();
+    auto x = torch::randn({50, 16, 4});
+    auto g = torch::randn({50, 12});
+    const auto first = net->Denoise(x.narrow(0, 0, 7), 40, net->PrepareCondition(g.narrow(0, 0, 7)));
+    for (int64_t b = 1; b <= 50; ++b) net->Denoise(x.narrow(0, 0, b), 40, net->PrepareCondition(g.narrow(0, 0, b)));
+    const auto after = net->Denoise(x.narrow(0, 0, 7), 40, net->PrepareCondition(g.narrow(0, 0, 7)));
+    EXPECT_TRUE(torch::equal(first, after));
+  }
   // a width that is not a multiple of 16 keeps LibTorch's path
   NetworkConfig odd;
   odd.down_dims = {8, 24};
