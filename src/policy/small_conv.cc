@@ -373,111 +373,104 @@ void GroupNormInputGradSpan(const float* __restrict gv, const float* __restrict 
   for (int64_t i = 0; i < n; ++i) gx[i] = rstd * (gv[i] * gam[i] - m1 - xh[i] * m2);
 }
 
-class GroupNormMishFunction : public torch::autograd::Function<GroupNormMishFunction> {
- public:
-  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
-                               const torch::Tensor& gamma, const torch::Tensor& beta,
-                               const c10::optional<torch::Tensor>& film_opt, int64_t groups, double eps,
-                               bool film_scale) {
-    // An optional: LibTorch's custom functions take an absent tensor only in this form.
-    const torch::Tensor film = film_opt.has_value() ? *film_opt : torch::Tensor();
-    const auto xc = x.contiguous();
-    auto mean = torch::empty({xc.size(0), groups});
-    auto rstd = torch::empty({xc.size(0), groups});
-    auto y = GroupNormMishForward(xc, gamma, beta, static_cast<int>(groups), eps, film, film_scale, {},
-                                  mean.data_ptr<float>(), rstd.data_ptr<float>());
-    ctx->save_for_backward({xc, gamma, beta, film, mean, rstd});
-    ctx->saved_data["groups"] = groups;
-    ctx->saved_data["film_scale"] = film_scale;
-    return y;
-  }
+// What a fused norm's backward pass reads, saved by its forward pass.
+struct NormSaved {
+  torch::Tensor x, gamma, beta, film, mean, rstd;  // mean and rstd: (B, G)
+  int64_t groups;
+  bool film_scale;
+};
 
-  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
-                                               torch::autograd::tensor_list grads) {
-    RECORD_FUNCTION("appl::group_norm_mish_backward", std::vector<c10::IValue>());
-    const auto saved = ctx->get_saved_variables();
-    const auto& x = saved[0];
-    const auto& gamma = saved[1];
-    const auto& beta = saved[2];
-    const auto& film = saved[3];
-    const auto& mean = saved[4];
-    const auto& rstd = saved[5];
-    const int64_t groups = ctx->saved_data["groups"].toInt();
-    const bool film_scale = ctx->saved_data["film_scale"].toBool();
-    const auto gy = grads[0].contiguous();
-    const int64_t batch = x.size(0), channels = x.size(1), len = x.size(2);
-    const int64_t per_group = channels / groups, n = per_group * len;
-    auto gx = torch::empty_like(x);
-    // γ and β expanded along the length once (the same for every sample).  Per sample: the
-    // gradient at Mish's input (per group span, which has its own statistics), then per
-    // channel the sums over the length (of gy·Mish(v) and gy for FiLM, of gv·xh and gv for γ
-    // and β), then the input gradient per group span.  γ's and β's per-sample sums are added
-    // over the batch afterwards.
-    auto gam_full = torch::empty({channels * len}), bet_full = torch::empty({channels * len});
-    {
-      const float* g = gamma.data_ptr<float>();
-      const float* b = beta.data_ptr<float>();
-      float* gf = gam_full.data_ptr<float>();
-      float* bf = bet_full.data_ptr<float>();
-      for (int64_t c = 0; c < channels; ++c)
-        for (int64_t l = 0; l < len; ++l) {
-          gf[c * len + l] = g[c];
-          bf[c * len + l] = b[c];
-        }
-    }
-    auto dgamma_part = torch::empty({batch, channels});
-    auto dbeta_part = torch::empty({batch, channels});
-    auto dscale = torch::empty({batch, channels});  // Σ_l gy·Mish(v): FiLM scale's gradient
-    auto dshift = torch::empty({batch, channels});  // Σ_l gy: FiLM shift's gradient
-    const int64_t film_dim = film.defined() ? film.size(1) : 0;
-    const float* xp = x.data_ptr<float>();
-    const float* gyp = gy.data_ptr<float>();
-    const float* gam = gam_full.data_ptr<float>();
-    const float* bet = bet_full.data_ptr<float>();
-    const float* fp = film.defined() && film_scale ? film.data_ptr<float>() : nullptr;
-    const float* mp = mean.data_ptr<float>();
-    const float* rp = rstd.data_ptr<float>();
-    float* gxp = gx.data_ptr<float>();
-    float* dgp = dgamma_part.data_ptr<float>();
-    float* dbp = dbeta_part.data_ptr<float>();
-    float* dsp = dscale.data_ptr<float>();
-    float* dhp = dshift.data_ptr<float>();
-    const int64_t sample = channels * len;
-    at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
-      std::vector<float> buf(5 * static_cast<size_t>(sample));
-      float* fsc = buf.data();  // the FiLM scale along the sample
-      float* xh = fsc + sample;
-      float* gv = xh + sample;
-      float* gyu = gv + sample;
-      float* gvxh = gyu + sample;
-      std::fill(fsc, fsc + sample, 1.0f);
-      for (int64_t bi = begin; bi < end; ++bi) {
-        const int64_t offset = bi * sample, row0 = bi * channels;
-        if (fp) {
-          const float* f = fp + bi * film_dim;
-          for (int64_t c = 0; c < channels; ++c)
-            for (int64_t l = 0; l < len; ++l) fsc[c * len + l] = f[c];
-        }
-        for (int64_t gi = 0; gi < groups; ++gi) {
-          const int64_t at = gi * n, bg = bi * groups + gi;
-          MishBackwardSpan(xp + offset + at, gyp + offset + at, gam + at, bet + at, fsc + at, mp[bg], rp[bg], n,
-                           xh + at, gv + at, gyu + at, gvxh + at);
-        }
-        RowSums(gyu, channels, len, dsp + row0);
-        RowSums(gyp + offset, channels, len, dhp + row0);
-        RowSums(gvxh, channels, len, dgp + row0);
-        RowSums(gv, channels, len, dbp + row0);
-        for (int64_t gi = 0; gi < groups; ++gi) {
-          const int64_t at = gi * n;
-          GroupNormInputGradSpan(gv + at, gam + at, xh + at, rp[bi * groups + gi], n, gxp + offset + at);
-        }
-      }
-    });
-    torch::Tensor dfilm;
-    if (film.defined()) dfilm = film_scale ? torch::cat({dscale, dshift}, 1) : dshift;
-    return {gx, dgamma_part.sum(0), dbeta_part.sum(0), dfilm, torch::Tensor(), torch::Tensor(), torch::Tensor()};
+// The gradients a fused norm's backward pass computes: the input's, and per sample those of
+// γ, β and the FiLM scale and shift ((B, C) each; the batch sums are taken after).
+struct NormGrads {
+  torch::Tensor gx, dgamma_part, dbeta_part, dscale, dshift;
+
+  // Uninitialized gradients for an input like x, `channels` wide.
+  static NormGrads For(const torch::Tensor& x, int64_t channels) {
+    const int64_t batch = x.size(0);
+    return {torch::empty_like(x), torch::empty({batch, channels}), torch::empty({batch, channels}),
+            torch::empty({batch, channels}), torch::empty({batch, channels})};
   }
 };
+
+// GroupNormMish's backward pass: the input gradient and the per-sample parts of the others.
+NormGrads PlainNormBackward(const NormSaved& saved, const torch::Tensor& gy) {
+  RECORD_FUNCTION("appl::group_norm_mish_backward", std::vector<c10::IValue>());
+  const auto& x = saved.x;
+  const auto& gamma = saved.gamma;
+  const auto& beta = saved.beta;
+  const auto& film = saved.film;
+  const auto& mean = saved.mean;
+  const auto& rstd = saved.rstd;
+  const int64_t groups = saved.groups;
+  const bool film_scale = saved.film_scale;
+  const int64_t batch = x.size(0), channels = x.size(1), len = x.size(2);
+  const int64_t per_group = channels / groups, n = per_group * len;
+  // dscale = Σ_l gy·Mish(v) and dshift = Σ_l gy are FiLM's gradients.
+  NormGrads out = NormGrads::For(x, channels);
+  // γ and β expanded along the length once (the same for every sample).  Per sample: the
+  // gradient at Mish's input (per group span, which has its own statistics), then per
+  // channel the sums over the length (of gy·Mish(v) and gy for FiLM, of gv·xh and gv for γ
+  // and β), then the input gradient per group span.  γ's and β's per-sample sums are added
+  // over the batch afterwards.
+  auto gam_full = torch::empty({channels * len}), bet_full = torch::empty({channels * len});
+  {
+    const float* g = gamma.data_ptr<float>();
+    const float* b = beta.data_ptr<float>();
+    float* gf = gam_full.data_ptr<float>();
+    float* bf = bet_full.data_ptr<float>();
+    for (int64_t c = 0; c < channels; ++c)
+      for (int64_t l = 0; l < len; ++l) {
+        gf[c * len + l] = g[c];
+        bf[c * len + l] = b[c];
+      }
+  }
+  const int64_t film_dim = film.defined() ? film.size(1) : 0;
+  const float* xp = x.data_ptr<float>();
+  const float* gyp = gy.data_ptr<float>();
+  const float* gam = gam_full.data_ptr<float>();
+  const float* bet = bet_full.data_ptr<float>();
+  const float* fp = film.defined() && film_scale ? film.data_ptr<float>() : nullptr;
+  const float* mp = mean.data_ptr<float>();
+  const float* rp = rstd.data_ptr<float>();
+  float* gxp = out.gx.data_ptr<float>();
+  float* dgp = out.dgamma_part.data_ptr<float>();
+  float* dbp = out.dbeta_part.data_ptr<float>();
+  float* dsp = out.dscale.data_ptr<float>();
+  float* dhp = out.dshift.data_ptr<float>();
+  const int64_t sample = channels * len;
+  at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
+    std::vector<float> buf(5 * static_cast<size_t>(sample));
+    float* fsc = buf.data();  // the FiLM scale along the sample
+    float* xh = fsc + sample;
+    float* gv = xh + sample;
+    float* gyu = gv + sample;
+    float* gvxh = gyu + sample;
+    std::fill(fsc, fsc + sample, 1.0f);
+    for (int64_t bi = begin; bi < end; ++bi) {
+      const int64_t offset = bi * sample, row0 = bi * channels;
+      if (fp) {
+        const float* f = fp + bi * film_dim;
+        for (int64_t c = 0; c < channels; ++c)
+          for (int64_t l = 0; l < len; ++l) fsc[c * len + l] = f[c];
+      }
+      for (int64_t gi = 0; gi < groups; ++gi) {
+        const int64_t at = gi * n, bg = bi * groups + gi;
+        MishBackwardSpan(xp + offset + at, gyp + offset + at, gam + at, bet + at, fsc + at, mp[bg], rp[bg], n,
+                         xh + at, gv + at, gyu + at, gvxh + at);
+      }
+      RowSums(gyu, channels, len, dsp + row0);
+      RowSums(gyp + offset, channels, len, dhp + row0);
+      RowSums(gvxh, channels, len, dgp + row0);
+      RowSums(gv, channels, len, dbp + row0);
+      for (int64_t gi = 0; gi < groups; ++gi) {
+        const int64_t at = gi * n;
+        GroupNormInputGradSpan(gv + at, gam + at, xh + at, rp[bi * groups + gi], n, gxp + offset + at);
+      }
+    }
+  });
+  return out;
+}
 
 // The blocked layout's rows: 16 channels of one position, contiguous.
 constexpr int kLanes16 = 16;
@@ -642,18 +635,99 @@ void BlockNormInputGrad(const float* __restrict x, const float* __restrict gv, i
     }
 }
 
-class GroupNormMishBlockedFunction : public torch::autograd::Function<GroupNormMishBlockedFunction> {
+// GroupNormMishBlocked's backward pass: the input gradient and the per-sample parts of the
+// others.
+NormGrads BlockedNormBackward(const NormSaved& saved, const torch::Tensor& gy) {
+  RECORD_FUNCTION("appl::group_norm_mish_blocked_backward", std::vector<c10::IValue>());
+  const auto& x = saved.x;
+  const auto& gamma = saved.gamma;
+  const auto& beta = saved.beta;
+  const auto& film = saved.film;
+  const auto& mean = saved.mean;
+  const auto& rstd = saved.rstd;
+  const int64_t groups = saved.groups;
+  const bool film_scale = saved.film_scale;
+  const int64_t batch = x.size(0), blocks = x.size(1), len = x.size(2), channels = blocks * kLanes16;
+  const int64_t per_group = channels / groups, sample = channels * len;
+  const double count = static_cast<double>(per_group * len);
+  NormGrads out = NormGrads::For(x, channels);
+  const int64_t film_dim = film.defined() ? film.size(1) : 0;
+  const float* xp = x.data_ptr<float>();
+  const float* gyp = gy.data_ptr<float>();
+  const float* g = gamma.data_ptr<float>();
+  const float* b = beta.data_ptr<float>();
+  const float* fp = film.defined() && film_scale ? film.data_ptr<float>() : nullptr;
+  const float* mp = mean.data_ptr<float>();
+  const float* rp = rstd.data_ptr<float>();
+  float* gxp = out.gx.data_ptr<float>();
+  float* dgp = out.dgamma_part.data_ptr<float>();
+  float* dbp = out.dbeta_part.data_ptr<float>();
+  float* dsp = out.dscale.data_ptr<float>();
+  float* dhp = out.dshift.data_ptr<float>();
+  at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
+    // Per channel: the statistics and FiLM scale spread from the groups, the group means
+    // m1 and m2 spread likewise; per sample: gv.
+    std::vector<float> buf(5 * static_cast<size_t>(channels) + static_cast<size_t>(sample));
+    float* mean_c = buf.data();
+    float* rstd_c = mean_c + channels;
+    float* ones = rstd_c + channels;
+    float* m1 = ones + channels;
+    float* m2 = m1 + channels;
+    float* gv = m2 + channels;
+    std::fill(ones, ones + channels, 1.0f);
+    for (int64_t bi = begin; bi < end; ++bi) {
+      const int64_t offset = bi * sample, row0 = bi * channels;
+      for (int64_t gi = 0; gi < groups; ++gi) {
+        std::fill(mean_c + gi * per_group, mean_c + (gi + 1) * per_group, mp[bi * groups + gi]);
+        std::fill(rstd_c + gi * per_group, rstd_c + (gi + 1) * per_group, rp[bi * groups + gi]);
+      }
+      const float* fsc = fp ? fp + bi * film_dim : ones;
+      for (int64_t cb = 0; cb < blocks; ++cb) {
+        const int64_t at = cb * len * kLanes16, co = cb * kLanes16;
+        BlockMishBackward(xp + offset + at, gyp + offset + at, len, mean_c + co, rstd_c + co, g + co, b + co,
+                          fsc + co, gv + at, dsp + row0 + co, dhp + row0 + co, dgp + row0 + co, dbp + row0 + co);
+      }
+      for (int64_t gi = 0; gi < groups; ++gi) {
+        double t1 = 0, t2 = 0;
+        for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
+          t1 += static_cast<double>(g[c]) * dbp[row0 + c];
+          t2 += static_cast<double>(g[c]) * dgp[row0 + c];
+        }
+        for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
+          m1[c] = static_cast<float>(t1 / count);
+          m2[c] = static_cast<float>(t2 / count);
+        }
+      }
+      for (int64_t cb = 0; cb < blocks; ++cb) {
+        const int64_t at = cb * len * kLanes16, co = cb * kLanes16;
+        BlockNormInputGrad(xp + offset + at, gv + at, len, mean_c + co, rstd_c + co, g + co, m1 + co, m2 + co,
+                           gxp + offset + at);
+      }
+    }
+  });
+  return out;
+}
+
+// A fused GroupNorm + FiLM + Mish as one autograd node, for one layout: Forward computes
+// the values and the per-(sample, group) statistics, Backward the gradients from them.
+using NormForwardFn = torch::Tensor (*)(const torch::Tensor&, const torch::Tensor&, const torch::Tensor&, int, double,
+                                        const torch::Tensor&, bool, const torch::Tensor&, float*, float*);
+using NormBackwardFn = NormGrads (*)(const NormSaved&, const torch::Tensor&);
+
+template <NormForwardFn Forward, NormBackwardFn Backward>
+class NormMishFunction : public torch::autograd::Function<NormMishFunction<Forward, Backward>> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
                                const torch::Tensor& gamma, const torch::Tensor& beta,
                                const c10::optional<torch::Tensor>& film_opt, int64_t groups, double eps,
                                bool film_scale) {
+    // An optional: LibTorch's custom functions take an absent tensor only in this form.
     const torch::Tensor film = film_opt.has_value() ? *film_opt : torch::Tensor();
     const auto xc = x.contiguous();
     auto mean = torch::empty({xc.size(0), groups});
     auto rstd = torch::empty({xc.size(0), groups});
-    auto y = GroupNormMishBlockedForward(xc, gamma, beta, static_cast<int>(groups), eps, film, film_scale, {},
-                                         mean.data_ptr<float>(), rstd.data_ptr<float>());
+    auto y = Forward(xc, gamma, beta, static_cast<int>(groups), eps, film, film_scale, {}, mean.data_ptr<float>(),
+                     rstd.data_ptr<float>());
     ctx->save_for_backward({xc, gamma, beta, film, mean, rstd});
     ctx->saved_data["groups"] = groups;
     ctx->saved_data["film_scale"] = film_scale;
@@ -662,84 +736,34 @@ class GroupNormMishBlockedFunction : public torch::autograd::Function<GroupNormM
 
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
                                                torch::autograd::tensor_list grads) {
-    RECORD_FUNCTION("appl::group_norm_mish_blocked_backward", std::vector<c10::IValue>());
-    const auto saved = ctx->get_saved_variables();
-    const auto& x = saved[0];
-    const auto& gamma = saved[1];
-    const auto& beta = saved[2];
-    const auto& film = saved[3];
-    const auto& mean = saved[4];
-    const auto& rstd = saved[5];
-    const int64_t groups = ctx->saved_data["groups"].toInt();
-    const bool film_scale = ctx->saved_data["film_scale"].toBool();
-    const auto gy = grads[0].contiguous();
-    const int64_t batch = x.size(0), blocks = x.size(1), len = x.size(2), channels = blocks * kLanes16;
-    const int64_t per_group = channels / groups, sample = channels * len;
-    const double count = static_cast<double>(per_group * len);
-    auto gx = torch::empty_like(x);
-    auto dgamma_part = torch::empty({batch, channels});
-    auto dbeta_part = torch::empty({batch, channels});
-    auto dscale = torch::empty({batch, channels});
-    auto dshift = torch::empty({batch, channels});
-    const int64_t film_dim = film.defined() ? film.size(1) : 0;
-    const float* xp = x.data_ptr<float>();
-    const float* gyp = gy.data_ptr<float>();
-    const float* g = gamma.data_ptr<float>();
-    const float* b = beta.data_ptr<float>();
-    const float* fp = film.defined() && film_scale ? film.data_ptr<float>() : nullptr;
-    const float* mp = mean.data_ptr<float>();
-    const float* rp = rstd.data_ptr<float>();
-    float* gxp = gx.data_ptr<float>();
-    float* dgp = dgamma_part.data_ptr<float>();
-    float* dbp = dbeta_part.data_ptr<float>();
-    float* dsp = dscale.data_ptr<float>();
-    float* dhp = dshift.data_ptr<float>();
-    at::parallel_for(0, batch, 1, [&](int64_t begin, int64_t end) {
-      // Per channel: the statistics and FiLM scale spread from the groups, the group means
-      // m1 and m2 spread likewise; per sample: gv.
-      std::vector<float> buf(5 * static_cast<size_t>(channels) + static_cast<size_t>(sample));
-      float* mean_c = buf.data();
-      float* rstd_c = mean_c + channels;
-      float* ones = rstd_c + channels;
-      float* m1 = ones + channels;
-      float* m2 = m1 + channels;
-      float* gv = m2 + channels;
-      std::fill(ones, ones + channels, 1.0f);
-      for (int64_t bi = begin; bi < end; ++bi) {
-        const int64_t offset = bi * sample, row0 = bi * channels;
-        for (int64_t gi = 0; gi < groups; ++gi) {
-          std::fill(mean_c + gi * per_group, mean_c + (gi + 1) * per_group, mp[bi * groups + gi]);
-          std::fill(rstd_c + gi * per_group, rstd_c + (gi + 1) * per_group, rp[bi * groups + gi]);
-        }
-        const float* fsc = fp ? fp + bi * film_dim : ones;
-        for (int64_t cb = 0; cb < blocks; ++cb) {
-          const int64_t at = cb * len * kLanes16, co = cb * kLanes16;
-          BlockMishBackward(xp + offset + at, gyp + offset + at, len, mean_c + co, rstd_c + co, g + co, b + co,
-                            fsc + co, gv + at, dsp + row0 + co, dhp + row0 + co, dgp + row0 + co, dbp + row0 + co);
-        }
-        for (int64_t gi = 0; gi < groups; ++gi) {
-          double t1 = 0, t2 = 0;
-          for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
-            t1 += static_cast<double>(g[c]) * dbp[row0 + c];
-            t2 += static_cast<double>(g[c]) * dgp[row0 + c];
-          }
-          for (int64_t c = gi * per_group; c < (gi + 1) * per_group; ++c) {
-            m1[c] = static_cast<float>(t1 / count);
-            m2[c] = static_cast<float>(t2 / count);
-          }
-        }
-        for (int64_t cb = 0; cb < blocks; ++cb) {
-          const int64_t at = cb * len * kLanes16, co = cb * kLanes16;
-          BlockNormInputGrad(xp + offset + at, gv + at, len, mean_c + co, rstd_c + co, g + co, m1 + co, m2 + co,
-                             gxp + offset + at);
-        }
-      }
-    });
+    const auto v = ctx->get_saved_variables();
+    const NormSaved saved{v[0], v[1], v[2], v[3], v[4], v[5], ctx->saved_data["groups"].toInt(),
+                          ctx->saved_data["film_scale"].toBool()};
+    const NormGrads g = Backward(saved, grads[0].contiguous());
     torch::Tensor dfilm;
-    if (film.defined()) dfilm = film_scale ? torch::cat({dscale, dshift}, 1) : dshift;
-    return {gx, dgamma_part.sum(0), dbeta_part.sum(0), dfilm, torch::Tensor(), torch::Tensor(), torch::Tensor()};
+    if (saved.film.defined()) dfilm = saved.film_scale ? torch::cat({g.dscale, g.dshift}, 1) : g.dshift;
+    return {g.gx, g.dgamma_part.sum(0), g.dbeta_part.sum(0), dfilm, torch::Tensor(), torch::Tensor(), torch::Tensor()};
   }
 };
+
+// The fused norm in one layout: one autograd node when gradients are on and an input
+// requires them (the residual added after it), else the forward kernel alone.
+template <NormForwardFn Forward, NormBackwardFn Backward>
+torch::Tensor FusedNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta, int groups,
+                            double eps, const torch::Tensor& film, bool film_scale, const torch::Tensor& residual) {
+  const bool grad = torch::GradMode::is_enabled() &&
+                    (x.requires_grad() || gamma.requires_grad() || beta.requires_grad() ||
+                     (film.defined() && film.requires_grad()));
+  if (grad) {
+    const c10::optional<torch::Tensor> f = film.defined() ? c10::optional<torch::Tensor>(film.contiguous())
+                                                          : c10::nullopt;
+    auto y = NormMishFunction<Forward, Backward>::apply(x, gamma, beta, f, static_cast<int64_t>(groups), eps,
+                                                        film_scale);
+    return residual.defined() ? y + residual : y;
+  }
+  return Forward(x.contiguous(), gamma, beta, groups, eps, film.defined() ? film.contiguous() : film, film_scale,
+                 residual.defined() ? residual.contiguous() : residual, nullptr, nullptr);
+}
 
 }  // namespace
 
@@ -747,35 +771,16 @@ torch::Tensor GroupNormMishBlocked(const torch::Tensor& x, const torch::Tensor& 
                                    int groups, double eps, const torch::Tensor& film, bool film_scale,
                                    const torch::Tensor& residual) {
   RECORD_FUNCTION("appl::group_norm_mish_blocked", std::vector<c10::IValue>());
-  const bool grad = torch::GradMode::is_enabled() &&
-                    (x.requires_grad() || gamma.requires_grad() || beta.requires_grad() ||
-                     (film.defined() && film.requires_grad()));
-  if (grad) {
-    const c10::optional<torch::Tensor> f = film.defined() ? c10::optional<torch::Tensor>(film.contiguous())
-                                                          : c10::nullopt;
-    auto y = GroupNormMishBlockedFunction::apply(x, gamma, beta, f, static_cast<int64_t>(groups), eps, film_scale);
-    return residual.defined() ? y + residual : y;
-  }
-  return GroupNormMishBlockedForward(x.contiguous(), gamma, beta, groups, eps,
-                                     film.defined() ? film.contiguous() : film, film_scale,
-                                     residual.defined() ? residual.contiguous() : residual, nullptr, nullptr);
+  return FusedNormMish<GroupNormMishBlockedForward, BlockedNormBackward>(x, gamma, beta, groups, eps, film, film_scale,
+                                                                         residual);
 }
 
 torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
                             int groups, double eps, const torch::Tensor& film, bool film_scale,
                             const torch::Tensor& residual) {
   RECORD_FUNCTION("appl::group_norm_mish", std::vector<c10::IValue>());
-  const bool grad = torch::GradMode::is_enabled() &&
-                    (x.requires_grad() || gamma.requires_grad() || beta.requires_grad() ||
-                     (film.defined() && film.requires_grad()));
-  if (grad) {
-    const c10::optional<torch::Tensor> f = film.defined() ? c10::optional<torch::Tensor>(film.contiguous())
-                                                          : c10::nullopt;
-    auto y = GroupNormMishFunction::apply(x, gamma, beta, f, static_cast<int64_t>(groups), eps, film_scale);
-    return residual.defined() ? y + residual : y;
-  }
-  return GroupNormMishForward(x.contiguous(), gamma, beta, groups, eps, film.defined() ? film.contiguous() : film,
-                              film_scale, residual.defined() ? residual.contiguous() : residual, nullptr, nullptr);
+  return FusedNormMish<GroupNormMishForward, PlainNormBackward>(x, gamma, beta, groups, eps, film, film_scale,
+                                                                residual);
 }
 
 }  // namespace appl::policy
