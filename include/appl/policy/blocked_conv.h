@@ -28,7 +28,8 @@ class BlockedConvs {
   BlockedConvs& operator=(const BlockedConvs&) = delete;
 
   /// Whether oneDNN has optimized (not reference) kernels on this machine for the shapes the
-  /// U-Net needs: blocked to blocked, plain to blocked and blocked to plain.  Probed once.
+  /// U-Net needs (blocked to blocked, plain to blocked and blocked to plain), for inference
+  /// and for training's forward and backward passes.  Probed once.
   static bool Supported();
 
   /// conv1d(x, w, b, stride, padding) (symmetric zero padding) for layer `layer`, a small

@@ -48,10 +48,11 @@ torch::Tensor GroupNormMish(const torch::Tensor& x, const torch::Tensor& gamma, 
                             int groups, double eps = 1e-5, const torch::Tensor& film = {},
                             bool film_scale = true, const torch::Tensor& residual = {});
 
-/// GroupNormMish for inference on oneDNN's channel-blocked layout: x (B, C/16, L, 16)
+/// GroupNormMish on oneDNN's channel-blocked layout (blocked_conv.h): x (B, C/16, L, 16)
 /// contiguous, element [b][c/16][l][c%16] holding channel c at position l (so every step
-/// runs over rows of 16 channels).  `film` as for GroupNormMish ((B, 2C) or (B, C));
-/// `residual` in x's layout.  No gradients.
+/// runs over rows of 16 channels, one AVX-512 vector).  `film` as for GroupNormMish ((B, 2C)
+/// or (B, C)); `residual` in x's layout.  Differentiable the same way: one autograd node
+/// with a fused backward.
 torch::Tensor GroupNormMishBlocked(const torch::Tensor& x, const torch::Tensor& gamma, const torch::Tensor& beta,
                                    int groups, double eps = 1e-5, const torch::Tensor& film = {},
                                    bool film_scale = true, const torch::Tensor& residual = {});
