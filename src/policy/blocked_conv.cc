@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "appl/core/error.h"
+#include "appl/policy/small_conv.h"
 
 namespace appl::policy {
 namespace {
@@ -173,7 +174,7 @@ struct BlockedConvs::Impl {
 
   const torch::Tensor& WeightsFor(int layer, Use use, const torch::Tensor& w, const memory::desc& desc) {
     auto& c = weights[{layer, static_cast<int>(use)}];
-    const int64_t version = w.is_inference() ? 0 : w.unsafeGetTensorImpl()->version_counter().current_version();
+    const int64_t version = TensorVersion(w);
     if (c.impl == w.unsafeGetTensorImpl() && c.data == w.data_ptr() && c.version == version && c.desc == desc)
       return c.storage;
     torch::NoGradGuard no_grad;

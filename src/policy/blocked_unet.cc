@@ -63,8 +63,7 @@ torch::Tensor ConditionalUnet1DImpl::RunBlocked(const torch::Tensor& x, const st
       std::tie(up_w, up_b) = UpsampleAsConv(upsample_[i]->weight, upsample_[i]->bias);
     } else {
       auto& up = blocked_up_[i];
-      const int64_t version = upsample_[i]->weight.unsafeGetTensorImpl()->version_counter().current_version() +
-                              upsample_[i]->bias.unsafeGetTensorImpl()->version_counter().current_version();
+      const int64_t version = TensorVersion(upsample_[i]->weight) + TensorVersion(upsample_[i]->bias);
       if (!up.weight.defined() || up.version != version) {
         std::tie(up.weight, up.bias) = UpsampleAsConv(upsample_[i]->weight, upsample_[i]->bias);
         up.version = version;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "appl/core/error.h"
+#include "appl/policy/small_conv.h"
 
 namespace appl::policy {
 namespace {
@@ -66,10 +67,6 @@ double SumOfSquares(const float* g, int64_t n) {
 
 constexpr int64_t kGrain = 1 << 15;
 
-int64_t VersionOf(const torch::Tensor& t) {
-  return t.unsafeGetTensorImpl()->version_counter().current_version();
-}
-
 }  // namespace
 
 
@@ -104,7 +101,7 @@ void FlatAdamW::MarkParamsChanged() {
 }
 
 void FlatAdamW::ZeroGrad() {
-  if (VersionOf(grads_) != zeroed_version_) grads_.zero_();
+  if (TensorVersion(grads_) != zeroed_version_) grads_.zero_();
 }
 
 double FlatAdamW::ClipGradNorm(double max_norm) {
@@ -159,7 +156,7 @@ void FlatAdamW::Step(double lr, torch::Tensor* ema, double ema_decay) {
   // Raw writes bypass the version counters: bump the gradient's (so a later ZeroGrad knows
   // it is zero exactly while nothing else writes it) and the parameters'.
   grads_.unsafeGetTensorImpl()->bump_version();
-  zeroed_version_ = VersionOf(grads_);
+  zeroed_version_ = TensorVersion(grads_);
   if (ema) ema->unsafeGetTensorImpl()->bump_version();
   MarkParamsChanged();
 }

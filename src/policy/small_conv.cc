@@ -66,13 +66,14 @@ void GemmSmallN(const float* panels, const float* cols, const float* bias, float
 
 }  // namespace
 
+int64_t TensorVersion(const torch::Tensor& t) {
+  return !t.defined() || t.is_inference() ? 0 : t.unsafeGetTensorImpl()->version_counter().current_version();
+}
+
 void PackConv(const torch::Tensor& w, const torch::Tensor& b, PackedConv& packed) {
   // Inference tensors carry no version counter; they are only packed into caches that
   // live as long as the tensors themselves (PreparedCondition), so their address suffices.
-  auto version_of = [](const torch::Tensor& t) -> int64_t {
-    return !t.defined() || t.is_inference() ? 0 : t.unsafeGetTensorImpl()->version_counter().current_version();
-  };
-  const int64_t version = version_of(w) + version_of(b);
+  const int64_t version = TensorVersion(w) + TensorVersion(b);
   if (packed.source == w.data_ptr() && packed.version == version) return;
   torch::NoGradGuard no_grad;
   packed.cout = static_cast<int>(w.size(0));

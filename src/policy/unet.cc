@@ -263,7 +263,7 @@ PreparedCondition ConditionalUnet1DImpl::PrepareCondition(const torch::Tensor& g
 
 int64_t ConditionalUnet1DImpl::WeightsVersion() const {
   int64_t v = 0;
-  for (const auto& p : parameters()) v += p.unsafeGetTensorImpl()->version_counter().current_version();
+  for (const auto& p : parameters()) v += TensorVersion(p);
   return v;
 }
 

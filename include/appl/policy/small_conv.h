@@ -12,6 +12,11 @@
 
 namespace appl::policy {
 
+/// A tensor's version counter (bumped by every in-place write), which the weight caches
+/// here and in the U-Net key on; 0 for an undefined tensor and for an inference tensor,
+/// which has none (such a tensor is cached only as long as it lives).
+int64_t TensorVersion(const torch::Tensor& t);
+
 /// A conv weight repacked for SmallBatchConv1d; refreshed when the weight changes.
 struct PackedConv {
   torch::Tensor wt;    ///< (ceil(Cout/32), Cin·K, 32): panels of 32 output channels, zero-padded
