@@ -1,11 +1,15 @@
-// Throughput of the single-skill suite (single thread):
-//   BM_ControlStep/<task>    one 80 Hz control step (5 physics substeps + observation)
-//   BM_ExpertEpisode/<task>  a whole expert episode, scene compilation included
-//   BM_SceneCompile/<task>   building and compiling the scene of one layout
+// Throughput of both task suites (single thread), through the one Env interface:
+//   BM_ControlStep/<task>    one control step under the task's scripted controller (an 80 Hz
+//                            single-skill step: 5 physics substeps and the observation; a
+//                            20 Hz long-horizon step: the IK solve, 25 physics substeps with
+//                            gravity compensation and the observation)
+//   BM_ScriptedEpisode/<task> a whole scripted episode, scene compilation included
+//                            (single-skill tasks only: a long-horizon episode takes seconds)
+//   BM_SceneCompile/<task>   building and compiling the scene of the first demonstration
+//                            layout
 // Run: ./build/bench/bench_tasks --benchmark_min_time=1   (figures in bench/README.md)
 #include <benchmark/benchmark.h>
 
-#include "appl/tasks/env.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
 
@@ -13,35 +17,34 @@ namespace {
 using namespace appl::tasks;
 
 void ControlStep(benchmark::State& state, const Task* task) {
-  const Layout layout = task->Layouts("demo")[0];
-  Env env(*task, layout);
-  auto expert = task->MakeExpert();
-  expert->Reset(env);
+  const auto env = task->MakeEnv(task->DemoLayoutJson(1)[0]);
+  auto scripted = task->MakeScripted();
+  scripted->Reset(*env);
   int64_t steps = 0;
   for (auto _ : state) {
-    // The expert's actions keep the scene in its typical contact-rich regime; restart the
-    // episode at success or at the cap.
-    if (env.done()) {
-      env.Reset();
-      expert->Reset(env);
+    // The scripted controller keeps the scene in its typical regime (reaching, grasping,
+    // carrying, articulating); restart the episode at success or at the cap.
+    if (env->done()) {
+      env->Reset();
+      scripted->Reset(*env);
     }
-    env.Step(expert->Act(env));
+    env->Step(scripted->Act(*env));
     ++steps;
   }
   state.SetItemsProcessed(steps);
   state.counters["steps/s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
 }
 
-void ExpertEpisode(benchmark::State& state, const Task* task) {
+void ScriptedEpisode(benchmark::State& state, const SingleSkillTask* task) {
   const auto layouts = task->Layouts("dev");
   size_t i = 0;
   int64_t steps = 0, episodes = 0;
   for (auto _ : state) {
-    Env env(*task, layouts[i++ % layouts.size()]);
-    auto expert = task->MakeExpert();
+    const auto env = task->MakeEnv(layouts[i++ % layouts.size()].ToJson());
+    auto scripted = task->MakeScripted();
     RunOptions opt;
     opt.record = false;
-    const EpisodeRecord rec = RunEpisode(env, *expert, opt);
+    const EpisodeRecord rec = RunEpisode(*env, *scripted, opt);
     steps += rec.steps;
     ++episodes;
   }
@@ -50,10 +53,10 @@ void ExpertEpisode(benchmark::State& state, const Task* task) {
 }
 
 void SceneCompile(benchmark::State& state, const Task* task) {
-  const Layout layout = task->Layouts("demo")[0];
+  const nlohmann::json layout = task->DemoLayoutJson(1)[0];
   for (auto _ : state) {
-    Env env(*task, layout);
-    benchmark::DoNotOptimize(env.observation().data());
+    const auto env = task->MakeEnv(layout);
+    benchmark::DoNotOptimize(env->observation().data());
   }
 }
 
@@ -62,11 +65,12 @@ void SceneCompile(benchmark::State& state, const Task* task) {
 int main(int argc, char** argv) {
   for (const Task* t : AllTasks()) {
     benchmark::RegisterBenchmark(("BM_ControlStep/" + t->name()).c_str(), ControlStep, t);
-    benchmark::RegisterBenchmark(("BM_ExpertEpisode/" + t->name()).c_str(), ExpertEpisode, t)
-        ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("BM_SceneCompile/" + t->name()).c_str(), SceneCompile, t)
         ->Unit(benchmark::kMillisecond);
   }
+  for (const SingleSkillTask* t : SingleSkillTasks())
+    benchmark::RegisterBenchmark(("BM_ScriptedEpisode/" + t->name()).c_str(), ScriptedEpisode, t)
+        ->Unit(benchmark::kMillisecond);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -7,7 +7,7 @@
 #include "appl/data/demos.h"
 #include "appl/policy/rollout.h"
 #include "appl/policy/trainer.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 
 namespace appl::policy {
@@ -15,12 +15,12 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(DpEndToEndTest, QuickPolicyOnFiveDrawerDemosSolvesIidDevStates) {
-  const tasks::Task& task = tasks::FindTask("drawer-open");
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask("drawer-open");
   std::vector<tasks::EpisodeRecord> eps;
   for (int i = 0; i < 5; ++i) {
-    tasks::Env env(task, task.Layouts("demo")[i]);
+    tasks::SingleSkillEnv env(task, task.Layouts("demo")[i]);
     auto expert = task.MakeExpert();
-    eps.push_back(tasks::RunEpisode(env, *expert));
+    eps.push_back(tasks::RunEpisode(env, *expert, tasks::DemoRecording()));
     ASSERT_TRUE(eps.back().success);
   }
   const fs::path root = fs::temp_directory_path() / "appl_dp_end_to_end";

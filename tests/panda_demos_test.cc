@@ -13,8 +13,8 @@
 #include "appl/data/demos.h"
 #include "appl/data/replay.h"
 #include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/registry.h"
 
 namespace appl {
 namespace {
@@ -29,20 +29,20 @@ TEST_P(PandaTwelveDemosTest, TwelveDemosReplayExactlyAndThroughTheIk) {
   const panda::LongHorizonTask& task = panda::FindLongHorizonTask(GetParam());
   constexpr int kDemos = 12;
   const auto layouts = task.DemoLayouts(kDemos);
-  std::vector<panda::PandaEpisodeRecord> records(kDemos);
+  std::vector<EpisodeRecord> records(kDemos);
   ParallelFor(kDemos, Threads(), [&](int i) {
     panda::PandaEnv env(task, layouts[i]);
     auto planner = task.MakePlanner();
-    panda::PandaRunOptions opt;
+    RunOptions opt;
     opt.record_states = true;
-    records[i] = panda::RunPandaEpisode(env, *planner, opt);
+    records[i] = RunEpisode(env, *planner, opt);
   });
   for (const auto& r : records) {
-    ASSERT_TRUE(r.success) << r.layout.id;
-    EXPECT_EQ(r.warnings, 0) << r.layout.id;
+    ASSERT_TRUE(r.success) << r.layout_id;
+    EXPECT_EQ(r.warnings, 0) << r.layout_id;
   }
   const fs::path file = fs::temp_directory_path() / ("appl_panda_demos_" + task.name() + ".h5");
-  data::WritePandaDemos(file, task, records, "panda_demos_test");
+  data::WriteDemos(file, task, records, "panda_demos_test");
 
   const data::DemoReader reader(file);
   ASSERT_EQ(reader.info().num_demos, kDemos);

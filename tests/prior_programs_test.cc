@@ -13,10 +13,9 @@
 #include "appl/policy/rollout.h"
 #include "appl/policy/trainer.h"
 #include "appl/prior/describe.h"
-#include "appl/tasks/env.h"
-#include "appl/tasks/panda/registry.h"
-#include "appl/tasks/panda/task.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
+#include "appl/tasks/panda/task.h"
 #include "appl/test_config.h"
 #include "appl/testing/tiny_recipe.h"
 
@@ -31,12 +30,12 @@ const fs::path& Demos(const std::string& task_name) {
   static std::map<std::string, fs::path> files;
   auto it = files.find(task_name);
   if (it != files.end()) return it->second;
-  const tasks::Task& task = tasks::FindTask(task_name);
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(task_name);
   std::vector<tasks::EpisodeRecord> eps;
   for (int i = 0; i < 3; ++i) {
-    tasks::Env env(task, task.Layouts("demo")[i]);
+    tasks::SingleSkillEnv env(task, task.Layouts("demo")[i]);
     auto expert = task.MakeExpert();
-    eps.push_back(tasks::RunEpisode(env, *expert));
+    eps.push_back(tasks::RunEpisode(env, *expert, tasks::DemoRecording()));
   }
   const fs::path path = fs::temp_directory_path() / ("appl_prior_programs_" + task_name + ".h5");
   data::WriteDemos(path, task, eps, "prior_programs_test");
@@ -100,7 +99,7 @@ class ExampleTest : public ::testing::TestWithParam<std::string> {};
 TEST_P(ExampleTest, CompilesChecksTrainsAndActs) {
   const fs::path file = kPriors / "examples" / GetParam();
   const std::string task_name = GetParam().substr(0, GetParam().find('.'));
-  const tasks::Task& task = tasks::FindTask(task_name);
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(task_name);
   const policy::TrainingSet set = policy::LoadTrainingSet(Demos(task_name), 3);
   const policy::Recipe recipe = testing::TinyRecipe();
   const prior::Program program = Load(file, set);

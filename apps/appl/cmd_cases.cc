@@ -5,7 +5,7 @@
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/registry.h"
 #include "common.h"
 
 namespace appl::cli {

@@ -4,80 +4,58 @@
 #include "appl/core/log.h"
 #include "appl/core/parallel.h"
 #include "appl/data/demos.h"
-#include "appl/tasks/env.h"
-#include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
 #include "common.h"
 
 namespace appl::cli {
 namespace {
 
-// Long-horizon tasks: the planner from the task's demonstration layouts, recorded with
-// native joint commands, reached TCP poses and states.
-int RunLongHorizon(const tasks::panda::LongHorizonTask& task, const Args& args) {
-  const int64_t n = args.GetInt("n");
-  APPL_CHECK(n >= 1 && n <= 1000, "--n: expected an integer in [1, 1000], got ", n);
-  const std::string out = args.Get("out");
-  const auto layouts = task.DemoLayouts(static_cast<int>(n));
-  std::vector<tasks::panda::PandaEpisodeRecord> episodes(n);
-  ProgressBar bar("demos " + task.name(), n);
-  ParallelFor(static_cast<int>(n), ThreadsFlag(args), [&](int i) {
-    tasks::panda::PandaEnv env(task, layouts[i]);
-    auto planner = task.MakePlanner();
-    tasks::panda::PandaRunOptions opt;
-    opt.record_states = true;
-    episodes[i] = tasks::panda::RunPandaEpisode(env, *planner, opt);
-    bar.Tick();
-  });
-  bar.Finish();
-  for (const auto& e : episodes) {
-    APPL_CHECK(e.success, "the planner failed on layout ", e.layout.id, " (seed ", e.layout.seed, ") after ",
-               e.steps, " steps; an unsuccessful episode is never stored, so '", out, "' was not written");
-    APPL_CHECK(e.warnings == 0, "layout ", e.layout.id, " raised ", e.warnings, " simulator warnings; '", out,
-               "' was not written");
+// The layouts to record: the first N of the split (single-skill), or the task's first N
+// seeded demonstration layouts (long-horizon, whose only split is "demo").
+std::vector<nlohmann::json> LayoutsToRecord(const tasks::Task& task, int64_t n, const std::string& split) {
+  if (task.suite() == tasks::Suite::kLongHorizon) {
+    APPL_CHECK(split == "demo", "--split: long-horizon task '", task.name(),
+               "' has only the demonstration layouts (split 'demo'), got '", split, "'");
+    APPL_CHECK(n >= 1 && n <= 1000, "--n: expected an integer in [1, 1000], got ", n);
+    return task.DemoLayoutJson(static_cast<int>(n));
   }
-  data::WritePandaDemos(out, task, episodes,
-                        "appl demos --task " + task.name() + " --n " + std::to_string(n));
-  int64_t total = 0;
-  for (const auto& e : episodes) total += e.steps;
-  std::printf("wrote %lld demonstrations (%lld steps, mean %.1f) of %s to %s\n", static_cast<long long>(n),
-              static_cast<long long>(total), static_cast<double>(total) / n, task.name().c_str(), out.c_str());
-  return 0;
+  tasks::CheckSplitName(split);
+  const auto layouts = static_cast<const tasks::SingleSkillTask&>(task).Layouts(split);
+  APPL_CHECK(n >= 1 && n <= static_cast<int64_t>(layouts.size()), "--n: expected an integer in [1, ",
+             layouts.size(), "] (split '", split, "' has ", layouts.size(), " layouts), got ", n);
+  std::vector<nlohmann::json> out;
+  for (int64_t i = 0; i < n; ++i) out.push_back(layouts[i].ToJson());
+  return out;
 }
 
 int Run(const Args& args) {
-  for (const auto* lh : tasks::panda::LongHorizonTasks())
-    if (lh->name() == args.Get("task")) return RunLongHorizon(*lh, args);
   const tasks::Task& task = tasks::FindTask(args.Get("task"));
   const int64_t n = args.GetInt("n");
   const std::string split = args.Get("split");
-  tasks::CheckSplitName(split);
-  const auto layouts = task.Layouts(split);
-  APPL_CHECK(n >= 1 && n <= static_cast<int64_t>(layouts.size()), "--n: expected an integer in [1, ",
-             layouts.size(), "] (split '", split, "' has ", layouts.size(), " layouts), got ", n);
+  const std::vector<nlohmann::json> layouts = LayoutsToRecord(task, n, split);
   const std::string out = args.Get("out");
-  const int threads = ThreadsFlag(args);
 
   std::vector<tasks::EpisodeRecord> episodes(n);
   ProgressBar bar("demos " + task.name(), n);
-  ParallelFor(static_cast<int>(n), threads, [&](int i) {
-    tasks::Env env(task, layouts[i]);
-    auto expert = task.MakeExpert();
-    episodes[i] = tasks::RunEpisode(env, *expert);
+  ParallelFor(static_cast<int>(n), ThreadsFlag(args), [&](int i) {
+    const auto env = task.MakeEnv(layouts[i]);
+    auto scripted = task.MakeScripted();
+    episodes[i] = tasks::RunEpisode(*env, *scripted, tasks::DemoRecording());
     bar.Tick();
   });
   bar.Finish();
+  const char* who = task.suite() == tasks::Suite::kLongHorizon ? "planner" : "expert";
   for (const auto& e : episodes) {
-    APPL_CHECK(e.success, "the expert failed on layout ", e.layout.Id(), " (seed ", e.layout.seed,
-               ") after ", e.steps, " steps; an unsuccessful episode is never stored, so '", out,
-               "' was not written");
-    APPL_CHECK(e.warnings == 0, "layout ", e.layout.Id(), " raised ", e.warnings,
+    APPL_CHECK(e.success, "the ", who, " failed on layout ", e.layout_id, " (seed ",
+               e.layout.value("seed", uint64_t{0}), ") after ", e.steps,
+               " steps; an unsuccessful episode is never stored, so '", out, "' was not written");
+    APPL_CHECK(e.warnings == 0, "layout ", e.layout_id, " raised ", e.warnings,
                " simulator warnings; '", out, "' was not written");
   }
-  data::WriteDemos(out, task, episodes, "appl demos --task " + task.name() + " --n " +
-                                            std::to_string(n) + " --split " + split);
+  std::string created_by = "appl demos --task " + task.name() + " --n " + std::to_string(n);
+  if (task.suite() == tasks::Suite::kSingleSkill) created_by += " --split " + split;
+  data::WriteDemos(out, task, episodes, created_by);
   int64_t total = 0;
   for (const auto& e : episodes) total += e.steps;
   std::printf("wrote %lld demonstrations (%lld steps, mean %.1f) of %s to %s\n",

@@ -37,7 +37,7 @@ std::string Selection(const json& s) {
 
 int Run(const Args& args) {
   const std::string task = args.Get("task");
-  tasks::FindTask(task);  // throws naming the known tasks
+  tasks::FindSingleSkillTask(task);  // throws naming the known tasks
   const int64_t n = args.GetInt("n");
   APPL_CHECK(std::find(std::begin(agent::kSessionNs), std::end(agent::kSessionNs), n) != std::end(agent::kSessionNs),
              "--n ", n, ": expected 2, 5, 10 or 20 (the nested demonstration sets of Exp. 1)");

@@ -11,7 +11,7 @@ namespace appl::cli {
 namespace {
 
 int Run(const Args& args) {
-  const tasks::Task& task = tasks::FindTask(args.Get("task"));
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(args.Get("task"));
   const std::vector<tasks::Layout> layouts = SelectLayouts(task, args);
   const int threads = ThreadsFlag(args);
   ProgressBar bar("expert " + task.name() + " " + args.Get("split"),

@@ -25,15 +25,15 @@ int Run(const Args& args) {
     }
     return 0;
   }
-  const auto& f = reader.task().info().factors;
+  const auto& f = reader.single_skill_task().info().factors;
   std::printf("%-8s %-12s %-4s %12s %12s %6s %8s\n", "demo", "layout", "cell", f[0].name.c_str(),
               f[1].name.c_str(), "steps", "success");
   for (int k = 0; k < info.num_demos; ++k) {
     const data::DemoEpisode e = reader.Read(k);
-    std::printf("demo_%-3d %-12s %-4s %12s %12s %6d %8d\n", k, e.layout.Id().c_str(),
-                std::string(tasks::CellName(e.layout.cell)).c_str(),
-                FormatFixed(e.layout.factors[0], 5).c_str(),
-                FormatFixed(e.layout.factors[1], 5).c_str(), e.steps(), e.success_step);
+    const tasks::Layout l = tasks::Layout::FromJson(e.layout);
+    std::printf("demo_%-3d %-12s %-4s %12s %12s %6d %8d\n", k, l.Id().c_str(),
+                std::string(tasks::CellName(l.cell)).c_str(), FormatFixed(l.factors[0], 5).c_str(),
+                FormatFixed(l.factors[1], 5).c_str(), e.steps(), e.success_step);
   }
   return 0;
 }

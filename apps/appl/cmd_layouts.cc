@@ -9,7 +9,7 @@ namespace appl::cli {
 namespace {
 
 int Run(const Args& args) {
-  const tasks::Task& task = tasks::FindTask(args.Get("task"));
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(args.Get("task"));
   const auto layouts = SelectLayouts(task, args);
   if (args.Has("json")) {
     nlohmann::json all = nlohmann::json::array();

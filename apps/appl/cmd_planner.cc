@@ -5,7 +5,7 @@
 #include "appl/core/log.h"
 #include "appl/core/parallel.h"
 #include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/registry.h"
 #include "common.h"
 
 namespace appl::cli {

@@ -9,7 +9,6 @@
 #include "appl/policy/package.h"
 #include "appl/policy/prior_check.h"
 #include "appl/prior/describe.h"
-#include "appl/tasks/panda/registry.h"
 #include "appl/tasks/registry.h"
 #include "common.h"
 
@@ -19,7 +18,7 @@ namespace {
 // The observation and action schemas of a task of either suite.
 std::pair<ObservationSchema, ObservationSchema> TaskSchemas(const std::string& name) {
   for (const auto& n : tasks::TaskNames())
-    if (n == name) return {tasks::FindTask(name).info().schema, tasks::SingleSkillActionSchema()};
+    if (n == name) return {tasks::FindSingleSkillTask(name).info().schema, tasks::SingleSkillActionSchema()};
   return {tasks::panda::FindLongHorizonTask(name).info().schema, tasks::panda::PandaActionSchema()};
 }
 

@@ -11,10 +11,8 @@
 #include "appl/data/demos.h"
 #include "appl/sim/image.h"
 #include "appl/sim/renderer.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/episode.h"
 #include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/scene.h"
 #include "common.h"
@@ -33,25 +31,14 @@ struct Source {
   nlohmann::json layout;
   std::vector<std::vector<double>> states;  // states[t] before action t, plus the final state
   std::string description;
-  std::unique_ptr<tasks::Env> env;                 // single-skill scene
-  std::unique_ptr<tasks::panda::PandaEnv> panda;   // long-horizon scene
+  std::unique_ptr<tasks::Env> env;  // the scene
 
-  const mjModel* model() const { return env ? env->m() : panda->m(); }
+  const mjModel* model() const { return env->m(); }
   const mjData* Show(const std::vector<double>& state) {
-    if (env) {
-      env->SetState(state);
-      return env->d();
-    }
-    panda->SetState(state);
-    return panda->d();
+    env->SetState(state);
+    return env->d();
   }
 };
-
-const tasks::panda::LongHorizonTask* FindLongHorizon(const std::string& name) {
-  for (const auto* t : tasks::panda::LongHorizonTasks())
-    if (t->name() == name) return t;
-  return nullptr;
-}
 
 Source FromDemos(const Args& args) {
   data::DemoReader reader(args.Get("demos"));
@@ -59,25 +46,19 @@ Source FromDemos(const Args& args) {
   const data::DemoEpisode e = reader.Read(k);
   Source s;
   s.task = reader.info().task;
-  s.layout = e.layout_json;
+  s.layout = e.layout;
   for (int t = 0; t < e.steps(); ++t)
     s.states.emplace_back(e.states.Row(t), e.states.Row(t) + e.states.cols);
   s.states.push_back(e.final_state);
   s.description = reader.info().path + " episode " + std::to_string(k);
-  if (reader.long_horizon()) {
-    s.panda = std::make_unique<tasks::panda::PandaEnv>(reader.long_horizon_task(), e.panda_layout);
-  } else {
-    s.env = std::make_unique<tasks::Env>(reader.task(), e.layout);
-  }
+  s.env = reader.task().MakeEnv(e.layout);
   return s;
 }
 
 Source FromLongHorizon(const tasks::panda::LongHorizonTask& task, const Args& args) {
   Source s;
   s.task = task.name();
-  tasks::panda::PandaRunOptions opt;
-  opt.record_states = true;
-  tasks::panda::PandaEpisodeRecord rec;
+  tasks::EpisodeRecord rec;
   if (args.Has("case")) {
     const std::string id = args.Get("case");
     std::vector<tasks::panda::CaseSpec> cases = tasks::panda::GenerateCases(task);
@@ -88,29 +69,29 @@ Source FromLongHorizon(const tasks::panda::LongHorizonTask& task, const Args& ar
       throw Error("--case '" + id + "': task '" + task.name() + "' has no such case (known: " + Join(ids, ", ") + ")");
     }
     s.layout = it->layout.ToJson();
-    s.panda = std::make_unique<tasks::panda::PandaEnv>(task, it->layout);
-    tasks::panda::PrepareCase(*s.panda, *it);
+    auto panda = std::make_unique<tasks::panda::PandaEnv>(task, it->layout);
+    tasks::panda::PandaEnv& env = *panda;
+    s.env = std::move(panda);
+    tasks::panda::PrepareCase(env, *it);
     auto planner = task.MakePlanner(it->goal);
     // the case ends at first attainment of its goal: stop there
-    opt.reset = false;
-    opt.stop_on_success = false;
-    planner->Reset(*s.panda);
-    while (!tasks::panda::GoalHolds(*s.panda, it->goal) && s.panda->step_count() < task.info().max_steps) {
-      rec.states.push_back(s.panda->GetState());
-      s.panda->Step(planner->Act(*s.panda));
+    planner->Reset(env);
+    while (!tasks::panda::GoalHolds(env, it->goal) && env.step_count() < task.info().max_steps) {
+      rec.states.push_back(env.GetState());
+      env.Step(planner->Act(env));
     }
-    rec.final_state = s.panda->GetState();
-    rec.success = tasks::panda::GoalHolds(*s.panda, it->goal);
-    rec.success_step = rec.success ? s.panda->step_count() : -1;
+    rec.final_state = env.GetState();
+    rec.success = tasks::panda::GoalHolds(env, it->goal);
+    rec.success_step = rec.success ? env.step_count() : -1;
     s.description = "planner on " + task.name() + " case " + id;
   } else {
     const int64_t i = args.GetInt("index");
     APPL_CHECK(i >= 0 && i < 1000, "--index: expected an integer in [0, 999], got ", i);
     const auto layout = task.DemoLayouts(static_cast<int>(i) + 1).back();
     s.layout = layout.ToJson();
-    s.panda = std::make_unique<tasks::panda::PandaEnv>(task, layout);
+    s.env = std::make_unique<tasks::panda::PandaEnv>(task, layout);
     auto planner = task.MakePlanner();
-    rec = tasks::panda::RunPandaEpisode(*s.panda, *planner, opt);
+    rec = tasks::RunEpisode(*s.env, *planner, tasks::DemoRecording());
     s.description = "planner on " + task.name() + " " + layout.id;
   }
   s.states = rec.states;
@@ -120,10 +101,12 @@ Source FromLongHorizon(const tasks::panda::LongHorizonTask& task, const Args& ar
 }
 
 Source FromExpert(const Args& args) {
-  if (const auto* lh = FindLongHorizon(args.Get("task"))) return FromLongHorizon(*lh, args);
+  const tasks::Task& any = tasks::FindTask(args.Get("task"));
+  if (any.suite() == tasks::Suite::kLongHorizon)
+    return FromLongHorizon(static_cast<const tasks::panda::LongHorizonTask&>(any), args);
   APPL_CHECK(!args.Has("case"), "--case: task '", args.Get("task"), "' is a single-skill task; cases belong to the long-horizon suite");
   Source s;
-  const tasks::Task& task = tasks::FindTask(args.Get("task"));
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(args.Get("task"));
   s.task = task.name();
   const std::string split = args.Get("split");
   tasks::CheckSplitName(split);
@@ -132,9 +115,9 @@ Source FromExpert(const Args& args) {
   APPL_CHECK(i >= 0 && i < static_cast<int64_t>(layouts.size()), "--index: expected an integer in [0, ",
              layouts.size() - 1, "] for split '", split, "', got ", i);
   s.layout = layouts[i].ToJson();
-  s.env = std::make_unique<tasks::Env>(task, layouts[i]);
+  s.env = std::make_unique<tasks::SingleSkillEnv>(task, layouts[i]);
   auto expert = task.MakeExpert();
-  const tasks::EpisodeRecord rec = tasks::RunEpisode(*s.env, *expert);
+  const tasks::EpisodeRecord rec = tasks::RunEpisode(*s.env, *expert, tasks::DemoRecording());
   s.states = rec.states;
   s.states.push_back(rec.final_state);
   s.description = "expert on " + task.name() + " " + layouts[i].Id() +

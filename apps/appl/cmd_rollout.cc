@@ -12,7 +12,7 @@ namespace {
 
 int Run(const Args& args) {
   const policy::Policy pol = policy::Policy::Load(args.Get("policy"));
-  const tasks::Task& task = tasks::FindTask(args.Has("task") ? args.Get("task") : pol.manifest().task);
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(args.Has("task") ? args.Get("task") : pol.manifest().task);
   policy::CheckCompatible(pol, task);
   const auto layouts = SelectLayouts(task, args);
   policy::ConfigureTorch(args.Get("threads") == "auto" ? 0 : ThreadsFlag(args));

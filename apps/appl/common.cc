@@ -22,7 +22,7 @@ int ThreadsFlag(const Args& args) {
   return static_cast<int>(n);
 }
 
-std::vector<tasks::Layout> SelectLayouts(const tasks::Task& task, const Args& args) {
+std::vector<tasks::Layout> SelectLayouts(const tasks::SingleSkillTask& task, const Args& args) {
   if (args.Has("layout")) {
     const std::string text = args.Get("layout");
     nlohmann::json j;
@@ -60,7 +60,7 @@ std::vector<tasks::Layout> SelectLayouts(const tasks::Task& task, const Args& ar
   return layouts;
 }
 
-void PrintOutcomes(const tasks::Task& task, const std::vector<tasks::LayoutOutcome>& outcomes) {
+void PrintOutcomes(const tasks::SingleSkillTask& task, const std::vector<tasks::LayoutOutcome>& outcomes) {
   for (const auto& g : tasks::Summarize(outcomes)) {
     std::string cells;
     for (const auto& c : g.cells) {

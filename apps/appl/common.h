@@ -19,12 +19,12 @@ int ThreadsFlag(const Args& args);
 
 /// The layouts of --split, filtered by --cell (comma-separated) and truncated by --limit;
 /// or the single custom layout given by --layout '{"cell": "LH", "factors": [a, b]}'.
-std::vector<tasks::Layout> SelectLayouts(const tasks::Task& task, const Args& args);
+std::vector<tasks::Layout> SelectLayouts(const tasks::SingleSkillTask& task, const Args& args);
 
 /// Prints the success report of a set of episodes: one line per group (iid, c, e) with
 /// its rate and per-cell rates, the mean first-success step and warnings, then every
 /// failed layout with its final metrics.
-void PrintOutcomes(const tasks::Task& task, const std::vector<tasks::LayoutOutcome>& outcomes);
+void PrintOutcomes(const tasks::SingleSkillTask& task, const std::vector<tasks::LayoutOutcome>& outcomes);
 
 /// The flags that choose and configure who designs in a design session (appl design,
 /// appl exp1): --agent embedded|llm, --llm-model, --llm-base-url, --llm-key-file,

@@ -161,7 +161,7 @@ struct CandidateState {
 
 struct DesignSession::State {
   SessionOptions opt;
-  const tasks::Task* task = nullptr;
+  const tasks::SingleSkillTask* task = nullptr;
   policy::TrainingSet data;
   std::vector<data::DemoEpisode> demos;  // the first n episodes only
   json baselines = json::object();       // B0, B1 programs
@@ -219,9 +219,10 @@ struct DesignSession::State {
     json lengths = json::array();
     std::vector<const data::h5::Matrix*> obs, acts;
     for (const auto& d : demos) {
+      const tasks::Layout layout = tasks::Layout::FromJson(d.layout);
       demo_list.push_back({{"id", d.layout_id},
-                           {"cell", std::string(tasks::CellName(d.layout.cell))},
-                           {"factors", {d.layout.factors[0], d.layout.factors[1]}},
+                           {"cell", std::string(tasks::CellName(layout.cell))},
+                           {"factors", {layout.factors[0], layout.factors[1]}},
                            {"steps", d.steps()},
                            {"success_step", d.success_step}});
       lengths.push_back(d.steps());
@@ -756,7 +757,7 @@ DesignSession::DesignSession(SessionOptions options) : s_(std::make_unique<State
   State& s = *s_;
   s.opt = std::move(options);
   const SessionOptions& o = s.opt;
-  s.task = &tasks::FindTask(o.task);
+  s.task = &tasks::FindSingleSkillTask(o.task);
   APPL_CHECK(std::find(std::begin(kSessionNs), std::end(kSessionNs), o.n) != std::end(kSessionNs),
              "session n: expected 2, 5, 10 or 20 (the nested demonstration sets), got ", o.n);
   APPL_CHECK(o.max_rows_per_call >= 1, "session max_rows_per_call: expected >= 1, got ", o.max_rows_per_call);

@@ -105,7 +105,7 @@ struct Prepared {
 Prepared Prepare(const TrainingEvaluatorOptions& o, const ModelRequest& m) {
   APPL_CHECK(m.n >= 1, "training evaluator: ", m.id, ": n = ", m.n, " must be >= 1");
   APPL_CHECK(!m.program_sha256.empty(), "training evaluator: ", m.id, ": the program hash is empty");
-  tasks::FindTask(m.task);  // throws for an unknown task
+  tasks::FindSingleSkillTask(m.task);  // throws for an unknown task
   Prepared p;
   p.data = policy::LoadTrainingSet(o.demos, m.n);
   APPL_CHECK(p.data.task == m.task, "training evaluator: ", m.id, ": the request is for task '", m.task,
@@ -167,7 +167,7 @@ DevResult TrainingEvaluator::EvaluateDev(const ModelRequest& m) {
   // Development rollouts, latency, parameters.
   policy::ConfigureTorch(options_.threads);
   const policy::Policy policy = policy::Policy::Load(package);
-  const tasks::Task& task = tasks::FindTask(m.task);
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(m.task);
   const std::vector<tasks::Layout> layouts = tasks::FirstPerCell(task.Layouts(kDevSplit), options_.dev_layouts_per_cell);
   policy::RolloutOptions ro;
   ro.seed = options_.rollout_seed;

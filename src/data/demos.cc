@@ -3,9 +3,8 @@
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/sim/state.h"
-#include "appl/tasks/env.h"
-#include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/registry.h"
+#include <cmath>
+
 #include "appl/tasks/registry.h"
 
 namespace appl::data {
@@ -28,31 +27,22 @@ std::vector<double> Flatten(const std::vector<std::vector<double>>& rows, size_t
   return out;
 }
 
-// One episode as both suites store it.
+// One episode as stored.
 struct EpisodeRows {
-  nlohmann::json layout;
-  std::string layout_id;
-  uint64_t seed = 0;
-  std::map<std::string, std::string> string_attrs;  // suite-specific
+  const tasks::EpisodeRecord* rec = nullptr;
+  std::map<std::string, std::string> string_attrs;  // from the layout's JSON
   std::map<std::string, int64_t> int_attrs;
   std::map<std::string, std::vector<double>> double_attrs;
-  std::string scene_sha256;
-  int success_step = -1;
-  const std::vector<std::vector<double>>* obs = nullptr;
   std::vector<double> actions;  // N × action_dim
   int action_dim = 0;
-  const std::vector<std::vector<double>>* states = nullptr;
-  const std::vector<double>* final_state = nullptr;
-  const std::vector<std::vector<double>>* metrics = nullptr;
   std::map<std::string, std::pair<std::vector<double>, int>> extra;  // name -> (values, cols)
-  int steps = 0;
 };
 
 // What the file as a whole records.
 struct FileMeta {
   std::string suite, task;
   const ObservationSchema* schema = nullptr;
-  std::vector<std::string> metric_names, action_names;
+  std::vector<std::string> metric_names, predicate_names, action_names;
   nlohmann::json env_kwargs, state_layout;
 };
 
@@ -65,36 +55,46 @@ void WriteFile(const std::filesystem::path& path, const FileMeta& meta,
     int64_t total = 0;
     for (size_t k = 0; k < episodes.size(); ++k) {
       const EpisodeRows& e = episodes[k];
-      const int n = e.steps;
+      const tasks::EpisodeRecord& rec = *e.rec;
+      const int n = rec.steps;
       const h5::Group g = data.CreateGroup("demo_" + std::to_string(k));
       g.SetAttr("num_samples", static_cast<int64_t>(n));
-      g.SetAttr("layout", e.layout.dump());
-      g.SetAttr("layout_id", e.layout_id);
-      g.SetAttr("seed", std::to_string(e.seed));  // uint64 as text: exact everywhere
+      g.SetAttr("layout", rec.layout.dump());
+      g.SetAttr("layout_id", rec.layout_id);
+      // uint64 as text: exact everywhere
+      g.SetAttr("seed", std::to_string(rec.layout.value("seed", uint64_t{0})));
       for (const auto& [key, v] : e.string_attrs) g.SetAttr(key, v);
       for (const auto& [key, v] : e.int_attrs) g.SetAttr(key, v);
       for (const auto& [key, v] : e.double_attrs) g.SetAttr(key, v);
-      g.SetAttr("success_step", static_cast<int64_t>(e.success_step));
-      g.SetAttr("scene_sha256", e.scene_sha256);
+      g.SetAttr("success_step", static_cast<int64_t>(rec.success_step));
+      g.SetAttr("scene_sha256", rec.scene_hash);
 
       const h5::Group obs = g.CreateGroup("obs");
       for (const auto& f : meta.schema->fields()) {
         const int off = meta.schema->OffsetOf(f.name);
         std::vector<double> col;
         col.reserve(static_cast<size_t>(n) * f.dim);
-        for (const auto& row : *e.obs) col.insert(col.end(), row.begin() + off, row.begin() + off + f.dim);
+        for (const auto& row : rec.obs) col.insert(col.end(), row.begin() + off, row.begin() + off + f.dim);
         obs.WriteMatrix(f.name, col.data(), n, f.dim);
       }
       g.WriteMatrix("actions", e.actions.data(), n, e.action_dim);
       for (const auto& [name, values] : e.extra) g.WriteMatrix(name, values.first.data(), n, values.second);
-      const size_t s = e.final_state->size();
-      const std::vector<double> states = Flatten(*e.states, s);
+      const size_t s = rec.final_state.size();
+      const std::vector<double> states = Flatten(rec.states, s);
       g.WriteMatrix("states", states.data(), n, static_cast<int64_t>(s));
-      g.WriteVector("final_state", *e.final_state);
-      const std::vector<double> metrics = Flatten(*e.metrics, meta.metric_names.size());
+      g.WriteVector("final_state", rec.final_state);
+      const std::vector<double> metrics = Flatten(rec.metrics, meta.metric_names.size());
       g.WriteMatrix("metrics", metrics.data(), n, static_cast<int64_t>(meta.metric_names.size()));
+      const size_t p = meta.predicate_names.size();
+      std::vector<double> predicates;
+      predicates.reserve(static_cast<size_t>(n) * p);
+      for (const auto& row : rec.predicates) {
+        APPL_DEMAND(row.size() == p);
+        predicates.insert(predicates.end(), row.begin(), row.end());
+      }
+      g.WriteMatrix("predicates", predicates.data(), n, static_cast<int64_t>(p));
       std::vector<double> rewards(n, 0.0), dones(n, 0.0);
-      rewards[e.success_step - 1] = 1.0;
+      rewards[rec.success_step - 1] = 1.0;
       dones[n - 1] = 1.0;
       g.WriteVector("rewards", rewards);
       g.WriteVector("dones", dones);
@@ -110,6 +110,7 @@ void WriteFile(const std::filesystem::path& path, const FileMeta& meta,
     data.SetAttr("schema", meta.schema->ToJson().dump());
     data.SetAttr("state_layout", meta.state_layout.dump());
     data.SetAttr("metric_names", nlohmann::json(meta.metric_names).dump());
+    data.SetAttr("predicate_names", nlohmann::json(meta.predicate_names).dump());
     data.SetAttr("action_names", nlohmann::json(meta.action_names).dump());
     data.SetAttr("created_by", created_by);
 
@@ -126,11 +127,22 @@ void WriteFile(const std::filesystem::path& path, const FileMeta& meta,
   out.Commit();
 }
 
-void CheckRecorded(size_t k, const std::string& id, bool success, int steps, size_t obs, size_t states,
-                   size_t metrics, bool has_final) {
-  APPL_CHECK(success, "episode ", k, " (layout ", id, ") is unsuccessful; refusing to store it as a demonstration");
-  APPL_CHECK(steps > 0 && obs == static_cast<size_t>(steps) && states == obs && metrics == obs && has_final,
-             "episode ", k, " (layout ", id, ") was run without recording per-step rows and states");
+void CheckRecorded(size_t k, const tasks::EpisodeRecord& e, const tasks::Task& task) {
+  const std::string task_name = e.layout.value("task", std::string());
+  APPL_CHECK(task_name == task.name(), "episode ", k, " belongs to task '", task_name, "', not '",
+             task.name(), "'");
+  APPL_CHECK(e.success, "episode ", k, " (layout ", e.layout_id,
+             ") is unsuccessful; refusing to store it as a demonstration");
+  const size_t n = e.obs.size();
+  APPL_CHECK(e.steps > 0 && n == static_cast<size_t>(e.steps) && e.states.size() == n &&
+                 e.metrics.size() == n && e.predicates.size() == n && !e.final_state.empty(),
+             "episode ", k, " (layout ", e.layout_id, ") was run without recording per-step rows and states");
+  APPL_CHECK(e.actions.size() == n && e.commands.size() == n && e.realized.size() == n, "episode ", k,
+             " has ", e.actions.size(), " actions for ", n, " observations");
+}
+
+std::vector<double> FlattenRows(const std::vector<std::vector<double>>& rows, const ObservationSchema& schema) {
+  return Flatten(rows, static_cast<size_t>(schema.dim()));
 }
 
 }  // namespace
@@ -138,95 +150,44 @@ void CheckRecorded(size_t k, const std::string& id, bool success, int steps, siz
 void WriteDemos(const std::filesystem::path& path, const tasks::Task& task,
                 const std::vector<tasks::EpisodeRecord>& episodes, const std::string& created_by) {
   APPL_CHECK(!episodes.empty(), "no episodes to write to '", path.string(), "'");
-  const auto& info = task.info();
+  const tasks::TaskSpec& spec = task.spec();
   std::vector<EpisodeRows> rows;
   for (size_t k = 0; k < episodes.size(); ++k) {
     const auto& e = episodes[k];
-    APPL_CHECK(e.layout.task == task.name(), "episode ", k, " belongs to task '", e.layout.task,
-               "', not '", task.name(), "'");
-    CheckRecorded(k, e.layout.Id(), e.success, e.steps, e.obs.size(), e.states.size(), e.metrics.size(),
-                  !e.final_state.empty());
-    APPL_CHECK(e.actions.size() == e.obs.size(), "episode ", k, " has ", e.actions.size(), " actions for ",
-               e.obs.size(), " observations");
+    CheckRecorded(k, e, task);
     EpisodeRows r;
-    r.layout = e.layout.ToJson();
-    r.layout_id = e.layout.Id();
-    r.seed = e.layout.seed;
-    r.string_attrs = {{"split", e.layout.split}, {"cell", std::string(tasks::CellName(e.layout.cell))}};
-    r.int_attrs = {{"index", e.layout.index}};
-    r.double_attrs = {{"factors", {e.layout.factors[0], e.layout.factors[1]}}};
-    r.scene_sha256 = e.scene_hash;
-    r.success_step = e.success_step;
-    r.obs = &e.obs;
-    r.action_dim = 4;
-    for (const auto& a : e.actions) r.actions.insert(r.actions.end(), a.begin(), a.end());
-    r.states = &e.states;
-    r.final_state = &e.final_state;
-    r.metrics = &e.metrics;
-    r.steps = e.steps;
-    rows.push_back(std::move(r));
-  }
-  FileMeta meta;
-  meta.suite = kSingleSkillSuite;
-  meta.task = task.name();
-  meta.schema = &info.schema;
-  for (const auto& m : info.metrics) meta.metric_names.push_back(m.name);
-  meta.action_names = {"dx", "dy", "dz", "g"};
-  meta.env_kwargs = {{"task", task.name()}, {"suite", kSingleSkillSuite}, {"native_id", info.native_id},
-                     {"control_hz", 80}, {"frame_skip", 5}, {"max_steps", info.max_steps}};
-  const tasks::Env env(task, episodes[0].layout);  // the state layout depends on model sizes only
-  meta.state_layout = StateLayoutJson(env.m());
-  WriteFile(path, meta, rows, created_by);
-}
-
-void WritePandaDemos(const std::filesystem::path& path, const tasks::panda::LongHorizonTask& task,
-                     const std::vector<tasks::panda::PandaEpisodeRecord>& episodes,
-                     const std::string& created_by) {
-  using tasks::panda::PandaAction;
-  APPL_CHECK(!episodes.empty(), "no episodes to write to '", path.string(), "'");
-  const auto& info = task.info();
-  std::vector<EpisodeRows> rows;
-  for (size_t k = 0; k < episodes.size(); ++k) {
-    const auto& e = episodes[k];
-    APPL_CHECK(e.layout.task == task.name(), "episode ", k, " belongs to task '", e.layout.task,
-               "', not '", task.name(), "'");
-    CheckRecorded(k, e.layout.id, e.success, e.steps, e.obs.size(), e.states.size(), e.metrics.size(),
-                  !e.final_state.empty());
-    EpisodeRows r;
-    r.layout = e.layout.ToJson();
-    r.layout_id = e.layout.id;
-    r.seed = e.layout.seed;
-    r.scene_sha256 = e.scene_hash;
-    r.success_step = e.success_step;
-    r.obs = &e.obs;
-    r.action_dim = PandaAction::kDim;
-    std::vector<double> targets, joints;
-    for (size_t t = 0; t < e.reached.size(); ++t) {
-      const auto reached = e.reached[t].ToArray();
-      r.actions.insert(r.actions.end(), reached.begin(), reached.end());
-      const auto target = e.actions[t].ToArray();
-      targets.insert(targets.end(), target.begin(), target.end());
-      for (int i = 0; i < 7; ++i) joints.push_back(e.joint_commands[t][i]);
-      joints.push_back(e.actions[t].gripper);
+    r.rec = &e;
+    // The layout's own fields as attributes too (single-skill: split, cell, index, factors).
+    for (const auto& [key, v] : e.layout.items()) {
+      if (key == "task" || key == "seed" || key == "id") continue;
+      if (v.is_string()) r.string_attrs[key] = v.get<std::string>();
+      else if (v.is_number_integer()) r.int_attrs[key] = v.get<int64_t>();
+      else if (v.is_array()) r.double_attrs[key] = v.get<std::vector<double>>();
     }
-    r.extra["tcp_targets"] = {targets, PandaAction::kDim};
-    r.extra["joint_commands"] = {joints, 8};
-    r.states = &e.states;
-    r.final_state = &e.final_state;
-    r.metrics = &e.metrics;
-    r.steps = e.steps;
+    r.action_dim = spec.action_schema->dim();
+    // Where actions are commands the commands are stored (what a replay applies); else
+    // the actions the commands realized.
+    r.actions = FlattenRows(spec.actions_are_commands() ? e.commands : e.realized, *spec.action_schema);
+    if (!spec.actions_are_commands()) {
+      r.extra[kTargetsDataset] = {FlattenRows(e.actions, *spec.action_schema), spec.action_schema->dim()};
+      r.extra[kCommandsDataset] = {FlattenRows(e.commands, *spec.command_schema), spec.command_schema->dim()};
+    }
     rows.push_back(std::move(r));
   }
   FileMeta meta;
-  meta.suite = kLongHorizonSuite;
+  meta.suite = std::string(tasks::SuiteName(spec.suite));
   meta.task = task.name();
-  meta.schema = &info.schema;
-  for (const auto& m : info.metrics) meta.metric_names.push_back(m.name);
-  meta.action_names = {"tcp_x", "tcp_y", "tcp_z", "r11", "r21", "r31", "r12", "r22", "r32", "gripper"};
-  meta.env_kwargs = {{"task", task.name()}, {"suite", kLongHorizonSuite}, {"control_hz", 20},
-                     {"max_steps", info.max_steps}};
-  const tasks::panda::PandaEnv env(task, episodes[0].layout);
-  meta.state_layout = StateLayoutJson(env.m());
+  meta.schema = &spec.schema;
+  for (const auto& m : spec.metrics) meta.metric_names.push_back(m.name);
+  for (const auto& p : spec.predicates) meta.predicate_names.push_back(p.name);
+  meta.action_names = spec.action_names;
+  meta.env_kwargs = task.SimulatorSettings();
+  meta.env_kwargs["task"] = task.name();
+  meta.env_kwargs["suite"] = meta.suite;
+  meta.env_kwargs["control_hz"] = static_cast<int>(std::lround(spec.control_hz));
+  meta.env_kwargs["max_steps"] = spec.max_steps;
+  // The state layout depends on model sizes only.
+  meta.state_layout = StateLayoutJson(task.MakeEnv(episodes[0].layout)->m());
   WriteFile(path, meta, rows, created_by);
 }
 
@@ -245,16 +206,16 @@ DemoReader::DemoReader(const std::filesystem::path& path) : file_(h5::File::Open
              "); re-record the demonstrations with this build");
   info_.suite = data.GetStringAttr("suite");
   info_.task = data.GetStringAttr("task");
-  const ObservationSchema* expected = nullptr;
-  if (info_.suite == kSingleSkillSuite) {
-    task_ = &tasks::FindTask(info_.task);
-    expected = &task_->info().schema;
-  } else if (info_.suite == kLongHorizonSuite) {
-    lh_task_ = &tasks::panda::FindLongHorizonTask(info_.task);
-    expected = &lh_task_->info().schema;
-  } else {
-    throw Error("'" + p + "': /data.suite '" + info_.suite + "' is unknown (known: single-skill, long-horizon)");
+  tasks::Suite suite;
+  try {
+    suite = tasks::ParseSuite(info_.suite);
+  } catch (const Error& e) {
+    throw Error("'" + p + "': /data." + e.what());
   }
+  task_ = suite == tasks::Suite::kSingleSkill
+              ? static_cast<const tasks::Task*>(&tasks::FindSingleSkillTask(info_.task))
+              : &tasks::panda::FindLongHorizonTask(info_.task);
+  const ObservationSchema* expected = &task_->spec().schema;
   nlohmann::json schema_json;
   try {
     schema_json = nlohmann::json::parse(data.GetStringAttr("schema"));
@@ -267,6 +228,10 @@ DemoReader::DemoReader(const std::filesystem::path& path) : file_(h5::File::Open
              expected->dim(), "); re-record the demonstrations with this build");
   for (const auto& m : nlohmann::json::parse(data.GetStringAttr("metric_names")))
     info_.metric_names.push_back(m.get<std::string>());
+  if (data.HasAttr("predicate_names")) {
+    for (const auto& m : nlohmann::json::parse(data.GetStringAttr("predicate_names")))
+      info_.predicate_names.push_back(m.get<std::string>());
+  }
   for (const auto& a : nlohmann::json::parse(data.GetStringAttr("action_names")))
     info_.action_names.push_back(a.get<std::string>());
   info_.total_samples = data.GetIntAttr("total");
@@ -280,16 +245,16 @@ DemoReader::DemoReader(const std::filesystem::path& path) : file_(h5::File::Open
   if (root.Has("mask")) info_.masks = root.OpenGroup("mask").Children();
 }
 
-const tasks::Task& DemoReader::task() const {
-  APPL_CHECK(task_ != nullptr, "'", info_.path, "' holds demonstrations of the long-horizon task '",
+const tasks::SingleSkillTask& DemoReader::single_skill_task() const {
+  APPL_CHECK(!long_horizon(), "'", info_.path, "' holds demonstrations of the long-horizon task '",
              info_.task, "'; this needs a single-skill task");
-  return *task_;
+  return static_cast<const tasks::SingleSkillTask&>(*task_);
 }
 
 const tasks::panda::LongHorizonTask& DemoReader::long_horizon_task() const {
-  APPL_CHECK(lh_task_ != nullptr, "'", info_.path, "' holds demonstrations of the single-skill task '",
+  APPL_CHECK(long_horizon(), "'", info_.path, "' holds demonstrations of the single-skill task '",
              info_.task, "'; this needs a long-horizon task");
-  return *lh_task_;
+  return static_cast<const tasks::panda::LongHorizonTask&>(*task_);
 }
 
 DemoEpisode DemoReader::Read(int k) const {
@@ -300,19 +265,18 @@ DemoEpisode DemoReader::Read(int k) const {
   DemoEpisode e;
   e.index = k;
   try {
-    e.layout_json = nlohmann::json::parse(g.GetStringAttr("layout"));
+    e.layout = nlohmann::json::parse(g.GetStringAttr("layout"));
   } catch (const nlohmann::json::exception& ex) {
     throw Error(where + ".layout is not valid JSON: " + ex.what());
   }
   e.layout_id = g.GetStringAttr("layout_id");
-  if (task_) {
-    e.layout = tasks::Layout::FromJson(e.layout_json);
-    APPL_CHECK(e.layout.task == info_.task, where, " is a layout of task '", e.layout.task,
-               "', the file is for '", info_.task, "'");
-    tasks::ValidateLayout(task_->info().factors, e.layout);
+  const std::string layout_task = e.layout.is_object() ? e.layout.value("task", std::string()) : "";
+  APPL_CHECK(layout_task == info_.task, where, " is a layout of task '", layout_task,
+             "', the file is for '", info_.task, "'");
+  if (long_horizon()) {
+    long_horizon_task().ValidateLayout(tasks::panda::PandaLayout::FromJson(e.layout));
   } else {
-    e.panda_layout = tasks::panda::PandaLayout::FromJson(e.layout_json);
-    lh_task_->ValidateLayout(e.panda_layout);
+    tasks::ValidateLayout(single_skill_task().info().factors, tasks::Layout::FromJson(e.layout));
   }
   e.scene_sha256 = g.GetStringAttr("scene_sha256");
   e.success_step = static_cast<int>(g.GetIntAttr("success_step"));
@@ -320,6 +284,12 @@ DemoEpisode DemoReader::Read(int k) const {
   e.actions = g.ReadMatrix("actions");
   e.states = g.ReadMatrix("states");
   e.metrics = g.ReadMatrix("metrics");
+  if (!info_.predicate_names.empty()) {
+    e.predicates = g.ReadMatrix("predicates");
+    APPL_CHECK(e.predicates.rows == n && e.predicates.cols == static_cast<int64_t>(info_.predicate_names.size()),
+               where, "/predicates has shape (", e.predicates.rows, ", ", e.predicates.cols, "); expected (", n,
+               ", ", info_.predicate_names.size(), ")");
+  }
   e.final_state = g.ReadMatrix("final_state").values;
   const int64_t a = static_cast<int64_t>(info_.action_names.size());
   APPL_CHECK(e.actions.rows == n && e.actions.cols == a, where, "/actions has shape (", e.actions.rows, ", ",
@@ -327,13 +297,18 @@ DemoEpisode DemoReader::Read(int k) const {
   APPL_CHECK(e.states.rows == n && e.states.cols == static_cast<int64_t>(e.final_state.size()), where,
              "/states has shape (", e.states.rows, ", ", e.states.cols, "); expected (", n, ", ",
              e.final_state.size(), ")");
-  if (lh_task_) {
-    for (const auto& [name, cols] : {std::pair<const char*, int64_t>{"tcp_targets", 10}, {"joint_commands", 8}}) {
+  const tasks::TaskSpec& spec = task_->spec();
+  if (spec.actions_are_commands()) {
+    e.commands = e.actions;
+  } else {
+    for (const auto& [name, cols] : {std::pair<const char*, int64_t>{kTargetsDataset, spec.action_schema->dim()},
+                                     {kCommandsDataset, spec.command_schema->dim()}}) {
       h5::Matrix m = g.ReadMatrix(name);
       APPL_CHECK(m.rows == n && m.cols == cols, where, "/", name, " has shape (", m.rows, ", ", m.cols,
                  "); expected (", n, ", ", cols, ")");
       e.extra[name] = std::move(m);
     }
+    e.commands = e.extra.at(kCommandsDataset);
   }
   // Observation fields, reassembled in schema order.
   const auto& schema = info_.schema;

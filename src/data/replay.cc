@@ -6,7 +6,6 @@
 
 #include "appl/core/error.h"
 #include "appl/sim/state.h"
-#include "appl/tasks/env.h"
 #include "appl/tasks/panda/env.h"
 
 namespace appl::data {
@@ -27,66 +26,40 @@ ReplayResult Replay(const tasks::Task& task, const DemoEpisode& episode) {
   r.episode = episode.index;
   r.steps = episode.steps();
   r.stored_success_step = episode.success_step;
-  tasks::Env env(task, episode.layout);
-  r.scene_matches = env.scene_hash() == episode.scene_sha256;
-  env.Reset();
-  r.initial_state_dev = RowDev(env.GetState(), episode.states.Row(0));
+  const std::unique_ptr<tasks::Env> env = task.MakeEnv(episode.layout);
+  r.scene_matches = env->scene_hash() == episode.scene_sha256;
+  env->Reset();
+  r.initial_state_dev = RowDev(env->GetState(), episode.states.Row(0));
   // Start from the stored initial state even if the rebuilt one differs, so the replay
   // measures the dynamics, not only the reset.
-  env.SetState(std::vector<double>(episode.states.Row(0),
-                                   episode.states.Row(0) + episode.states.cols));
+  env->SetState(std::vector<double>(episode.states.Row(0),
+                                    episode.states.Row(0) + episode.states.cols));
+  const h5::Matrix& commands = episode.commands;
   for (int t = 0; t < r.steps; ++t) {
-    r.max_obs_dev = std::max(r.max_obs_dev, RowDev(env.observation(), episode.obs.Row(t)));
-    const double* a = episode.actions.Row(t);
-    env.Step({a[0], a[1], a[2], a[3]});
+    r.max_obs_dev = std::max(r.max_obs_dev, RowDev(env->observation(), episode.obs.Row(t)));
+    env->StepCommand(std::vector<double>(commands.Row(t), commands.Row(t) + commands.cols));
     const double* want = t + 1 < r.steps ? episode.states.Row(t + 1) : episode.final_state.data();
-    const double dev = RowDev(env.GetState(), want);
+    const double dev = RowDev(env->GetState(), want);
     if (dev > 0 && r.first_deviating_step < 0) r.first_deviating_step = t + 1;
     r.max_state_dev = std::max(r.max_state_dev, dev);
   }
-  r.success_step = env.success_step();
-  return r;
-}
-
-ReplayResult Replay(const tasks::panda::LongHorizonTask& task, const DemoEpisode& episode) {
-  ReplayResult r;
-  r.episode = episode.index;
-  r.steps = episode.steps();
-  r.stored_success_step = episode.success_step;
-  tasks::panda::PandaEnv env(task, episode.panda_layout);
-  r.scene_matches = env.scene_hash() == episode.scene_sha256;
-  env.Reset();
-  r.initial_state_dev = RowDev(env.GetState(), episode.states.Row(0));
-  env.SetState(std::vector<double>(episode.states.Row(0), episode.states.Row(0) + episode.states.cols));
-  const h5::Matrix& joints = episode.extra.at("joint_commands");
-  for (int t = 0; t < r.steps; ++t) {
-    r.max_obs_dev = std::max(r.max_obs_dev, RowDev(env.observation(), episode.obs.Row(t)));
-    const double* c = joints.Row(t);
-    tasks::panda::JointVector q;
-    for (int i = 0; i < 7; ++i) q[i] = c[i];
-    env.StepJoints(q, c[7]);
-    const double* want = t + 1 < r.steps ? episode.states.Row(t + 1) : episode.final_state.data();
-    const double dev = RowDev(env.GetState(), want);
-    if (dev > 0 && r.first_deviating_step < 0) r.first_deviating_step = t + 1;
-    r.max_state_dev = std::max(r.max_state_dev, dev);
-  }
-  r.success_step = env.success_step();
+  r.success_step = env->success_step();
   return r;
 }
 
 IkReplayResult ReplayThroughIk(const tasks::panda::LongHorizonTask& task, const DemoEpisode& episode,
                                const tasks::panda::PostureSet& postures, int extra_steps) {
   APPL_CHECK(extra_steps >= 0, "IK replay: extra_steps ", extra_steps, " must be >= 0");
-  APPL_CHECK(episode.extra.count("joint_commands"), "IK replay of demo_", episode.index,
+  APPL_CHECK(episode.extra.count(kCommandsDataset), "IK replay of demo_", episode.index,
              ": the episode has no joint_commands (not a long-horizon demonstration)");
-  const h5::Matrix& joints = episode.extra.at("joint_commands");
+  const h5::Matrix& joints = episode.extra.at(kCommandsDataset);
   APPL_CHECK(episode.actions.cols == tasks::panda::PandaAction::kDim, "IK replay of demo_", episode.index,
              ": actions have ", episode.actions.cols, " columns, expected ", tasks::panda::PandaAction::kDim);
   IkReplayResult r;
   r.episode = episode.index;
   r.steps = episode.steps();
   r.stored_success_step = episode.success_step;
-  tasks::panda::PandaEnv env(task, episode.panda_layout);
+  tasks::panda::PandaEnv env(task, tasks::panda::PandaLayout::FromJson(episode.layout));
   env.set_postures(postures);
   env.Reset();
   env.SetState(std::vector<double>(episode.states.Row(0), episode.states.Row(0) + episode.states.cols));
@@ -111,8 +84,8 @@ tasks::panda::PostureSet DemoPostures(const std::vector<DemoEpisode>& episodes, 
   APPL_CHECK(stride >= 1, "posture stride ", stride, " must be >= 1");
   std::vector<tasks::panda::JointVector> postures;
   for (const DemoEpisode& e : episodes) {
-    APPL_CHECK(e.extra.count("joint_commands"), "demo_", e.index, " has no joint_commands");
-    const h5::Matrix& joints = e.extra.at("joint_commands");
+    APPL_CHECK(e.extra.count(kCommandsDataset), "demo_", e.index, " has no joint_commands");
+    const h5::Matrix& joints = e.extra.at(kCommandsDataset);
     for (int t = 0; t < joints.rows; t += stride) {
       tasks::panda::JointVector q;
       for (int i = 0; i < 7; ++i) q[i] = joints.Row(t)[i];
@@ -123,7 +96,7 @@ tasks::panda::PostureSet DemoPostures(const std::vector<DemoEpisode>& episodes, 
 }
 
 ReplayResult Replay(const DemoReader& reader, const DemoEpisode& episode) {
-  return reader.long_horizon() ? Replay(reader.long_horizon_task(), episode) : Replay(reader.task(), episode);
+  return Replay(reader.task(), episode);
 }
 
 }  // namespace appl::data

@@ -23,7 +23,7 @@
 #include "appl/policy/policy.h"
 #include "appl/policy/rollout.h"
 #include "appl/policy/trainer.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 
 namespace appl::eval {
@@ -70,7 +70,7 @@ class RecordingEvaluator : public agent::Evaluator {
 
 // Rolls one trained package out on the test states (cached under out/tests/).
 json TestEvaluation(const Exp1Options& o, const std::string& training_key, const fs::path& package,
-                    const tasks::Task& task, const std::string& model_id, int* evaluations) {
+                    const tasks::SingleSkillTask& task, const std::string& model_id, int* evaluations) {
   const json key_json = {{"training_key", training_key},
                          {"split", kTestSplit},
                          {"seed", o.seed},
@@ -134,7 +134,7 @@ fs::path DemosFor(const Exp1Options& o, const std::string& task_name, int max_n)
     path = o.out / "demos" / (task_name + ".h5");
     const FileLock lock(o.out / "demos" / (task_name + ".lock"));
     if (!fs::is_regular_file(path, ec)) {
-      const tasks::Task& task = tasks::FindTask(task_name);
+      const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(task_name);
       const std::vector<tasks::Layout> layouts = task.Layouts("demo");
       const int n = std::min<int>(std::max(o.record_demos, max_n), static_cast<int>(layouts.size()));
       APPL_CHECK(n >= max_n, "exp1: task '", task_name, "': the demo split holds ", layouts.size(),
@@ -143,14 +143,14 @@ fs::path DemosFor(const Exp1Options& o, const std::string& task_name, int max_n)
       std::unique_ptr<ProgressBar> bar;
       if (o.progress) bar = std::make_unique<ProgressBar>("demos " + task_name, n);
       ParallelFor(n, o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency()), [&](int i) {
-        tasks::Env env(task, layouts[i]);
+        tasks::SingleSkillEnv env(task, layouts[i]);
         auto expert = task.MakeExpert();
-        episodes[i] = tasks::RunEpisode(env, *expert);
+        episodes[i] = tasks::RunEpisode(env, *expert, tasks::DemoRecording());
         if (bar) bar->Tick();
       });
       if (bar) bar->Finish();
       for (const auto& e : episodes)
-        APPL_CHECK(e.success && e.warnings == 0, "exp1: the expert failed on demo layout ", e.layout.Id(),
+        APPL_CHECK(e.success && e.warnings == 0, "exp1: the expert failed on demo layout ", e.layout_id,
                    " of '", task_name, "'; no demonstration file was written");
       data::WriteDemos(path, task, episodes,
                        "appl exp1 (appl demos --task " + task_name + " --n " + std::to_string(n) + ")");
@@ -211,7 +211,7 @@ Exp1Condition RunCondition(const Exp1Options& o, const std::string& task_name, i
   APPL_CHECK(state.at("phase") == "complete", "the design session ended in phase '",
              state.at("phase").get<std::string>(), "', not 'complete' (see ", session.transcript_path().string(), ")");
 
-  const tasks::Task& task = tasks::FindTask(task_name);
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(task_name);
   int test_evaluations = 0;
   json models = json::object();
   const json& candidates = state.at("candidates");
@@ -318,7 +318,7 @@ std::vector<int> ParseExp1Ns(const std::string& text) {
 std::vector<std::string> ParseExp1Tasks(const std::string& text) {
   std::vector<std::string> out;
   for (const std::string& name : Split(text, ',')) {
-    tasks::FindTask(name);  // throws naming the known single-skill tasks
+    tasks::FindSingleSkillTask(name);  // throws naming the known single-skill tasks
     APPL_CHECK(std::find(out.begin(), out.end(), name) == out.end(), "task '", name, "' is given twice");
     out.push_back(name);
   }
@@ -359,7 +359,7 @@ Exp1Summary RunExp1(const Exp1Options& o) {
   FindExp1Preset(o.preset);
   o.recipe.Validate();
   for (const auto& t : o.tasks) {
-    tasks::FindTask(t);
+    tasks::FindSingleSkillTask(t);
     for (const char* b : {"B0", "B1"}) {
       const fs::path p = o.priors / t / (std::string(b) + ".json");
       std::error_code ec;

@@ -45,8 +45,7 @@ TrainingSet LoadTrainingSet(const std::filesystem::path& demos, int n_demos) {
   set.task = info.task;
   set.schema = info.schema;
   set.obs_dim = info.schema.dim();
-  set.action_schema = info.suite == data::kLongHorizonSuite ? tasks::panda::PandaActionSchema()
-                                                             : tasks::SingleSkillActionSchema();
+  set.action_schema = *reader.task().spec().action_schema;
   set.source = info.path;
   for (int k = 0; k < n_demos; ++k) {
     const data::DemoEpisode e = reader.Read(k);

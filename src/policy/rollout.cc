@@ -6,11 +6,11 @@
 #include "appl/core/error.h"
 #include "appl/core/log.h"
 #include "appl/core/rng.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 
 namespace appl::policy {
 
-void CheckCompatible(const Policy& policy, const tasks::Task& task) {
+void CheckCompatible(const Policy& policy, const tasks::SingleSkillTask& task) {
   const Manifest& m = policy.manifest();
   APPL_CHECK(m.schema == task.info().schema, "policy was trained on task '", m.task, "' (schema '",
              m.schema.name(), "', D = ", m.schema.dim(), "); task '", task.name(),
@@ -20,14 +20,14 @@ void CheckCompatible(const Policy& policy, const tasks::Task& task) {
              "'; the single-skill tasks take 4 (dx, dy, dz, g)");
 }
 
-std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::Task& task,
+std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::SingleSkillTask& task,
                                                  const std::vector<tasks::Layout>& layouts,
                                                  const RolloutOptions& options, ProgressBar* progress) {
   CheckCompatible(policy, task);
   const int d = policy.obs_dim(), ta = policy.n_action_steps(), a = policy.action_dim();
   const int cap = task.info().max_steps;
   struct Slot {
-    std::unique_ptr<tasks::Env> env;
+    std::unique_ptr<tasks::SingleSkillEnv> env;
     std::vector<double> rows;  // every observation of the episode so far
     std::deque<std::vector<double>> queue;  // action coordinates z still to execute
     int chunk_t = 0;                        // row the queued chunk was predicted from
@@ -39,7 +39,7 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
   };
   std::vector<Slot> slots(layouts.size());
   for (size_t i = 0; i < layouts.size(); ++i) {
-    slots[i].env = std::make_unique<tasks::Env>(task, layouts[i]);
+    slots[i].env = std::make_unique<tasks::SingleSkillEnv>(task, layouts[i]);
     slots[i].rows = slots[i].env->observation();
     // each episode's sampling noise has its own stream, fixed by the seed and its layout
     slots[i].rng = Rng(DeriveSeed("rollout", options.seed, layouts[i].seed, layouts[i].index));
@@ -87,7 +87,7 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
   }
   std::vector<tasks::LayoutOutcome> out(layouts.size());
   for (size_t i = 0; i < slots.size(); ++i) {
-    const tasks::Env& env = *slots[i].env;
+    const tasks::SingleSkillEnv& env = *slots[i].env;
     out[i].layout = layouts[i];
     out[i].success = env.success_step() >= 0;
     out[i].success_step = env.success_step();

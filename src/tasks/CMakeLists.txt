@@ -1,7 +1,8 @@
 file(GLOB APPL_SINGLE_SKILL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/single/*.cc)
 file(GLOB APPL_PANDA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/panda/*.cc)
 appl_add_module(tasks
-  SOURCES layout.cc task.cc gripper.cc scene.cc env.cc episode.cc evaluate.cc registry.cc
+  SOURCES spec.cc env.cc layout.cc single_skill.cc gripper.cc scene.cc episode.cc evaluate.cc
+          registry.cc
           ${APPL_SINGLE_SKILL_SOURCES} ${APPL_PANDA_SOURCES}
   DEPS appl_sim)
 

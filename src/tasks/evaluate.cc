@@ -2,16 +2,16 @@
 
 #include "appl/core/log.h"
 #include "appl/core/parallel.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 
 namespace appl::tasks {
 
-std::vector<LayoutOutcome> RunLayouts(const Task& task, const std::vector<Layout>& layouts,
+std::vector<LayoutOutcome> RunLayouts(const SingleSkillTask& task, const std::vector<Layout>& layouts,
                                       const ControllerFactory& make_controller, int threads,
                                       ProgressBar* progress) {
   std::vector<LayoutOutcome> out(layouts.size());
   ParallelFor(static_cast<int>(layouts.size()), threads, [&](int i) {
-    Env env(task, layouts[i]);
+    SingleSkillEnv env(task, layouts[i]);
     auto controller = make_controller();
     RunOptions opt;
     opt.record = false;

@@ -26,13 +26,12 @@ struct ReplayResult {
   }
 };
 
-/// Rebuilds the episode's scene from its layout, restores the stored initial state and
-/// applies the stored actions one by one (single-skill: the native actions).
+/// Rebuilds the episode's scene from its layout (Task::MakeEnv), restores the stored
+/// initial state and applies the stored native commands one by one (Env::StepCommand:
+/// the single-skill actions, the long-horizon joint commands; no IK involved), so the
+/// re-simulation must match bit for bit.
 ReplayResult Replay(const tasks::Task& task, const DemoEpisode& episode);
-/// The same for a long-horizon episode: the stored native joint commands are replayed
-/// (no IK involved), so the re-simulation must match bit for bit.
-ReplayResult Replay(const tasks::panda::LongHorizonTask& task, const DemoEpisode& episode);
-/// Either, by the file's suite.
+/// The same with the file's task.
 ReplayResult Replay(const DemoReader& reader, const DemoEpisode& episode);
 
 /// A long-horizon episode replayed through the shared IK, as a policy acts: the TCP pose

@@ -24,12 +24,12 @@ struct RolloutOptions {
 /// Runs one episode per layout; every action is decoded through the policy's prior
 /// program with the episode's observations so far.  Throws appl::Error when the policy was trained for another task
 /// or schema, or predicts actions of another dimension.
-std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::Task& task,
+std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::SingleSkillTask& task,
                                                  const std::vector<tasks::Layout>& layouts,
                                                  const RolloutOptions& options = {},
                                                  ProgressBar* progress = nullptr);
 
 /// Checks that `policy` can act in `task` (same schema, the single-skill action layout).
-void CheckCompatible(const Policy& policy, const tasks::Task& task);
+void CheckCompatible(const Policy& policy, const tasks::SingleSkillTask& task);
 
 }  // namespace appl::policy

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "appl/tasks/episode.h"
-#include "appl/tasks/task.h"
+#include "appl/tasks/single_skill.h"
 
 namespace appl {
 class ProgressBar;
@@ -30,7 +30,7 @@ using ControllerFactory = std::function<std::unique_ptr<Controller>()>;
 
 /// Runs one episode per layout on `threads` worker threads (each with its own Env).
 /// Outcomes are in layout order and do not depend on the thread count.
-std::vector<LayoutOutcome> RunLayouts(const Task& task, const std::vector<Layout>& layouts,
+std::vector<LayoutOutcome> RunLayouts(const SingleSkillTask& task, const std::vector<Layout>& layouts,
                                       const ControllerFactory& make_controller, int threads,
                                       ProgressBar* progress = nullptr);
 

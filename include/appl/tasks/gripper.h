@@ -10,14 +10,19 @@
 // simplifies relative to an arm.
 #pragma once
 
+#include <array>
+
 #include <Eigen/Core>
 #include <mujoco/mujoco.h>
 
 #include "appl/sim/mjcf.h"
 #include "appl/sim/model.h"
-#include "appl/tasks/task.h"
 
 namespace appl::tasks {
+
+/// A native command of the single-skill suite: (dx, dy, dz, g) in [-1, 1]^4.
+/// dx..dz move the gripper by up to 1 cm per control step; g > 0 closes, g < 0 opens.
+using Action = std::array<double, 4>;
 
 /// Geometry and control constants of the gripper (metres, seconds, newtons).
 struct GripperSpec {

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "appl/sim/state.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 
 namespace appl::tasks::testing {
 
@@ -21,7 +21,7 @@ inline void SetJointQpos(Env& env, const std::string& joint, const std::vector<d
 }
 
 /// Steps with a zero-motion action holding gripper command `g`.
-inline void Hold(Env& env, int steps, double g = -1.0) {
+inline void Hold(SingleSkillEnv& env, int steps, double g = -1.0) {
   for (int i = 0; i < steps; ++i) env.Step({0, 0, 0, g});
 }
 

@@ -17,7 +17,7 @@
 #include "appl/data/demos.h"
 #include "appl/policy/recipe.h"
 #include "appl/testing/tiny_recipe.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 
 namespace appl::testing {
@@ -39,10 +39,10 @@ inline const std::filesystem::path& ExpertDemos(const std::string& task_name, in
   static Files files;
   const auto key = std::make_pair(task_name, count);
   if (auto it = files.paths.find(key); it != files.paths.end()) return it->second;
-  const tasks::Task& task = tasks::FindTask(task_name);
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(task_name);
   std::vector<tasks::EpisodeRecord> eps;
   for (int i = 0; i < count; ++i) {
-    tasks::Env env(task, task.Layouts("demo")[i]);
+    tasks::SingleSkillEnv env(task, task.Layouts("demo")[i]);
     auto expert = task.MakeExpert();
     eps.push_back(tasks::RunEpisode(env, *expert));
   }

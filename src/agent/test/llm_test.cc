@@ -32,7 +32,7 @@
 #include "appl/core/error.h"
 #include "appl/core/hash.h"
 #include "appl/data/demos.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
 #include "appl/testing/agent_fixtures.h"
@@ -232,7 +232,7 @@ json Program(const std::string& file, const std::string& id) {
 
 json Design(const std::string& title, std::vector<std::string> parents, std::vector<std::string> evidence) {
   std::vector<std::string> fields;
-  for (const auto& f : tasks::FindTask(kTask).info().schema.fields()) fields.push_back(f.name);
+  for (const auto& f : tasks::FindSingleSkillTask(kTask).info().schema.fields()) fields.push_back(f.name);
   return {{"title", title},
           {"coverage_gap", "the handle moves with the cabinet; world coordinates of the hand do not transfer"},
           {"reusable_regularity", "the approach is regular relative to the handle"},

@@ -15,7 +15,7 @@
 #include "appl/core/error.h"
 #include "appl/core/hash.h"
 #include "appl/data/demos.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
 #include "appl/testing/agent_fixtures.h"
@@ -55,7 +55,7 @@ json Program(const std::string& file, const std::string& id) {
 
 std::vector<std::string> AllFields() {
   std::vector<std::string> out;
-  for (const auto& f : tasks::FindTask(kTask).info().schema.fields()) out.push_back(f.name);
+  for (const auto& f : tasks::FindSingleSkillTask(kTask).info().schema.fields()) out.push_back(f.name);
   return out;
 }
 
@@ -149,7 +149,7 @@ TEST_F(SessionTest, BundleDescribesTheTaskAndOnlyDN) {
   const json b = Ok(*s, "read_bundle", json::object());
   EXPECT_EQ(b.at("task").at("name"), kTask);
   EXPECT_FALSE(b.at("success_rule").get<std::string>().empty());
-  EXPECT_EQ(b.at("observation_schema"), tasks::FindTask(kTask).info().schema.ToJson());
+  EXPECT_EQ(b.at("observation_schema"), tasks::FindSingleSkillTask(kTask).info().schema.ToJson());
   const json& ids = b.at("demonstrations").at("ids");
   ASSERT_EQ(ids.size(), 2u) << "D_2 of a file with three demonstrations";
   EXPECT_EQ(ids[0].at("id"), "demo/LL/00");

@@ -14,7 +14,7 @@
 #include "appl/core/hash.h"
 #include "appl/data/demos.h"
 #include "appl/policy/package.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/layout.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
@@ -168,7 +168,7 @@ TEST_F(TrainingEvaluatorTest, RefusesBadRequests) {
 // reports every dev cell; a second session over the same cache trains nothing.
 TEST_F(TrainingEvaluatorTest, DrivesADesignSessionsFeedback) {
   std::vector<std::string> fields;
-  for (const auto& f : tasks::FindTask(kTask).info().schema.fields()) fields.push_back(f.name);
+  for (const auto& f : tasks::FindSingleSkillTask(kTask).info().schema.fields()) fields.push_back(f.name);
   const json design = {{"title", "relations"},
                        {"coverage_gap", "world coordinates of the hand do not transfer"},
                        {"reusable_regularity", "the approach is regular relative to the handle"},

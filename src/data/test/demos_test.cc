@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "appl/data/replay.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
 
@@ -15,15 +15,15 @@ namespace fs = std::filesystem;
 
 fs::path Tmp(const std::string& name) { return fs::temp_directory_path() / ("appl_demos_" + name); }
 
-const tasks::Task& T() { return tasks::FindTask("pick-place-wall"); }
+const tasks::SingleSkillTask& T() { return tasks::FindSingleSkillTask("pick-place-wall"); }
 
 std::vector<tasks::EpisodeRecord> Record(int n) {
   std::vector<tasks::EpisodeRecord> out;
   const auto layouts = T().Layouts("demo");
   for (int i = 0; i < n; ++i) {
-    tasks::Env env(T(), layouts[i]);
+    tasks::SingleSkillEnv env(T(), layouts[i]);
     auto expert = T().MakeExpert();
-    out.push_back(tasks::RunEpisode(env, *expert));
+    out.push_back(tasks::RunEpisode(env, *expert, tasks::DemoRecording()));
   }
   return out;
 }
@@ -51,8 +51,8 @@ TEST_F(DemosTest, RoundTripIsBitExact) {
     total += e.steps();
     ASSERT_EQ(e.steps(), want.steps);
     EXPECT_EQ(e.success_step, want.success_step);
-    EXPECT_EQ(e.layout.factors, want.layout.factors);
-    EXPECT_EQ(e.layout.seed, want.layout.seed);
+    EXPECT_EQ(tasks::Layout::FromJson(e.layout).factors, tasks::Layout::FromJson(want.layout).factors);
+    EXPECT_EQ(tasks::Layout::FromJson(e.layout).seed, tasks::Layout::FromJson(want.layout).seed);
     EXPECT_EQ(e.scene_sha256, want.scene_hash);
     for (int t = 0; t < e.steps(); ++t) {
       ASSERT_EQ(std::vector<double>(e.obs.Row(t), e.obs.Row(t) + e.obs.cols), want.obs[t]);
@@ -80,7 +80,7 @@ TEST_F(DemosTest, ReplayIsExact) {
 TEST_F(DemosTest, ReplayDetectsTamperedActions) {
   const fs::path p = Tmp("tampered.h5");
   auto eps = *episodes_;
-  eps[0].actions[5][0] += 0.5;  // stored states no longer follow from the actions
+  eps[0].commands[5][0] += 0.5;  // stored states no longer follow from the actions
   WriteDemos(p, T(), eps, "demos_test");
   DemoReader r(p);
   const ReplayResult res = Replay(r.task(), r.Read(0));
@@ -147,40 +147,42 @@ TEST_F(DemosTest, SchemaMismatchIsRejected) {
 }  // namespace
 }  // namespace appl::data
 
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/panda/env.h"
 
 namespace appl::data {
 namespace {
 
 TEST(PandaDemosTest, LongHorizonRoundTripAndExactReplay) {
   const auto& task = tasks::panda::FindLongHorizonTask("drawer-exchange");
-  std::vector<tasks::panda::PandaEpisodeRecord> eps;
+  std::vector<tasks::EpisodeRecord> eps;
   for (const auto& layout : task.DemoLayouts(2)) {
     tasks::panda::PandaEnv env(task, layout);
     auto planner = task.MakePlanner();
-    tasks::panda::PandaRunOptions opt;
+    tasks::RunOptions opt;
     opt.record_states = true;
-    eps.push_back(tasks::panda::RunPandaEpisode(env, *planner, opt));
+    eps.push_back(tasks::RunEpisode(env, *planner, opt));
     ASSERT_TRUE(eps.back().success);
   }
   const fs::path p = Tmp("panda.h5");
-  WritePandaDemos(p, task, eps, "demos_test");
+  WriteDemos(p, task, eps, "demos_test");
   DemoReader r(p);
   EXPECT_TRUE(r.long_horizon());
   EXPECT_EQ(r.info().suite, kLongHorizonSuite);
   EXPECT_EQ(r.info().action_names.size(), 10u);
-  APPL_EXPECT_THROWS_MESSAGE(r.task(), Error, "holds demonstrations of the long-horizon task 'drawer-exchange'");
+  APPL_EXPECT_THROWS_MESSAGE(r.single_skill_task(), Error,
+                             "holds demonstrations of the long-horizon task 'drawer-exchange'");
   for (int k = 0; k < 2; ++k) {
     const DemoEpisode e = r.Read(k);
     ASSERT_EQ(e.steps(), eps[k].steps);
-    EXPECT_EQ(e.layout_id, eps[k].layout.id);
-    EXPECT_EQ(e.panda_layout.offsets, eps[k].layout.offsets);
+    EXPECT_EQ(e.layout_id, eps[k].layout_id);
+    EXPECT_EQ(tasks::panda::PandaLayout::FromJson(e.layout).offsets,
+              tasks::panda::PandaLayout::FromJson(eps[k].layout).offsets);
     EXPECT_EQ(e.extra.at("joint_commands").cols, 8);
     EXPECT_EQ(e.extra.at("tcp_targets").cols, 10);
     // actions are the reached TCP poses; joint commands the IK's output
-    for (int i = 0; i < 10; ++i) EXPECT_EQ(e.actions.Row(7)[i], eps[k].reached[7].ToArray()[i]);
-    for (int i = 0; i < 7; ++i) EXPECT_EQ(e.extra.at("joint_commands").Row(7)[i], eps[k].joint_commands[7][i]);
+    for (int i = 0; i < 10; ++i) EXPECT_EQ(e.actions.Row(7)[i], eps[k].realized[7][i]);
+    for (int i = 0; i < 7; ++i) EXPECT_EQ(e.extra.at("joint_commands").Row(7)[i], eps[k].commands[7][i]);
     const ReplayResult res = Replay(r, e);
     EXPECT_TRUE(res.exact()) << "episode " << k << " state dev " << res.max_state_dev;
     EXPECT_EQ(res.success_step, eps[k].success_step);
@@ -188,7 +190,7 @@ TEST(PandaDemosTest, LongHorizonRoundTripAndExactReplay) {
   // an episode recorded without states is refused
   auto no_states = eps;
   no_states[0].states.clear();
-  APPL_EXPECT_THROWS_MESSAGE(WritePandaDemos(Tmp("panda_bad.h5"), task, no_states, "t"), Error,
+  APPL_EXPECT_THROWS_MESSAGE(WriteDemos(Tmp("panda_bad.h5"), task, no_states, "t"), Error,
                              "was run without recording per-step rows and states");
 }
 

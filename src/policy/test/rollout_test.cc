@@ -6,7 +6,7 @@
 
 #include "appl/data/demos.h"
 #include "appl/policy/trainer.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
 
@@ -17,12 +17,12 @@ namespace fs = std::filesystem;
 // A small policy trained briefly on two pick-place-wall demonstrations.
 const fs::path& TinyPolicy() {
   static const fs::path dir = [] {
-    const tasks::Task& task = tasks::FindTask("pick-place-wall");
+    const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask("pick-place-wall");
     std::vector<tasks::EpisodeRecord> eps;
     for (int i = 0; i < 2; ++i) {
-      tasks::Env env(task, task.Layouts("demo")[i]);
+      tasks::SingleSkillEnv env(task, task.Layouts("demo")[i]);
       auto expert = task.MakeExpert();
-      eps.push_back(tasks::RunEpisode(env, *expert));
+      eps.push_back(tasks::RunEpisode(env, *expert, tasks::DemoRecording()));
     }
     const fs::path root = fs::temp_directory_path() / "appl_rollout_test";
     fs::remove_all(root);
@@ -47,7 +47,7 @@ const fs::path& TinyPolicy() {
 
 TEST(RolloutTest, BatchedRolloutsAreDeterministicAndComplete) {
   const Policy policy = Policy::Load(TinyPolicy());
-  const tasks::Task& task = tasks::FindTask("pick-place-wall");
+  const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask("pick-place-wall");
   std::vector<tasks::Layout> layouts;
   for (int i = 0; i < 3; ++i) layouts.push_back(task.Layouts("dev")[i * 7]);
   RolloutOptions opt;
@@ -70,7 +70,7 @@ TEST(RolloutTest, BatchedRolloutsAreDeterministicAndComplete) {
 
 TEST(RolloutTest, PolicyOfAnotherTaskIsRejected) {
   const Policy policy = Policy::Load(TinyPolicy());
-  APPL_EXPECT_THROWS_MESSAGE(CheckCompatible(policy, tasks::FindTask("drawer-open")), Error,
+  APPL_EXPECT_THROWS_MESSAGE(CheckCompatible(policy, tasks::FindSingleSkillTask("drawer-open")), Error,
                              "policy was trained on task 'pick-place-wall'");
 }
 

@@ -14,7 +14,7 @@ namespace {
 
 using nlohmann::json;
 
-const ObservationSchema& Drawer() { return tasks::FindTask("drawer-open").info().schema; }
+const ObservationSchema& Drawer() { return tasks::FindSingleSkillTask("drawer-open").info().schema; }
 const ObservationSchema& Actions() { return tasks::SingleSkillActionSchema(); }
 
 Program Compile(const json& j) { return Program::Compile(j, Drawer(), Actions()); }

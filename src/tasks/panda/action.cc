@@ -79,4 +79,17 @@ void PandaAction::Validate() const {
   (void)Rotation();
 }
 
+std::vector<double> ToVector(const PandaAction& a) {
+  const auto flat = a.ToArray();
+  return std::vector<double>(flat.begin(), flat.end());
+}
+
+PandaAction PandaActionFromVector(const std::vector<double>& v) {
+  APPL_CHECK(v.size() == PandaAction::kDim, "long-horizon action: got ", v.size(),
+             " values; expected ", PandaAction::kDim, " (tcp_pos 3, tcp_rot 6, gripper 1)");
+  std::array<double, PandaAction::kDim> flat;
+  std::copy(v.begin(), v.end(), flat.begin());
+  return PandaAction::FromArray(flat);
+}
+
 }  // namespace appl::tasks::panda

@@ -5,7 +5,7 @@
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/rng.h"
-#include "appl/tasks/panda/episode.h"
+#include "appl/tasks/episode.h"
 
 namespace appl::tasks::panda {
 namespace {

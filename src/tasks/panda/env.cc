@@ -1,31 +1,35 @@
 #include "appl/tasks/panda/env.h"
 
 #include "appl/core/error.h"
-#include "appl/core/hash.h"
 #include "appl/sim/state.h"
 
+namespace appl::tasks {
+template class TypedController<panda::PandaEnv, panda::PandaAction, &panda::ToVector>;
+}  // namespace appl::tasks
+
 namespace appl::tasks::panda {
+namespace {
+
+std::string CheckedScene(const LongHorizonTask& task, const PandaLayout& layout) {
+  task.ValidateLayout(layout);
+  return task.BuildScene(layout);
+}
+
+}  // namespace
 
 PandaEnv::PandaEnv(const LongHorizonTask& task, const PandaLayout& layout, PandaIk ik)
-    : task_(task), layout_(layout), ik_(std::move(ik)) {
-  task.ValidateLayout(layout);
-  xml_ = task.BuildScene(layout);
-  xml_hash_ = Sha256Hex(xml_);
-  model_ = std::make_unique<sim::Model>(sim::Model::FromXmlString(xml_, task.name() + ".xml"));
-  data_ = std::make_unique<sim::Data>(*model_);
+    : Env(task.info(), CheckedScene(task, layout), task.name() + ".xml"),
+      task_(task),
+      layout_(layout),
+      ik_(std::move(ik)) {
   arm_ = std::make_unique<PandaArm>(*model_);
   instance_ = task.Bind(*model_, layout);
 
   const mjModel* m = model_->get();
-  mjData* d = data_->get();
+  mjData* d = mutable_d();
   const auto& info = task.info();
   APPL_DEMAND(info.schema.dim() >= kRobotObsDim && info.schema.fields()[0].name == "joint_pos",
               "task '", info.name, "' schema does not start with the robot block");
-  APPL_DEMAND(!info.predicates.empty() && info.predicates.back().name == "success",
-              "task '", info.name, "' predicates must end with 'success'");
-  obs_.assign(info.schema.dim(), 0.0);
-  metrics_.assign(info.metrics.size(), 0.0);
-  predicates_.assign(info.predicates.size(), 0);
 
   mj_resetData(m, d);
   arm_->SetConfiguration(d, PandaSpec::Rest(), PandaSpec::kFingerTravel);
@@ -44,7 +48,7 @@ void PandaEnv::Reset() { SetState(initial_state_); }
 
 void PandaEnv::SetState(const std::vector<double>& state) {
   const mjModel* m = model_->get();
-  mjData* d = data_->get();
+  mjData* d = mutable_d();
   mj_resetData(m, d);  // clears the warning counters and derived quantities
   sim::SetState(m, d, state);
   PandaArm::Refresh(m, d);
@@ -53,7 +57,7 @@ void PandaEnv::SetState(const std::vector<double>& state) {
 
 void PandaEnv::EditState(const std::function<void(const mjModel*, mjData*, const PandaArm&)>& edit) {
   const mjModel* m = model_->get();
-  mjData* d = data_->get();
+  mjData* d = mutable_d();
   edit(m, d, *arm_);
   PandaArm::Refresh(m, d);
   StartEpisode();
@@ -62,7 +66,10 @@ void PandaEnv::EditState(const std::function<void(const mjModel*, mjData*, const
 void PandaEnv::StartEpisode() {
   steps_ = 0;
   last_ik_ = IkResult();
-  mjData* d = data_->get();
+  last_command_.clear();
+  last_realized_.clear();
+  last_step_exact_ = true;
+  mjData* d = mutable_d();
   instance_->ResetEpisode(d);
   Observe();
   success_ = instance_->Evaluate(d, metrics_.data(), predicates_.data());
@@ -72,17 +79,31 @@ void PandaEnv::StartEpisode() {
 void PandaEnv::Step(const PandaAction& action) {
   action.Validate();
   last_ik_ = ik_.Solve(action.pos, action.Rotation(), arm_->JointPos(d()));
-  StepJoints(last_ik_.command, action.gripper);
+  AfterControlStep(last_ik_.command, action.gripper);
+  last_step_exact_ = last_ik_.converged;
 }
 
 void PandaEnv::StepJoints(const JointVector& q_target, double gripper) {
+  AfterControlStep(q_target, gripper);
+}
+
+void PandaEnv::StepCommand(const std::vector<double>& command) {
+  APPL_CHECK(command.size() == kArmDof + 1, "long-horizon command: got ", command.size(),
+             " values; expected ", kArmDof + 1, " (7 joint targets, gripper)");
+  StepJoints(Eigen::Map<const JointVector>(command.data()), command[kArmDof]);
+}
+
+void PandaEnv::AfterControlStep(const JointVector& q_target, double gripper) {
   const mjModel* m = model_->get();
-  mjData* d = data_->get();
+  mjData* d = mutable_d();
   arm_->ControlStep(m, d, q_target, gripper);
-  ++steps_;
   Observe();
-  success_ = instance_->Evaluate(d, metrics_.data(), predicates_.data());
-  if (success_ && success_step_ < 0) success_step_ = steps_;
+  CountStep(instance_->Evaluate(d, metrics_.data(), predicates_.data()));
+  last_command_.assign(q_target.data(), q_target.data() + kArmDof);
+  last_command_.push_back(gripper);
+  const Eigen::Isometry3d tcp = ik_.kinematics().Tcp(q_target);
+  last_realized_ = ToVector(PandaAction::FromPose(tcp.translation(), tcp.linear(), gripper));
+  last_step_exact_ = true;
 }
 
 void PandaEnv::Observe() {
@@ -103,35 +124,15 @@ void PandaEnv::Observe() {
   instance_->Observe(d, o + kRobotObsDim);
 }
 
-std::vector<double> PandaEnv::Field(std::string_view name) const {
-  const auto& schema = task_.info().schema;
-  const int off = schema.OffsetOf(name);
-  const int dim = schema.Field(name).dim;
-  return std::vector<double>(obs_.begin() + off, obs_.begin() + off + dim);
-}
-
-Eigen::Vector3d PandaEnv::FieldVec3(std::string_view name) const {
-  const auto& schema = task_.info().schema;
-  const int off = schema.OffsetOf(name);
-  APPL_CHECK(schema.Field(name).dim == 3, "observation field '", name, "' has dim ",
-             schema.Field(name).dim, "; expected 3");
-  return {obs_[off], obs_[off + 1], obs_[off + 2]};
-}
-
-double PandaEnv::Metric(std::string_view name) const {
-  return metrics_[task_.info().MetricIndex(name)];
-}
-
-bool PandaEnv::Predicate(std::string_view name) const {
-  return predicates_[task_.info().PredicateIndex(name)] != 0;
-}
-
-std::vector<double> PandaEnv::GetState() const { return sim::GetState(m(), d()); }
-
-int PandaEnv::warning_count() const { return sim::TotalWarnings(d()); }
-
-std::string PandaEnv::warning_summary() const {
-  return sim::FormatWarnings(sim::DataWarnings(d()));
+std::vector<JointVector> JointTargets(const std::vector<std::vector<double>>& commands) {
+  std::vector<JointVector> out;
+  out.reserve(commands.size());
+  for (const auto& c : commands) {
+    APPL_CHECK(c.size() == kArmDof + 1, "long-horizon command: got ", c.size(), " values; expected ",
+               kArmDof + 1, " (7 joint targets, gripper)");
+    out.push_back(Eigen::Map<const JointVector>(c.data()));
+  }
+  return out;
 }
 
 }  // namespace appl::tasks::panda

@@ -1,6 +1,7 @@
 #include "appl/tasks/panda/task.h"
 
 #include "appl/tasks/panda/cases.h"
+#include "appl/tasks/panda/env.h"
 
 #include <cmath>
 #include <cstdio>
@@ -9,28 +10,19 @@
 #include "appl/core/rng.h"
 
 namespace appl::tasks::panda {
-namespace {
 
-template <typename Spec>
-int IndexByName(const std::vector<Spec>& specs, std::string_view name, const char* what,
-                const std::string& task) {
-  for (size_t i = 0; i < specs.size(); ++i) {
-    if (specs[i].name == name) return static_cast<int>(i);
-  }
-  std::string known;
-  for (const auto& s : specs) known += (known.empty() ? "" : ", ") + s.name;
-  APPL_CHECK(false, "task '", task, "' has no ", what, " '", name, "' (known: ", known, ")");
-  return -1;
-}
-
-}  // namespace
-
-int LongHorizonInfo::MetricIndex(std::string_view n) const {
-  return IndexByName(metrics, n, "metric", name);
-}
-
-int LongHorizonInfo::PredicateIndex(std::string_view n) const {
-  return IndexByName(predicates, n, "predicate", name);
+LongHorizonInfo::LongHorizonInfo() {
+  suite = Suite::kLongHorizon;
+  action_schema = &PandaActionSchema();
+  command_schema = &PandaCommandSchema();
+  action_names = {"tcp_x", "tcp_y", "tcp_z", "r11", "r21", "r31", "r12", "r22", "r32", "gripper"};
+  action_description =
+      "a TCP pose target and a gripper command at 20 Hz: tcp_pos (world, m), tcp_rot (the "
+      "first two columns of the target rotation matrix, orthonormalized), gripper in [-1, 1] "
+      "(+1 closes, -1 opens); the shared IK turns the pose into joint targets for the arm's "
+      "joint PD, resolving redundancy toward the nearest demonstrated posture";
+  control_hz = 1.0 / PandaSpec::kControlDt;
+  max_steps = 5000;
 }
 
 std::vector<FieldSpec> RobotFields() {
@@ -52,6 +44,15 @@ const ObservationSchema& PandaActionSchema() {
       {{"tcp_pos", 3, FieldKind::kPoint, "world", "m", "TCP position the joint command reaches"},
        {"tcp_rot", 6, FieldKind::kScalar, "", "1",
         "first two columns of the TCP rotation matrix (r11, r21, r31, r12, r22, r32)"},
+       {"gripper", 1, FieldKind::kScalar, "", "1", "gripper command in [-1, 1]: +1 closes, -1 opens"}});
+  return schema;
+}
+
+const ObservationSchema& PandaCommandSchema() {
+  static const ObservationSchema schema(
+      "long-horizon-command",
+      {{"joint_targets", kArmDof, FieldKind::kScalar, "", "rad",
+        "joint position targets of the arm's PD, joints 1 to 7 (clipped to the limits)"},
        {"gripper", 1, FieldKind::kScalar, "", "1", "gripper command in [-1, 1]: +1 closes, -1 opens"}});
   return schema;
 }
@@ -126,6 +127,21 @@ std::vector<PandaLayout> LongHorizonTask::DemoLayouts(int n) const {
     std::snprintf(id, sizeof(id), "demo/%02d", i);
     out.push_back(SampleLayout(DeriveSeed(name() + "/demo", i), id));
   }
+  return out;
+}
+
+std::unique_ptr<Env> LongHorizonTask::MakeEnv(const nlohmann::json& layout) const {
+  return std::make_unique<PandaEnv>(*this, PandaLayout::FromJson(layout));
+}
+
+std::unique_ptr<Controller> LongHorizonTask::MakeScripted(const std::vector<std::string>& goal) const {
+  return MakePlanner(goal);
+}
+
+std::vector<nlohmann::json> LongHorizonTask::DemoLayoutJson(int n) const {
+  APPL_CHECK(n >= 0, "task '", name(), "': asked for ", n, " demonstration layouts");
+  std::vector<nlohmann::json> out;
+  for (const PandaLayout& l : DemoLayouts(n)) out.push_back(l.ToJson());
   return out;
 }
 

@@ -90,11 +90,11 @@ class Instance : public TaskInstance {
 // keeping the ring centred.  The ring is servoed from its measured position, so a wrench
 // that turned or tilted in the grasp is still placed correctly; a wrench that slipped out
 // of the grasp is picked up again.
-class Expert : public Controller {
+class Expert : public SingleSkillController {
  public:
-  void Reset(const Env& env) override { Enter(Phase::kAbove); }
+  void Reset(const SingleSkillEnv& env) override { Enter(Phase::kAbove); }
 
-  Action Act(const Env& env) override {
+  Action Act(const SingleSkillEnv& env) override {
     const Eigen::Vector3d hand = env.gripper().Tcp(env.d());
     const Eigen::Vector3d grasp = env.FieldVec3("wrench_pos");
     const Eigen::Vector3d ring = env.FieldVec3("ring_pos");
@@ -214,7 +214,7 @@ class AssemblyTask : public SingleSkillTaskOf<Instance, Expert> {
 
  private:
   static TaskInfo MakeInfo() {
-    TaskInfo info;
+    TaskInfo info = SingleSkillInfo();
     info.name = "assembly";
     info.native_id = "assembly-v3";
     info.summary =
@@ -246,7 +246,7 @@ class AssemblyTask : public SingleSkillTaskOf<Instance, Expert> {
 
 }  // namespace
 
-const Task& Assembly() {
+const SingleSkillTask& Assembly() {
   static const AssemblyTask task;
   return task;
 }

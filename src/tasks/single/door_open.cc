@@ -121,15 +121,15 @@ Action MoveAlong(const Eigen::Vector3d& hand, const Eigen::Vector3d& target, dou
   return {a.x(), a.y(), a.z(), grip};
 }
 
-class Expert : public Controller {
+class Expert : public SingleSkillController {
  public:
-  void Reset(const Env& env) override {
+  void Reset(const SingleSkillEnv& env) override {
     door_ = env.model().BodyId("door");
     hinge_adr_ = env.model().JointQposAdr("door_hinge");
     phase_ = Phase::kFront;
   }
 
-  Action Act(const Env& env) override {
+  Action Act(const SingleSkillEnv& env) override {
     const mjData* d = env.d();
     const Eigen::Vector3d hand = env.gripper().Tcp(d);
     const Eigen::Vector3d hinge = BodyPos(d, door_);
@@ -258,7 +258,7 @@ class DoorOpenTask : public SingleSkillTaskOf<Instance, Expert> {
 
  private:
   static TaskInfo MakeInfo() {
-    TaskInfo info;
+    TaskInfo info = SingleSkillInfo();
     info.name = "door-open";
     info.native_id = "door-open-v3";
     info.summary =
@@ -292,7 +292,7 @@ class DoorOpenTask : public SingleSkillTaskOf<Instance, Expert> {
 
 }  // namespace
 
-const Task& DoorOpen() {
+const SingleSkillTask& DoorOpen() {
   static const DoorOpenTask task;
   return task;
 }

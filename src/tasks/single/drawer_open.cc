@@ -97,11 +97,11 @@ class Instance : public TaskInstance {
 // through the bar centre), then the hand pulls along the drawer's opening direction so
 // that pad hooks the bar.  The opening direction and the pad's extent across the bar
 // come from the cabinet yaw (privileged, also in the observation).
-class Expert : public Controller {
+class Expert : public SingleSkillController {
  public:
-  void Reset(const Env& env) override { phase_ = Phase::kAbove; }
+  void Reset(const SingleSkillEnv& env) override { phase_ = Phase::kAbove; }
 
-  Action Act(const Env& env) override {
+  Action Act(const SingleSkillEnv& env) override {
     const Eigen::Vector3d tcp = env.gripper().Tcp(env.d());
     const Eigen::Vector3d handle = env.FieldVec3("handle_pos");
     const auto yaw_v = env.Field("cabinet_yaw");
@@ -222,7 +222,7 @@ class DrawerOpenTask : public SingleSkillTaskOf<Instance, Expert> {
 
  private:
   static TaskInfo MakeInfo() {
-    TaskInfo info;
+    TaskInfo info = SingleSkillInfo();
     info.name = "drawer-open";
     info.native_id = "drawer-open-v3";
     info.summary =
@@ -259,7 +259,7 @@ class DrawerOpenTask : public SingleSkillTaskOf<Instance, Expert> {
 
 }  // namespace
 
-const Task& DrawerOpen() {
+const SingleSkillTask& DrawerOpen() {
   static const DrawerOpenTask task;
   return task;
 }

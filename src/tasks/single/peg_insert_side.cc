@@ -86,16 +86,16 @@ class Instance : public TaskInstance {
 // bring its head onto the tunnel axis (y, z) while it is still outside the block -> slide
 // in along -x.  While carrying, the hand is steered by the head's error (the peg is rigid
 // in the grasp, so moving the hand by the head's error moves the head onto its target).
-class Expert : public Controller {
+class Expert : public SingleSkillController {
  public:
-  void Reset(const Env& env) override {
+  void Reset(const SingleSkillEnv& env) override {
     phase_ = Phase::kAbove;
     grip_steps_ = 0;
     settle_steps_ = 0;
     prev_hand_ = env.gripper().Tcp(env.d());
   }
 
-  Action Act(const Env& env) override {
+  Action Act(const SingleSkillEnv& env) override {
     const Eigen::Vector3d hand = env.gripper().Tcp(env.d());
     const Eigen::Vector3d grasp = env.FieldVec3("peg_pos");
     const Eigen::Vector3d head = env.FieldVec3("peg_head_pos");
@@ -198,7 +198,7 @@ class PegInsertSideTask : public SingleSkillTaskOf<Instance, Expert> {
 
  private:
   static TaskInfo MakeInfo() {
-    TaskInfo info;
+    TaskInfo info = SingleSkillInfo();
     info.name = "peg-insert-side";
     info.native_id = "peg-insert-side-v3";
     info.summary =
@@ -232,7 +232,7 @@ class PegInsertSideTask : public SingleSkillTaskOf<Instance, Expert> {
 
 }  // namespace
 
-const Task& PegInsertSide() {
+const SingleSkillTask& PegInsertSide() {
   static const PegInsertSideTask task;
   return task;
 }

@@ -59,14 +59,14 @@ class Instance : public TaskInstance {
 
 // Scripted expert (gain 10): above the puck -> down -> close -> straight up until clear
 // of the wall -> over the goal -> to the goal.
-class Expert : public Controller {
+class Expert : public SingleSkillController {
  public:
-  void Reset(const Env& env) override {
+  void Reset(const SingleSkillEnv& env) override {
     phase_ = Phase::kAbove;
     grip_steps_ = 0;
   }
 
-  Action Act(const Env& env) override {
+  Action Act(const SingleSkillEnv& env) override {
     const Eigen::Vector3d hand = env.gripper().Tcp(env.d());
     const Eigen::Vector3d puck = env.FieldVec3("puck_pos");
     const Eigen::Vector3d goal = env.FieldVec3("goal_pos");
@@ -132,7 +132,7 @@ class PickPlaceWallTask : public SingleSkillTaskOf<Instance, Expert> {
 
  private:
   static TaskInfo MakeInfo() {
-    TaskInfo info;
+    TaskInfo info = SingleSkillInfo();
     info.name = "pick-place-wall";
     info.native_id = "pick-place-wall-v3";
     info.summary =
@@ -160,7 +160,7 @@ class PickPlaceWallTask : public SingleSkillTaskOf<Instance, Expert> {
 
 }  // namespace
 
-const Task& PickPlaceWall() {
+const SingleSkillTask& PickPlaceWall() {
   static const PickPlaceWallTask task;
   return task;
 }

@@ -10,23 +10,23 @@
 #include <Eigen/Geometry>
 #include <mujoco/mujoco.h>
 
-#include "appl/tasks/env.h"
 #include "appl/tasks/scene.h"
-#include "appl/tasks/task.h"
+#include "appl/tasks/single_skill.h"
+#include "../mj_read.h"
 
 namespace appl::tasks::single {
 
-const Task& PickPlaceWall();
-const Task& Assembly();
-const Task& DrawerOpen();
-const Task& DoorOpen();
-const Task& PegInsertSide();
-const Task& StickPush();
+const SingleSkillTask& PickPlaceWall();
+const SingleSkillTask& Assembly();
+const SingleSkillTask& DrawerOpen();
+const SingleSkillTask& DoorOpen();
+const SingleSkillTask& PegInsertSide();
+const SingleSkillTask& StickPush();
 
 /// Base for the six tasks: holds the TaskInfo.
-class SingleSkillTask : public Task {
+class SingleSkillTaskBase : public SingleSkillTask {
  public:
-  explicit SingleSkillTask(TaskInfo info) : info_(std::move(info)) {}
+  explicit SingleSkillTaskBase(TaskInfo info) : info_(std::move(info)) {}
   const TaskInfo& info() const override { return info_; }
 
  private:
@@ -36,14 +36,16 @@ class SingleSkillTask : public Task {
 /// A task whose per-scene binding is `InstanceT(model, layout)` and whose expert is a
 /// default-constructed `ExpertT`.
 template <typename InstanceT, typename ExpertT>
-class SingleSkillTaskOf : public SingleSkillTask {
+class SingleSkillTaskOf : public SingleSkillTaskBase {
  public:
-  using SingleSkillTask::SingleSkillTask;
+  using SingleSkillTaskBase::SingleSkillTaskBase;
   std::unique_ptr<TaskInstance> Bind(const sim::Model& model,
                                      const Layout& layout) const override {
     return std::make_unique<InstanceT>(model, layout);
   }
-  std::unique_ptr<Controller> MakeExpert() const override { return std::make_unique<ExpertT>(); }
+  std::unique_ptr<SingleSkillController> MakeExpert() const override {
+    return std::make_unique<ExpertT>();
+  }
 };
 
 /// The second-object slot of a task with a single moving object (all zeros).
@@ -91,24 +93,7 @@ inline MetricSpec SuccessMetric() {
   return {"success", "bool", "1 when the task's success predicate holds after this step"};
 }
 
-// ---- reading simulator state ----------------------------------------------------------
-inline Eigen::Vector3d BodyPos(const mjData* d, int body) {
-  return Eigen::Map<const Eigen::Vector3d>(d->xpos + 3 * body);
-}
-inline Eigen::Vector4d BodyQuat(const mjData* d, int body) {
-  return Eigen::Map<const Eigen::Vector4d>(d->xquat + 4 * body);
-}
-inline Eigen::Vector3d SitePos(const mjData* d, int site) {
-  return Eigen::Map<const Eigen::Vector3d>(d->site_xpos + 3 * site);
-}
-inline void Put(double* out, const Eigen::Vector3d& v) {
-  out[0] = v.x();
-  out[1] = v.y();
-  out[2] = v.z();
-}
-inline void Put(double* out, const Eigen::Vector4d& q) {
-  for (int i = 0; i < 4; ++i) out[i] = q[i];
-}
+// ---- reading simulator state (mj_read.h) ----------------------------------------------
 /// Writes a zero position and a zero quaternion (an empty object slot, 7 values).
 inline void PutEmptySlot(double* out) { std::fill(out, out + 7, 0.0); }
 

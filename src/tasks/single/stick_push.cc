@@ -87,16 +87,16 @@ class Instance : public TaskInstance {
 // the lug's height while lining its y up with the thermos -> bring the stick's +x end
 // close to the lug -> push slowly in +x until the thermos stands 4 cm short of the target
 // (success comes earlier, once it is within 12 cm).
-class Expert : public Controller {
+class Expert : public SingleSkillController {
  public:
-  void Reset(const Env& env) override {
+  void Reset(const SingleSkillEnv& env) override {
     phase_ = Phase::kAbove;
     grip_steps_ = 0;
     stick_ = env.model().BodyId("stick");
     thermos_ = env.model().BodyId("thermos");
   }
 
-  Action Act(const Env& env) override {
+  Action Act(const SingleSkillEnv& env) override {
     const mjData* d = env.d();
     const Eigen::Vector3d hand = env.gripper().Tcp(d);
     const Eigen::Vector3d stick = BodyPos(d, stick_);
@@ -212,7 +212,7 @@ class StickPushTask : public SingleSkillTaskOf<Instance, Expert> {
 
  private:
   static TaskInfo MakeInfo() {
-    TaskInfo info;
+    TaskInfo info = SingleSkillInfo();
     info.name = "stick-push";
     info.native_id = "stick-push-v3";
     info.summary =
@@ -245,7 +245,7 @@ class StickPushTask : public SingleSkillTaskOf<Instance, Expert> {
 
 }  // namespace
 
-const Task& StickPush() {
+const SingleSkillTask& StickPush() {
   static const StickPushTask task;
   return task;
 }

@@ -2,22 +2,22 @@
 
 #include <cmath>
 
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/testing.h"
 
 namespace appl::tasks {
 namespace {
 
-const Task& T() { return FindTask("assembly"); }
+const SingleSkillTask& T() { return FindSingleSkillTask("assembly"); }
 
 // The wrench's body frame is the ring centre, so its freejoint qpos places the ring.
-void PlaceRing(Env& env, double x, double y, double z) {
+void PlaceRing(SingleSkillEnv& env, double x, double y, double z) {
   testing::SetJointQpos(env, "wrench_free", {x, y, z, 1, 0, 0, 0});
 }
 
 // Number of contacts between the peg and any geom of the wrench.
-int PegWrenchContacts(const Env& env) {
+int PegWrenchContacts(const SingleSkillEnv& env) {
   const int peg = env.model().GeomId("peg");
   const int wrench = env.model().BodyId("wrench");
   int n = 0;
@@ -30,7 +30,7 @@ int PegWrenchContacts(const Env& env) {
 }
 
 TEST(AssemblyTest, SuccessWhenRingAroundPegBelowItsTop) {
-  Env env(T(), T().Layouts("dev")[0]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[0]);
   const auto goal = env.Field("goal_pos");
   EXPECT_DOUBLE_EQ(goal[2], 0.1);
   // ring centred 5 mm off the peg axis, 2 cm below the peg top: clear of the peg, success
@@ -46,7 +46,7 @@ TEST(AssemblyTest, SuccessWhenRingAroundPegBelowItsTop) {
 }
 
 TEST(AssemblyTest, RingAbovePegTopIsNotSuccess) {
-  Env env(T(), T().Layouts("test")[3]);
+  SingleSkillEnv env(T(), T().Layouts("test")[3]);
   const auto goal = env.Field("goal_pos");
   // centred but 5 mm above the peg top
   PlaceRing(env, goal[0], goal[1], goal[2] + 0.005);
@@ -67,7 +67,7 @@ TEST(AssemblyTest, RingAbovePegTopIsNotSuccess) {
 TEST(AssemblyTest, HorizontalToleranceIsTwoCentimetres) {
   // Predicate only (no stepping): a ring this far off the axis at this height would
   // overlap the peg, which does not matter for evaluating a hand-made state.
-  Env env(T(), T().Layouts("dev")[12]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[12]);
   const auto goal = env.Field("goal_pos");
   const double d = std::sqrt(0.5);
   PlaceRing(env, goal[0] + 0.019 * d, goal[1] - 0.019 * d, goal[2] - 0.01);
@@ -84,7 +84,7 @@ TEST(AssemblyTest, HorizontalToleranceIsTwoCentimetres) {
 }
 
 TEST(AssemblyTest, RingClearsPegByNineMillimetres) {
-  Env env(T(), T().Layouts("dev")[0]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[0]);
   const auto goal = env.Field("goal_pos");
   // ring half-way down the peg: 8 mm off the axis it is clear, 10.5 mm off it overlaps
   PlaceRing(env, goal[0], goal[1] + 0.008, 0.05);
@@ -97,7 +97,7 @@ TEST(AssemblyTest, RingClearsPegByNineMillimetres) {
 
 TEST(AssemblyTest, InitialSceneMatchesLayout) {
   const Layout l = T().Layouts("test")[60];  // an E cell
-  Env env(T(), l);
+  SingleSkillEnv env(T(), l);
   testing::Hold(env, 10);
   EXPECT_FALSE(env.success());
   EXPECT_EQ(env.Metric("grasped"), 0.0);
@@ -121,7 +121,7 @@ TEST(AssemblyTest, InitialSceneMatchesLayout) {
 }
 
 TEST(AssemblyTest, ExpertCarriesWrenchInAGraspAndDropsItOverThePeg) {
-  Env env(T(), T().Layouts("dev")[45]);  // an E cell
+  SingleSkillEnv env(T(), T().Layouts("dev")[45]);  // an E cell
   auto expert = T().MakeExpert();
   expert->Reset(env);
   bool saw_lifted = false;

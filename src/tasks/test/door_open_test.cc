@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "appl/sim/model.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/testing.h"
@@ -11,7 +11,7 @@
 namespace appl::tasks {
 namespace {
 
-const Task& T() { return FindTask("door-open"); }
+const SingleSkillTask& T() { return FindSingleSkillTask("door-open"); }
 
 // Hinge angle for a door progress p (p = -q / 2).
 double Q(double p) { return -2.0 * p; }
@@ -26,7 +26,7 @@ Layout Custom(Cell cell, double x, double yaw_deg) {
 }
 
 // Lifts the hand well above the safe (top at z = 0.30) so a hand-set door swings freely.
-void LiftHand(Env& env) {
+void LiftHand(SingleSkillEnv& env) {
   for (int i = 0; i < 22; ++i) env.Step({0, 0, 1, -1});
 }
 
@@ -38,7 +38,7 @@ void ExpectNear(const std::vector<double>& a, const std::vector<double>& b, doub
 }
 
 TEST(DoorOpenTest, ClosedDoorAtResetIsNotSuccess) {
-  Env env(T(), T().Layouts("dev")[0]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[0]);
   testing::Hold(env, 5, 1.0);
   EXPECT_NEAR(env.Metric("door_progress"), 0.0, 1e-6);
   EXPECT_EQ(env.Metric("hold_steps"), 0.0);
@@ -49,7 +49,7 @@ TEST(DoorOpenTest, ClosedDoorAtResetIsNotSuccess) {
 }
 
 TEST(DoorOpenTest, OpenDoorMustHoldForThreeSteps) {
-  Env env(T(), T().Layouts("test")[3]);
+  SingleSkillEnv env(T(), T().Layouts("test")[3]);
   LiftHand(env);
   testing::SetJointQpos(env, "door_hinge", {Q(0.8)});
   EXPECT_FALSE(env.success());
@@ -70,7 +70,7 @@ TEST(DoorOpenTest, OpenDoorMustHoldForThreeSteps) {
 }
 
 TEST(DoorOpenTest, ProgressThresholdIsSeventyFivePercent) {
-  Env env(T(), T().Layouts("dev")[12]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[12]);
   LiftHand(env);
   testing::SetJointQpos(env, "door_hinge", {Q(0.74)});
   testing::Hold(env, 10);
@@ -157,7 +157,7 @@ TEST_F(DoorOpenPredicateTest, OneStepOutsideTheValidBandFailsTheEpisode) {
 
 TEST(DoorOpenTest, ObservationCarriesHandleSafeGoalAndYaw) {
   const Layout l = Custom(Cell::kEHH, 0.09, 35.0);
-  Env env(T(), l);
+  SingleSkillEnv env(T(), l);
   const double yaw = 35.0 * M_PI / 180.0;
   ExpectNear(env.Field("safe_yaw"), {std::cos(yaw), std::sin(yaw)}, 1e-12);
   ExpectNear(env.Field("safe_quat"), {std::cos(yaw / 2), 0, 0, std::sin(yaw / 2)}, 1e-9);
@@ -202,7 +202,7 @@ TEST(DoorOpenTest, HandleSwingStaysInsideTheHandWorkspace) {
   // The hand (mocap) workspace is x in [-0.5, 0.5], y in [0.40, 1.0]; the handle keeps
   // 5 cm clear of it over the whole swing, for every extreme layout.
   for (const Layout& l : CornerLayouts()) {
-    Env env(T(), l);
+    SingleSkillEnv env(T(), l);
     for (int k = 0; k <= 20; ++k) {
       testing::SetJointQpos(env, "door_hinge", {-0.1 * k});
       const auto h = env.Field("handle_pos");
@@ -217,7 +217,7 @@ TEST(DoorOpenTest, HandleSwingStaysInsideTheHandWorkspace) {
 TEST(DoorOpenTest, ExpertOpensTheDoorInExtremeLayouts) {
   for (const Layout& l : CornerLayouts()) {
     if (GroupOf(l.cell) != Group::kE) continue;
-    Env env(T(), l);
+    SingleSkillEnv env(T(), l);
     auto expert = T().MakeExpert();
     const EpisodeRecord rec = RunEpisode(env, *expert);
     EXPECT_TRUE(rec.success) << l.Id() << " (" << l.factors[0] << ", " << l.factors[1] << ")";

@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "appl/sim/state.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/testing.h"
@@ -11,7 +11,7 @@
 namespace appl::tasks {
 namespace {
 
-const Task& T() { return FindTask("drawer-open"); }
+const SingleSkillTask& T() { return FindSingleSkillTask("drawer-open"); }
 constexpr double kTravel = 0.16;
 
 Layout Custom(Cell cell, double x, double yaw_deg) {
@@ -23,10 +23,10 @@ Layout Custom(Cell cell, double x, double yaw_deg) {
   return l;
 }
 
-void SetProgress(Env& env, double p) { testing::SetJointQpos(env, "drawer_slide", {p * kTravel}); }
+void SetProgress(SingleSkillEnv& env, double p) { testing::SetJointQpos(env, "drawer_slide", {p * kTravel}); }
 
 /// Drawer at progress p moving at `speed` m/s (+: opening), everything else at rest.
-void SetDrawer(Env& env, double p, double speed) {
+void SetDrawer(SingleSkillEnv& env, double p, double speed) {
   std::vector<double> s = env.GetState();
   const int nq = env.m()->nq;
   for (int i = 0; i < env.m()->nv; ++i) s[1 + nq + i] = 0.0;
@@ -36,13 +36,13 @@ void SetDrawer(Env& env, double p, double speed) {
 }
 
 /// Raises the hand out of the way of an open drawer (at home it reaches the face top).
-void LiftHand(Env& env) {
+void LiftHand(SingleSkillEnv& env) {
   for (int i = 0; i < 15; ++i) env.Step({0, 0, 1, -1});
 }
 
 TEST(DrawerOpenTest, GeometryFollowsTheSampledPose) {
   const double x = 0.085, yaw_deg = -35.0, yaw = yaw_deg * M_PI / 180;
-  Env env(T(), Custom(Cell::kEHL, x, yaw_deg));
+  SingleSkillEnv env(T(), Custom(Cell::kEHL, x, yaw_deg));
   const Eigen::Vector3d out(std::sin(yaw), -std::cos(yaw), 0);  // opening direction
   // cabinet origin and heading
   const auto cab = env.Field("cabinet_pos");
@@ -73,7 +73,7 @@ TEST(DrawerOpenTest, GeometryFollowsTheSampledPose) {
 }
 
 TEST(DrawerOpenTest, ClosedDrawerStaysClosedAndIsNotSuccess) {
-  Env env(T(), T().Layouts("dev")[0]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[0]);
   testing::Hold(env, 30);
   EXPECT_NEAR(env.Metric("drawer_progress"), 0.0, 1e-6);
   EXPECT_EQ(env.Metric("hold_steps"), 0.0);
@@ -83,7 +83,7 @@ TEST(DrawerOpenTest, ClosedDrawerStaysClosedAndIsNotSuccess) {
 }
 
 TEST(DrawerOpenTest, SuccessNeedsThreeConsecutiveOpenSteps) {
-  Env env(T(), T().Layouts("test")[5]);
+  SingleSkillEnv env(T(), T().Layouts("test")[5]);
   LiftHand(env);
   SetProgress(env, 0.8);
   // at the goal opening the handle is at the goal
@@ -107,7 +107,7 @@ TEST(DrawerOpenTest, SuccessNeedsThreeConsecutiveOpenSteps) {
 }
 
 TEST(DrawerOpenTest, JustBelowTheThresholdIsNeverSuccess) {
-  Env env(T(), T().Layouts("dev")[20]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[20]);
   LiftHand(env);
   SetProgress(env, 0.74);
   testing::Hold(env, 20);
@@ -127,7 +127,7 @@ TEST(DrawerOpenTest, JustBelowTheThresholdIsNeverSuccess) {
 
 // Shoves the closed drawer into the case: lowers the bar between the open fingers, then
 // drives the hand into the cabinet at full speed for `push_steps` steps.
-void ShoveIn(Env& env, int push_steps, double* min_p) {
+void ShoveIn(SingleSkillEnv& env, int push_steps, double* min_p) {
   const auto yaw = env.Field("cabinet_yaw");
   const Eigen::Vector3d into(-yaw[1], yaw[0], 0);
   for (int t = 0; t < 80 + push_steps; ++t) {
@@ -149,7 +149,7 @@ void ShoveIn(Env& env, int push_steps, double* min_p) {
 }
 
 TEST(DrawerOpenTest, ShovedThroughTheBackTheEpisodeStaysFailedWhenOpenedLater) {
-  Env env(T(), T().Layouts("dev")[30]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[30]);
   double min_p = 0;
   ShoveIn(env, 40, &min_p);
   EXPECT_LT(min_p, -0.01);
@@ -175,7 +175,7 @@ TEST(DrawerOpenTest, ShovedThroughTheBackTheEpisodeStaysFailedWhenOpenedLater) {
 }
 
 TEST(DrawerOpenTest, ForcedPastTheOpenStopIsInvalidAndNotHeld) {
-  Env env(T(), T().Layouts("dev")[40]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[40]);
   LiftHand(env);
   // A sustained 1 kN opening force on the slide (hand-made; the hand cannot pull that
   // hard through its finger contact) drives the drawer about 3 mm past the open stop.
@@ -203,7 +203,7 @@ TEST(DrawerOpenTest, ForcedPastTheOpenStopIsInvalidAndNotHeld) {
 }
 
 TEST(DrawerOpenTest, ImpactsAtHandSpeedOnTheStopsStayValid) {
-  Env env(T(), T().Layouts("dev")[45]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[45]);
   LiftHand(env);
   SetDrawer(env, 0.9, 0.8);  // opening at the hand's top speed (1 cm per step)
   testing::Hold(env, 3);
@@ -219,7 +219,7 @@ TEST(DrawerOpenTest, ImpactsAtHandSpeedOnTheStopsStayValid) {
 TEST(DrawerOpenTest, ExpertOpensTheMostRotatedCabinets) {
   for (const Layout& l : {Custom(Cell::kEHH, 0.1, 37.0), Custom(Cell::kELL, -0.1, -37.0),
                           Custom(Cell::kEHL, 0.1, -37.0), Custom(Cell::kELH, -0.1, 37.0)}) {
-    Env env(T(), l);
+    SingleSkillEnv env(T(), l);
     auto expert = T().MakeExpert();
     const EpisodeRecord r = RunEpisode(env, *expert);
     ASSERT_TRUE(r.success) << l.factors[0] << ", " << l.factors[1];

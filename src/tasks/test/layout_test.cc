@@ -10,7 +10,7 @@
 namespace appl::tasks {
 namespace {
 
-const std::array<FactorSpec, 2>& Factors() { return FindTask("pick-place-wall").info().factors; }
+const std::array<FactorSpec, 2>& Factors() { return FindSingleSkillTask("pick-place-wall").info().factors; }
 
 TEST(LayoutTest, CellsMapToIntervals) {
   const auto& f = Factors()[0];
@@ -26,7 +26,7 @@ TEST(LayoutTest, CellsMapToIntervals) {
 }
 
 TEST(LayoutTest, SplitSizesAndCellCounts) {
-  for (const Task* t : AllTasks()) {
+  for (const SingleSkillTask* t : SingleSkillTasks()) {
     EXPECT_EQ(t->Layouts("demo").size(), 20u);
     EXPECT_EQ(t->Layouts("dev").size(), 50u);
     EXPECT_EQ(t->Layouts("test").size(), 100u);
@@ -45,7 +45,7 @@ TEST(LayoutTest, SplitSizesAndCellCounts) {
 }
 
 TEST(LayoutTest, DemoSetsAlternateAndNest) {
-  const auto demos = FindTask("pick-place-wall").Layouts("demo");
+  const auto demos = FindSingleSkillTask("pick-place-wall").Layouts("demo");
   auto count = [&](int n, Cell c) {
     int k = 0;
     for (int i = 0; i < n; ++i) k += demos[i].cell == c;
@@ -60,7 +60,7 @@ TEST(LayoutTest, DemoSetsAlternateAndNest) {
 }
 
 TEST(LayoutTest, DeterministicInsideIntervalsAndDisjoint) {
-  for (const Task* t : AllTasks()) {
+  for (const SingleSkillTask* t : SingleSkillTasks()) {
     std::set<std::pair<double, double>> seen;
     size_t total = 0;
     for (auto split : kSplitNames) {
@@ -80,7 +80,7 @@ TEST(LayoutTest, DeterministicInsideIntervalsAndDisjoint) {
 }
 
 TEST(LayoutTest, FactorOutsideCellIsRejectedWithDetails) {
-  Layout l = FindTask("pick-place-wall").Layouts("dev")[0];
+  Layout l = FindSingleSkillTask("pick-place-wall").Layouts("dev")[0];
   ASSERT_EQ(l.cell, Cell::kLL);
   l.factors[1] = 0.2;
   APPL_EXPECT_THROWS_MESSAGE(ValidateLayout(Factors(), l), Error,
@@ -88,7 +88,7 @@ TEST(LayoutTest, FactorOutsideCellIsRejectedWithDetails) {
 }
 
 TEST(LayoutTest, JsonRoundTripAndErrors) {
-  const Layout l = FindTask("pick-place-wall").Layouts("test")[33];
+  const Layout l = FindSingleSkillTask("pick-place-wall").Layouts("test")[33];
   const Layout back = Layout::FromJson(l.ToJson());
   EXPECT_EQ(back.factors, l.factors);
   EXPECT_EQ(back.cell, l.cell);

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/testing.h"
@@ -12,12 +12,12 @@
 namespace appl::tasks {
 namespace {
 
-const Task& T() { return FindTask("peg-insert-side"); }
+const SingleSkillTask& T() { return FindSingleSkillTask("peg-insert-side"); }
 
 // The peg moves on three slides whose coordinates are offsets from its initial centre
 // (0, peg_y, 0.015); its head is 0.1 m from the centre toward -x.  Places the head at
 // world point `head` (velocities zeroed).
-void PlaceHead(Env& env, const Eigen::Vector3d& head) {
+void PlaceHead(SingleSkillEnv& env, const Eigen::Vector3d& head) {
   const double peg_y = env.layout().factors[0];
   const Eigen::Vector3d centre = head + Eigen::Vector3d(0.1, 0, 0);
   testing::SetJointQpos(env, "peg_x", {centre.x()});
@@ -25,14 +25,14 @@ void PlaceHead(Env& env, const Eigen::Vector3d& head) {
   testing::SetJointQpos(env, "peg_z", {centre.z() - 0.015});
 }
 
-Eigen::Vector3d Goal(const Env& env) {
+Eigen::Vector3d Goal(const SingleSkillEnv& env) {
   const auto g = env.Field("goal_pos");
   return {g[0], g[1], g[2]};
 }
 
 TEST(PegInsertSideTest, InitialStateAndObservation) {
   const Layout l = T().Layouts("test")[0];
-  Env env(T(), l);
+  SingleSkillEnv env(T(), l);
   testing::Hold(env, 10);
   EXPECT_FALSE(env.success());
   EXPECT_NEAR(env.Metric("peg_height"), 0.015, 1e-3);
@@ -57,7 +57,7 @@ TEST(PegInsertSideTest, InitialStateAndObservation) {
 
 TEST(PegInsertSideTest, BlockIsBuiltAtTheSampledY) {
   for (const Layout& l : {T().Layouts("dev")[0], T().Layouts("dev")[45]}) {
-    Env env(T(), l);
+    SingleSkillEnv env(T(), l);
     const double y = l.factors[1];
     const double* left = env.m()->geom_pos + 3 * env.model().GeomId("block_left");
     const double* right = env.m()->geom_pos + 3 * env.model().GeomId("block_right");
@@ -69,7 +69,7 @@ TEST(PegInsertSideTest, BlockIsBuiltAtTheSampledY) {
 }
 
 TEST(PegInsertSideTest, SuccessWhenHeadAtTargetInsideTunnel) {
-  Env env(T(), T().Layouts("dev")[20]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[20]);
   const Eigen::Vector3d goal = Goal(env);
   PlaceHead(env, goal);
   EXPECT_NEAR(env.Metric("peg_head_target_err"), 0.0, 1e-9);
@@ -83,7 +83,7 @@ TEST(PegInsertSideTest, SuccessWhenHeadAtTargetInsideTunnel) {
 }
 
 TEST(PegInsertSideTest, ErrorWeighsYAndZTwice) {
-  Env env(T(), T().Layouts("dev")[30]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[30]);
   const Eigen::Vector3d goal = Goal(env);
   // head 6 cm short of the target and 1.4 cm low (peg 1 mm above the tunnel floor):
   // weighted error hypot(0.06, 0.028) = 0.0662 -> success
@@ -109,7 +109,7 @@ TEST(PegInsertSideTest, ErrorWeighsYAndZTwice) {
 }
 
 TEST(PegInsertSideTest, PegOrientationIsFixedByConstruction) {
-  Env env(T(), T().Layouts("dev")[1]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[1]);
   const double peg_y = env.layout().factors[0];
   // Sweep an open finger pad sideways across the peg's far (+x) end (pads 6 mm above the
   // table): a free box would turn about z; ours slides but keeps its orientation.
@@ -133,7 +133,7 @@ TEST(PegInsertSideTest, ExpertInsertsWithoutTouchingTheBlock) {
   l.split = "custom";
   l.cell = Cell::kEHL;
   l.factors = {0.700, 0.425};
-  Env env(T(), l);
+  SingleSkillEnv env(T(), l);
   auto expert = T().MakeExpert();
   expert->Reset(env);
   bool block_touched = false;

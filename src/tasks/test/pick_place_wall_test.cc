@@ -1,16 +1,16 @@
 #include <gtest/gtest.h>
 
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/testing.h"
 
 namespace appl::tasks {
 namespace {
 
-const Task& T() { return FindTask("pick-place-wall"); }
+const SingleSkillTask& T() { return FindSingleSkillTask("pick-place-wall"); }
 
 TEST(PickPlaceWallTest, SuccessWhenPuckWithinSevenCentimetresOfGoal) {
-  Env env(T(), T().Layouts("dev")[0]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[0]);
   const auto goal = env.Field("goal_pos");
   // puck 6.9 cm below the goal, floating (velocities zeroed): success
   testing::SetJointQpos(env, "puck_free", {goal[0], goal[1], goal[2] - 0.069, 1, 0, 0, 0});
@@ -25,7 +25,7 @@ TEST(PickPlaceWallTest, SuccessWhenPuckWithinSevenCentimetresOfGoal) {
 }
 
 TEST(PickPlaceWallTest, PuckOnTableIsNotSuccessAndNotGrasped) {
-  Env env(T(), T().Layouts("test")[0]);
+  SingleSkillEnv env(T(), T().Layouts("test")[0]);
   testing::Hold(env, 10);
   EXPECT_FALSE(env.success());
   EXPECT_NEAR(env.Metric("object_height"), 0.02, 1e-3);

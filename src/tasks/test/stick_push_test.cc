@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/testing.h"
@@ -10,26 +10,26 @@
 namespace appl::tasks {
 namespace {
 
-const Task& T() { return FindTask("stick-push"); }
+const SingleSkillTask& T() { return FindSingleSkillTask("stick-push"); }
 
 constexpr double kThermosX0 = 0.2;  // thermos reference point at reset
 constexpr double kStickHalfY = 0.02;
 constexpr double kPadHalfY = 0.006;
 
-Eigen::Vector3d GeomPos(const Env& env, const char* name) {
+Eigen::Vector3d GeomPos(const SingleSkillEnv& env, const char* name) {
   const int g = env.model().GeomId(name);
   return Eigen::Map<const Eigen::Vector3d>(env.d()->geom_xpos + 3 * g);
 }
 
 // Puts the stick (level, along x) so that its +y face presses 0.5 mm into the left pad.
-void StickAgainstLeftPad(Env& env, double z) {
+void StickAgainstLeftPad(SingleSkillEnv& env, double z) {
   const Eigen::Vector3d pad = GeomPos(env, "pad_l");
   const double y = pad.y() - kPadHalfY - kStickHalfY + 0.0005;
   testing::SetJointQpos(env, "stick_free", {pad.x(), y, z, 1, 0, 0, 0});
 }
 
 // Moves the thermos so that its reference point is `dist` from the target (along x).
-void ThermosAtDistance(Env& env, double dist) {
+void ThermosAtDistance(SingleSkillEnv& env, double dist) {
   const auto goal = env.Field("goal_pos");
   const double dy = 0.6 - goal[1];
   ASSERT_GT(dist, std::abs(dy)) << "the thermos cannot get that close along x alone";
@@ -39,7 +39,7 @@ void ThermosAtDistance(Env& env, double dist) {
 
 TEST(StickPushTest, InitialStateIsNotSuccessAndThermosStaysPut) {
   const Layout layout = T().Layouts("test")[0];
-  Env env(T(), layout);
+  SingleSkillEnv env(T(), layout);
   testing::Hold(env, 20);
   EXPECT_FALSE(env.success());
   EXPECT_NEAR(env.Metric("stick_lift"), 0.0, 1e-3);
@@ -58,7 +58,7 @@ TEST(StickPushTest, InitialStateIsNotSuccessAndThermosStaysPut) {
 }
 
 TEST(StickPushTest, SuccessNeedsThermosWithinTwelveCentimetres) {
-  Env env(T(), T().Layouts("dev")[0]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[0]);
   StickAgainstLeftPad(env, GeomPos(env, "pad_l").z());
   ThermosAtDistance(env, 0.119);
   EXPECT_EQ(env.Metric("stick_contact"), 1.0);
@@ -74,7 +74,7 @@ TEST(StickPushTest, SuccessNeedsThermosWithinTwelveCentimetres) {
 }
 
 TEST(StickPushTest, SuccessNeedsStickLiftedByMoreThanOneCentimetre) {
-  Env env(T(), T().Layouts("dev")[1]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[1]);
   ThermosAtDistance(env, 0.07);
   // Hand lowered so that the pad centre is at z = 0.03.
   testing::SetJointQpos(env, "hand_z", {0.03 - (0.2 - 0.037)});
@@ -91,7 +91,7 @@ TEST(StickPushTest, SuccessNeedsStickLiftedByMoreThanOneCentimetre) {
 }
 
 TEST(StickPushTest, SuccessNeedsTheHandTouchingTheStick) {
-  Env env(T(), T().Layouts("dev")[2]);
+  SingleSkillEnv env(T(), T().Layouts("dev")[2]);
   ThermosAtDistance(env, 0.08);
   // Lifted stick held in the air between the open pads, touching nothing.
   const Eigen::Vector3d pad = GeomPos(env, "pad_l");
@@ -111,7 +111,7 @@ TEST(StickPushTest, SuccessNeedsTheHandTouchingTheStick) {
 
 TEST(StickPushTest, ExpertPushesWithTheStickHeldInBothPads) {
   for (const Layout& l : {T().Layouts("test")[0], T().Layouts("test")[99]}) {
-    Env env(T(), l);
+    SingleSkillEnv env(T(), l);
     auto expert = T().MakeExpert();
     const EpisodeRecord r = RunEpisode(env, *expert);
     ASSERT_TRUE(r.success) << l.Id();

@@ -7,7 +7,7 @@
 #include "appl/sim/image.h"
 #include "appl/sim/renderer.h"
 #include "appl/sim/state.h"
-#include "appl/tasks/env.h"
+#include "appl/tasks/single_skill.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/evaluate.h"
 #include "appl/tasks/registry.h"
@@ -20,7 +20,7 @@ namespace {
 
 class SuiteTest : public ::testing::TestWithParam<std::string> {
  protected:
-  const Task& task() const { return FindTask(GetParam()); }
+  const SingleSkillTask& task() const { return FindSingleSkillTask(GetParam()); }
 };
 
 // The paper's D (dimension of one observation) per task.
@@ -32,7 +32,7 @@ TEST_P(SuiteTest, SchemaMatchesPaperDimension) {
   const auto& info = task().info();
   ASSERT_TRUE(kPaperDim.count(info.name));
   EXPECT_EQ(info.schema.dim(), kPaperDim.at(info.name));
-  Env env(task(), task().Layouts("dev")[0]);
+  SingleSkillEnv env(task(), task().Layouts("dev")[0]);
   EXPECT_EQ(static_cast<int>(env.observation().size()), info.schema.dim());
   EXPECT_EQ(info.metrics.back().name, "success");
   EXPECT_EQ(env.metrics().size(), info.metrics.size());
@@ -44,7 +44,7 @@ TEST_P(SuiteTest, RandomActionsRaiseNoSimulatorWarnings) {
   Rng rng(DeriveSeed("suite-warnings", 0));
   for (const Layout& l : task().Layouts("dev")) {
     if (l.index % 6 != 0) continue;
-    Env env(task(), l);
+    SingleSkillEnv env(task(), l);
     for (int t = 0; t < 150; ++t) {
       env.Step({rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)});
       for (double v : env.observation()) ASSERT_TRUE(std::isfinite(v));
@@ -54,7 +54,7 @@ TEST_P(SuiteTest, RandomActionsRaiseNoSimulatorWarnings) {
 }
 
 TEST_P(SuiteTest, InitialObservationIsConsistent) {
-  Env env(task(), task().Layouts("test")[7]);
+  SingleSkillEnv env(task(), task().Layouts("test")[7]);
   const auto& schema = task().info().schema;
   const auto& o = env.observation();
   // at reset the previous block equals the current block
@@ -69,9 +69,9 @@ TEST_P(SuiteTest, InitialObservationIsConsistent) {
 }
 
 TEST_P(SuiteTest, ResetAndRestoreAreBitExact) {
-  Env env(task(), task().Layouts("dev")[3]);
+  SingleSkillEnv env(task(), task().Layouts("dev")[3]);
   auto expert = task().MakeExpert();
-  const EpisodeRecord a = RunEpisode(env, *expert);
+  const EpisodeRecord a = RunEpisode(env, *expert, DemoRecording());
   const EpisodeRecord b = RunEpisode(env, *expert);
   ASSERT_EQ(a.steps, b.steps);
   EXPECT_EQ(a.obs, b.obs);
@@ -104,13 +104,13 @@ TEST_P(SuiteTest, LayoutOfAnotherTaskOrOutsideItsCellIsRejected) {
   Layout l = task().Layouts("dev")[0];
   Layout wrong = l;
   wrong.task = "no-such-task";
-  APPL_EXPECT_THROWS_MESSAGE(Env(task(), wrong), Error, "belongs to task 'no-such-task'");
+  APPL_EXPECT_THROWS_MESSAGE(SingleSkillEnv(task(), wrong), Error, "belongs to task 'no-such-task'");
   l.factors[0] = task().info().factors[0].ext_high.hi + 1.0;
-  APPL_EXPECT_THROWS_MESSAGE(Env(task(), l), Error, "is outside cell LL's interval");
+  APPL_EXPECT_THROWS_MESSAGE(SingleSkillEnv(task(), l), Error, "is outside cell LL's interval");
 }
 
 TEST_P(SuiteTest, RenderingIsNonBlankAndShowsObjectMotion) {
-  Env env(task(), task().Layouts("dev")[0]);
+  SingleSkillEnv env(task(), task().Layouts("dev")[0]);
   sim::Renderer renderer(env.m(), 160, 120);
   std::vector<sim::Image> before;
   for (const auto& cam : kCameraNames) {

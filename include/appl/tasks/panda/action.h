@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -46,5 +47,10 @@ struct PandaAction {
   /// gripper command lies outside [-1, 1], or the rotation is not orthonormalizable.
   void Validate() const;
 };
+
+/// The flat layout as a vector (PandaActionSchema order), and back (appl::Error unless it
+/// has PandaAction::kDim values).
+std::vector<double> ToVector(const PandaAction& a);
+PandaAction PandaActionFromVector(const std::vector<double>& v);
 
 }  // namespace appl::tasks::panda

@@ -1,7 +1,8 @@
 // The long-horizon suite (Exp. 2): the immutable description of a task
-// (LongHorizonInfo, LongHorizonTask), its per-scene binding (LongHorizonInstance), the
-// layouts it is built from (PandaLayout) and the controller interface of planners and
-// policies (PandaController).  A PandaEnv (env.h) combines one task with one layout.
+// (LongHorizonInfo, LongHorizonTask: a tasks::Task), its per-scene binding
+// (LongHorizonInstance), the layouts it is built from (PandaLayout) and the controller
+// type of its planners (PandaController).  A PandaEnv (env.h) combines one task with one
+// layout.
 //
 // Observations start with the robot block (RobotFields: joint positions and velocities,
 // finger positions, TCP pose), followed by the task's fields (object poses, articulated
@@ -22,15 +23,10 @@
 #include "appl/sim/model.h"
 #include "appl/tasks/panda/action.h"
 #include "appl/tasks/panda/arm.h"
+#include "appl/tasks/spec.h"
 #include "appl/tasks/task.h"
 
 namespace appl::tasks::panda {
-
-/// A named boolean sub-goal evaluated after every control step (e.g. "drawer_open").
-struct PredicateSpec {
-  std::string name;     ///< lower_snake_case, unique within the task
-  std::string meaning;  ///< one sentence, with the thresholds it uses
-};
 
 /// One layout variable: an offset (m or rad) of an object from its nominal placement.
 /// Demonstrations draw it uniformly from [-half_width, half_width].
@@ -45,20 +41,13 @@ struct LayoutVarSpec {
   std::string object;
 };
 
-/// Everything fixed about a long-horizon task.
-struct LongHorizonInfo {
-  std::string name;          ///< e.g. "drawer-exchange"
-  std::string summary;       ///< one paragraph: scene and goal
-  std::string success_rule;  ///< the success predicate in words
-  ObservationSchema schema;  ///< RobotFields() then the task's fields
-  std::vector<MetricSpec> metrics;
-  std::vector<PredicateSpec> predicates;  ///< ends with "success"
+/// Everything fixed about a long-horizon task: the common TaskSpec (its schema is
+/// RobotFields() then the task's fields; suite, action and command schemas, control rate
+/// and the 5,000-step cap are the suite's, set by the constructor) and the suite's layout
+/// model.
+struct LongHorizonInfo : TaskSpec {
+  LongHorizonInfo();
   std::vector<LayoutVarSpec> layout_vars;
-  int max_steps = 5000;  ///< episode cap in control steps (20 Hz)
-
-  /// Index of a metric / predicate by name; throws appl::Error listing the known names.
-  int MetricIndex(std::string_view name) const;
-  int PredicateIndex(std::string_view name) const;
 };
 
 /// The robot block every long-horizon observation starts with (23 values):
@@ -74,6 +63,9 @@ ObservationSchema LongHorizonSchema(const std::string& task, std::vector<FieldSp
 /// a schema for prior programs: tcp_pos (3, world point), tcp_rot (6: the first two
 /// columns of the rotation matrix), gripper (1).
 const ObservationSchema& PandaActionSchema();
+/// The native command (8 values): joint_targets (7, rad, clipped to the joint limits) and
+/// gripper (1, in [-1, 1]).
+const ObservationSchema& PandaCommandSchema();
 
 /// One initial arrangement of a task: offsets of its objects from the nominal layout, in
 /// LongHorizonInfo::layout_vars order.
@@ -110,25 +102,22 @@ class LongHorizonInstance {
 class PandaEnv;
 struct CaseSpec;
 
-/// Chooses the next action from an environment: scripted planners (which may read
-/// privileged simulator state) and, later, learned policies.  Acts only through
-/// PandaAction (TCP pose target + gripper).
-class PandaController {
- public:
-  virtual ~PandaController() = default;
-  /// Called once after PandaEnv::Reset or SetState, before the first Act.
-  virtual void Reset(const PandaEnv& env) = 0;
-  /// The action for the env's current state (called once per control step).
-  virtual PandaAction Act(const PandaEnv& env) = 0;
-};
+/// The controller type of the long-horizon suite: planners and policies written against
+/// PandaEnv act through PandaAction (TCP pose target + gripper).  Reset is called once
+/// after PandaEnv::Reset or SetState, before the first Act; Act once per control step.
+using PandaController = TypedController<PandaEnv, PandaAction, &ToVector>;
+}  // namespace appl::tasks::panda
+namespace appl::tasks {
+extern template class TypedController<panda::PandaEnv, panda::PandaAction, &panda::ToVector>;
+}  // namespace appl::tasks
+namespace appl::tasks::panda {
 
 /// An immutable long-horizon task; one static instance per task (see registry.h).
-class LongHorizonTask {
+class LongHorizonTask : public Task {
  public:
-  virtual ~LongHorizonTask() = default;
-  /// The task's fixed description and its name.
+  /// The task's fixed description.
   virtual const LongHorizonInfo& info() const = 0;
-  const std::string& name() const { return info().name; }
+  const TaskSpec& spec() const final { return info(); }
 
   /// MJCF of the scene for a layout (objects at their offset positions).
   virtual std::string BuildScene(const PandaLayout& layout) const = 0;
@@ -142,6 +131,12 @@ class LongHorizonTask {
   virtual std::unique_ptr<PandaController> MakePlanner(const std::vector<std::string>& goal) const = 0;
   /// The planner for the full task (goal {"success"}).
   std::unique_ptr<PandaController> MakePlanner() const { return MakePlanner({"success"}); }
+
+  // Task
+  std::unique_ptr<Env> MakeEnv(const nlohmann::json& layout) const final;
+  std::unique_ptr<Controller> MakeScripted(const std::vector<std::string>& goal) const final;
+  using Task::MakeScripted;
+  std::vector<nlohmann::json> DemoLayoutJson(int n) const final;
 
   /// The task's task-level-OOD and composition cases (cases.h); the motion suite is
   /// generated from info().layout_vars for every task.  Default: none.

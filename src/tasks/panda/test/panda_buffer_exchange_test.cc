@@ -8,8 +8,8 @@
 
 #include "appl/tasks/panda/cases.h"
 #include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
 
 namespace appl::tasks::panda {
@@ -189,11 +189,11 @@ TEST(PandaBufferExchangeTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds
     const PandaLayout& l = layouts[i];
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
+    const EpisodeRecord rec = RunEpisode(env, *planner);
     ASSERT_TRUE(rec.success) << l.id;
     // the commanded targets, replayed: the same episode, bit for bit
     ActionReplay targets(rec.actions);
-    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
+    const EpisodeRecord again = RunEpisode(env, targets);
     EXPECT_TRUE(again.success);
     EXPECT_EQ(again.success_step, rec.success_step);
     EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
@@ -201,9 +201,9 @@ TEST(PandaBufferExchangeTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds
     // the TCP poses the joint commands reach, replayed through the IK with the recorded
     // joint commands as its posture set (how demonstrations are replayed)
     PandaEnv fresh(T(), l);
-    fresh.set_postures(PostureSet(rec.joint_commands));
-    ActionReplay reached(rec.reached);
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
+    fresh.set_postures(PostureSet(JointTargets(rec.commands)));
+    ActionReplay reached(rec.realized);
+    const EpisodeRecord rep = RunEpisode(fresh, reached);
     EXPECT_TRUE(rep.success) << l.id;
     EXPECT_EQ(rep.warnings, 0);
     EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10);
@@ -298,7 +298,7 @@ TEST(PandaBufferExchangeTest, RedPlacedFirstNeedsRedToGoFirst) {
   // the plain planner (demonstrated order) reaches success with red_placed_first false
   PandaEnv env2(T(), T().NominalLayout());
   auto plain = T().MakePlanner();
-  RunPandaEpisode(env2, *plain, PandaRunOptions{false});
+  RunEpisode(env2, *plain, RunOptions{false});
   EXPECT_TRUE(env2.success());
   EXPECT_FALSE(env2.Predicate("red_placed_first"));
 }

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/registry.h"
 #include "appl/test_config.h"
 #include "appl/testing/expect_throws.h"
 

@@ -8,8 +8,8 @@
 
 #include "appl/tasks/panda/cases.h"
 #include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
 
 namespace appl::tasks::panda {
@@ -144,12 +144,12 @@ TEST(PandaCoveredPegAssemblyTest, PlannerSolvesDemonstrationLayouts) {
   for (const PandaLayout& l : layouts) {
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
-    PandaRunOptions run;
+    RunOptions run;
     run.record = false;
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner, run);
+    const EpisodeRecord rec = RunEpisode(env, *planner, run);
     EXPECT_TRUE(rec.success) << l.id;
     EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
+    EXPECT_EQ(rec.inexact_steps, 0) << l.id;
     EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 478-480
     EXPECT_GT(env.Metric("cover_angle"), 1.85) << l.id;  // released, it fell onto its stop
     solved += rec.success;
@@ -189,11 +189,11 @@ TEST(PandaCoveredPegAssemblyTest, ReplayingThePlannersTcpTargetsThroughTheIkSucc
     const PandaLayout l = T().DemoLayouts(i + 1)[i];
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
+    const EpisodeRecord rec = RunEpisode(env, *planner);
     ASSERT_TRUE(rec.success) << l.id;
     // the commanded targets, replayed: the same episode, bit for bit
     ActionReplay targets(rec.actions);
-    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
+    const EpisodeRecord again = RunEpisode(env, targets);
     EXPECT_TRUE(again.success);
     EXPECT_EQ(again.success_step, rec.success_step);
     EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
@@ -201,9 +201,9 @@ TEST(PandaCoveredPegAssemblyTest, ReplayingThePlannersTcpTargetsThroughTheIkSucc
     // the TCP poses the joint commands reach, replayed through the IK with the recorded
     // joint commands as its posture set (how demonstrations are replayed)
     PandaEnv fresh(T(), l);
-    fresh.set_postures(PostureSet(rec.joint_commands));
-    ActionReplay reached(rec.reached);
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
+    fresh.set_postures(PostureSet(JointTargets(rec.commands)));
+    ActionReplay reached(rec.realized);
+    const EpisodeRecord rep = RunEpisode(fresh, reached);
     EXPECT_TRUE(rep.success) << l.id;
     EXPECT_EQ(rep.warnings, 0);
     EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10);

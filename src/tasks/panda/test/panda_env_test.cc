@@ -10,8 +10,8 @@
 #include "appl/sim/model.h"
 #include "appl/sim/state.h"
 #include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
 
 namespace appl::tasks::panda {
@@ -70,10 +70,10 @@ TEST(PandaEnvTest, ObservationStartsWithTheRobotBlock) {
 TEST(PandaEnvTest, ResetAndRestoreAreBitExact) {
   PandaEnv env(T(), T().SampleLayout(DeriveSeed("panda-env", 1), "t1"));
   auto planner = T().MakePlanner();
-  PandaRunOptions run;
+  RunOptions run;
   run.max_steps = 200;  // through the drawer pull
   run.record_states = true;
-  const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner, run);
+  const EpisodeRecord rec = RunEpisode(env, *planner, run);
   ASSERT_EQ(rec.steps, 200);
   const std::vector<double> final_obs = env.observation();
   // reset gives the initial state and observation back
@@ -142,16 +142,16 @@ TEST(PandaEnvTest, LayoutsAreValidatedSampledAndSerialized) {
 TEST(PandaEnvTest, RunStopsAtTheRequestedCap) {
   PandaEnv env(T(), T().NominalLayout());
   auto planner = T().MakePlanner();
-  PandaRunOptions run;
+  RunOptions run;
   run.max_steps = 25;
-  const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner, run);
+  const EpisodeRecord rec = RunEpisode(env, *planner, run);
   EXPECT_EQ(rec.steps, 25);
   EXPECT_FALSE(rec.success);
   EXPECT_EQ(rec.actions.size(), 25u);
-  EXPECT_EQ(rec.joint_commands.size(), 25u);
+  EXPECT_EQ(rec.commands.size(), 25u);
   // the reached pose of a joint command is its forward kinematics
-  const Eigen::Isometry3d t = env.ik().kinematics().Tcp(rec.joint_commands[10]);
-  EXPECT_LT((rec.reached[10].pos - t.translation()).norm(), 1e-12);
+  const Eigen::Isometry3d t = env.ik().kinematics().Tcp(JointTargets(rec.commands)[10]);
+  EXPECT_LT((Eigen::Vector3d(rec.realized[10].data()) - t.translation()).norm(), 1e-12);
 }
 
 }  // namespace

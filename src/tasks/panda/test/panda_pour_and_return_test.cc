@@ -12,8 +12,8 @@
 
 #include "appl/tasks/panda/cases.h"
 #include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
 
 namespace appl::tasks::panda {
@@ -187,11 +187,11 @@ TEST(PandaPourAndReturnTest, PlannerSolvesDemonstrationLayoutsHoldsTheCupAndRepl
     const PandaLayout& l = layouts[i];
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
+    const EpisodeRecord rec = RunEpisode(env, *planner);
     ASSERT_TRUE(rec.success) << l.id;
     EXPECT_LT(rec.success_step, 500) << l.id;  // measured: 433-442
     EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
+    EXPECT_EQ(rec.inexact_steps, 0) << l.id;
     EXPECT_GE(env.Metric("particles_in_bowl"), 10) << l.id;
     EXPECT_LE(env.Metric("particles_spilled"), 2) << l.id;
 
@@ -251,11 +251,11 @@ TEST(PandaPourAndReturnTest, PlannerSolvesDemonstrationLayoutsHoldsTheCupAndRepl
         }
       }
       PandaEnv fresh(T(), l);
-      fresh.set_postures(PostureSet(rec.joint_commands));
-      ActionReplay reached(rec.reached);
-      PandaRunOptions replay;
+      fresh.set_postures(PostureSet(JointTargets(rec.commands)));
+      ActionReplay reached(rec.realized);
+      RunOptions replay;
       replay.record = false;
-      const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached, replay);
+      const EpisodeRecord rep = RunEpisode(fresh, reached, replay);
       EXPECT_TRUE(rep.success) << l.id;
       EXPECT_EQ(rep.warnings, 0) << l.id;
       EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10) << l.id;

@@ -8,8 +8,8 @@
 
 #include "appl/tasks/panda/cases.h"
 #include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
+#include "appl/tasks/episode.h"
+#include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
 
 namespace appl::tasks::panda {
@@ -184,11 +184,11 @@ TEST(PandaRetrieveAndStoreTest, PlannerSolvesTheDemonstrationLayoutsAndItsTcpPos
     const PandaLayout& l = layouts[i];
     PandaEnv env(T(), l);
     auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
+    const EpisodeRecord rec = RunEpisode(env, *planner);
     ASSERT_TRUE(rec.success) << l.id;
     EXPECT_LT(rec.success_step, 700) << l.id;
     EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
+    EXPECT_EQ(rec.inexact_steps, 0) << l.id;
 
     // slip: the block centre in the TCP frame after step t is in obs[t + 1]
     double slip[2] = {0, 0};  // sliding, carrying
@@ -215,18 +215,18 @@ TEST(PandaRetrieveAndStoreTest, PlannerSolvesTheDemonstrationLayoutsAndItsTcpPos
 
     if (i == 0) {
       ActionReplay targets(rec.actions);
-      const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
+      const EpisodeRecord again = RunEpisode(env, targets);
       EXPECT_TRUE(again.success);
       EXPECT_EQ(again.success_step, rec.success_step);
       EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
                                sizeof(double) * rec.final_state.size()));
     }
     PandaEnv fresh(T(), l);
-    fresh.set_postures(PostureSet(rec.joint_commands));
-    ActionReplay reached(rec.reached);
-    PandaRunOptions replay;
+    fresh.set_postures(PostureSet(JointTargets(rec.commands)));
+    ActionReplay reached(rec.realized);
+    RunOptions replay;
     replay.record = false;
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached, replay);
+    const EpisodeRecord rep = RunEpisode(fresh, reached, replay);
     EXPECT_TRUE(rep.success) << l.id;
     EXPECT_EQ(rep.warnings, 0) << l.id;
     EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10) << l.id;
