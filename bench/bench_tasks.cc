@@ -41,7 +41,7 @@ void ScriptedEpisode(benchmark::State& state, const SingleSkillTask* task) {
   int64_t steps = 0, episodes = 0;
   for (auto _ : state) {
     const auto env = task->MakeEnv(layouts[i++ % layouts.size()].ToJson());
-    auto scripted = task->MakeScripted();
+    auto scripted = task->MakeExpert();
     RunOptions opt;
     opt.record = false;
     const EpisodeRecord rec = RunEpisode(*env, *scripted, opt);

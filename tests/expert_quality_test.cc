@@ -23,7 +23,7 @@ class ExpertQualityTest : public ::testing::TestWithParam<Case> {};
 
 TEST_P(ExpertQualityTest, EveryGroupMeetsItsThreshold) {
   const Case& c = GetParam();
-  const Task& task = FindTask(c.task);
+  const SingleSkillTask& task = FindSingleSkillTask(c.task);
   const auto layouts = task.Layouts(c.split);
   const int threads = std::max(1u, std::thread::hardware_concurrency());
   const auto outcomes = RunLayouts(task, layouts, [&] { return task.MakeExpert(); }, threads);

@@ -29,13 +29,13 @@ TEST_P(PandaTwelveDemosTest, TwelveDemosReplayExactlyAndThroughTheIk) {
   const panda::LongHorizonTask& task = panda::FindLongHorizonTask(GetParam());
   constexpr int kDemos = 12;
   const auto layouts = task.DemoLayouts(kDemos);
-  std::vector<EpisodeRecord> records(kDemos);
+  std::vector<tasks::EpisodeRecord> records(kDemos);
   ParallelFor(kDemos, Threads(), [&](int i) {
     panda::PandaEnv env(task, layouts[i]);
     auto planner = task.MakePlanner();
-    RunOptions opt;
+    tasks::RunOptions opt;
     opt.record_states = true;
-    records[i] = RunEpisode(env, *planner, opt);
+    records[i] = tasks::RunEpisode(env, *planner, opt);
   });
   for (const auto& r : records) {
     ASSERT_TRUE(r.success) << r.layout_id;
