@@ -40,7 +40,7 @@ TEST_P(ExpertQualityTest, EveryGroupMeetsItsThreshold) {
 
 std::vector<Case> Cases() {
   std::vector<Case> cases;
-  for (const auto& name : TaskNames()) {
+  for (const auto& name : TaskNames(Suite::kSingleSkill)) {
     cases.push_back({name, "fresh", 0.98});
     cases.push_back({name, "test", 0.95});
   }

@@ -78,7 +78,7 @@ TEST_P(BaselineTest, B0AndB1PassTheInterfaceCheck) {
   EXPECT_TRUE(inv[0].actions_invariant());
 }
 
-INSTANTIATE_TEST_SUITE_P(Tasks, BaselineTest, ::testing::ValuesIn(tasks::TaskNames()),
+INSTANTIATE_TEST_SUITE_P(Tasks, BaselineTest, ::testing::ValuesIn(tasks::TaskNames(tasks::Suite::kSingleSkill)),
                          [](const auto& info) {
                            std::string n = info.param;
                            for (char& c : n)

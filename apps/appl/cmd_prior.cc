@@ -17,9 +17,8 @@ namespace {
 
 // The observation and action schemas of a task of either suite.
 std::pair<ObservationSchema, ObservationSchema> TaskSchemas(const std::string& name) {
-  for (const auto& n : tasks::TaskNames())
-    if (n == name) return {tasks::FindSingleSkillTask(name).info().schema, tasks::SingleSkillActionSchema()};
-  return {tasks::panda::FindLongHorizonTask(name).info().schema, tasks::panda::PandaActionSchema()};
+  const tasks::TaskSpec& spec = tasks::FindTask(name).spec();
+  return {spec.schema, *spec.action_schema};
 }
 
 nlohmann::json ReadProgramJson(const std::string& path) {

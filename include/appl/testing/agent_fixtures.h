@@ -44,7 +44,7 @@ inline const std::filesystem::path& ExpertDemos(const std::string& task_name, in
   for (int i = 0; i < count; ++i) {
     tasks::SingleSkillEnv env(task, task.Layouts("demo")[i]);
     auto expert = task.MakeExpert();
-    eps.push_back(tasks::RunEpisode(env, *expert));
+    eps.push_back(tasks::RunEpisode(env, *expert, tasks::DemoRecording()));
   }
   const std::filesystem::path p = std::filesystem::temp_directory_path() /
                                   ("appl_test_demos_" + task_name + "_" + std::to_string(count) + "_" +

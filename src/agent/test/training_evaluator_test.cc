@@ -148,7 +148,7 @@ TEST_F(TrainingEvaluatorTest, KeyCoversProgramDataRecipeAndSeed) {
 TEST_F(TrainingEvaluatorTest, RefusesBadRequests) {
   TrainingEvaluator eval(Options());
   ModelRequest r = Request("B0", "B0.json");
-  for (const auto& name : tasks::TaskNames())
+  for (const auto& name : tasks::TaskNames(tasks::Suite::kSingleSkill))
     if (name != kTask) r.task = name;
   ASSERT_NE(r.task, kTask);
   EXPECT_THROW(eval.EvaluateDev(r), Error) << "the demo file holds drawer-open";

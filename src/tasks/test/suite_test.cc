@@ -135,7 +135,7 @@ TEST_P(SuiteTest, RenderingIsNonBlankAndShowsObjectMotion) {
   EXPECT_GT(changed, 0.2) << "moving joint " << joint << " did not change any camera's image";
 }
 
-std::vector<std::string> Names() { return TaskNames(); }
+std::vector<std::string> Names() { return TaskNames(Suite::kSingleSkill); }
 
 INSTANTIATE_TEST_SUITE_P(AllTasks, SuiteTest, ::testing::ValuesIn(Names()),
                          [](const auto& info) {
