@@ -12,6 +12,7 @@
 #include "appl/tasks/panda/env.h"
 #include "appl/tasks/panda/scene.h"
 #include "appl/tasks/panda/task.h"
+#include "../mj_read.h"
 
 namespace appl::tasks::panda {
 
@@ -31,24 +32,7 @@ class LongHorizonTaskBase : public LongHorizonTask {
   LongHorizonInfo info_;
 };
 
-// ---- reading the simulator (positions must be current) ---------------------------------
-inline Eigen::Vector3d BodyPos(const mjData* d, int body) {
-  return Eigen::Map<const Eigen::Vector3d>(d->xpos + 3 * body);
-}
-inline Eigen::Vector4d BodyQuat(const mjData* d, int body) {
-  return Eigen::Map<const Eigen::Vector4d>(d->xquat + 4 * body);
-}
-inline Eigen::Matrix3d BodyRot(const mjData* d, int body) {
-  return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d->xmat + 9 * body);
-}
-inline void Put(double* out, const Eigen::Vector3d& v) {
-  out[0] = v.x();
-  out[1] = v.y();
-  out[2] = v.z();
-}
-inline void Put(double* out, const Eigen::Vector4d& v) {
-  for (int i = 0; i < 4; ++i) out[i] = v[i];
-}
+// ---- reading the simulator: BodyPos, BodyQuat, BodyRot, Put (../mj_read.h) ----------
 
 /// Heading (rad) of a body's x axis about world z.
 inline double YawOf(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
