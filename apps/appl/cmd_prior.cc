@@ -51,17 +51,17 @@ void PrintLayout(const prior::Program& p) {
   }
   for (const auto& g : p.gates())
     std::printf("gate %s: %s %s until %s\n", g.name.c_str(), Join(g.apply_to, ", ").c_str(),
-                g.mode == "zero" ? "zeroed" : ("scaled by " + FormatDouble(g.factor)).c_str(), g.when.c_str());
+                g.mode == prior::GateMode::kZero ? "zeroed" : ("scaled by " + FormatDouble(g.factor)).c_str(), g.when.c_str());
   for (const auto& e : p.encoders())
-    std::printf("encoder %s (%s%s): %s -> %d, %lld parameters\n", e.name.c_str(), e.type.c_str(),
-                e.pool.empty() ? "" : (", " + e.pool).c_str(), Join(e.inputs, ", ").c_str(), e.out,
+    std::printf("encoder %s (%s%s): %s -> %d, %lld parameters\n", e.name.c_str(), prior::Name(e.type),
+                e.pool == prior::Pool::kNone ? "" : (", " + std::string(prior::Name(e.pool))).c_str(), Join(e.inputs, ", ").c_str(), e.out,
                 static_cast<long long>(e.Params()));
   for (const auto& a : p.aux())
-    std::printf("aux %s on %s: %s (%s, weight %s)\n", a.name.c_str(), a.from.c_str(), a.target.c_str(), a.loss.c_str(),
+    std::printf("aux %s on %s: %s (%s, weight %s)\n", a.name.c_str(), a.from.c_str(), a.target.c_str(), prior::Name(a.loss),
                 FormatDouble(a.weight).c_str());
   for (const auto& c : p.codecs()) std::printf("action %s\n", prior::DescribeCodec(c).c_str());
   for (const auto& a : p.augment())
-    std::printf("augment %s of %zu point fields within +-(%s, %s, %s) m\n", a.type.c_str(), a.fields.size(),
+    std::printf("augment %s of %zu point fields within +-(%s, %s, %s) m\n", prior::Name(a.type), a.fields.size(),
                 FormatDouble(a.range[0]).c_str(), FormatDouble(a.range[1]).c_str(), FormatDouble(a.range[2]).c_str());
   std::printf("reads %s\n", Join(p.fields_read(), ", ").c_str());
 }

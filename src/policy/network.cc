@@ -25,7 +25,7 @@ torch::Tensor MlpImpl::forward(torch::Tensor x) {
 }
 
 EncoderImpl::EncoderImpl(const prior::EncoderSpec& spec, const std::vector<int64_t>& columns) : spec_(spec) {
-  if (spec.type == "mlp") {
+  if (spec.type == prior::EncoderType::kMlp) {
     APPL_DEMAND(static_cast<int>(columns.size()) == spec.in_dim, "mlp encoder '", spec.name, "' columns");
     columns_ = register_buffer("columns", torch::tensor(columns, torch::kInt64));
     mlp_ = register_module("mlp", Mlp(spec.in_dim, spec.hidden, spec.out));
@@ -34,7 +34,7 @@ EncoderImpl::EncoderImpl(const prior::EncoderSpec& spec, const std::vector<int64
     APPL_DEMAND(static_cast<int64_t>(columns.size()) == m * spec.in_dim, "relation encoder '", spec.name, "' columns");
     columns_ = register_buffer("columns", torch::tensor(columns, torch::kInt64).reshape({m, spec.in_dim}));
     mlp_ = register_module("member_mlp", Mlp(spec.in_dim, spec.hidden, spec.out));
-    if (spec.pool == "attention") {
+    if (spec.pool == prior::Pool::kAttention) {
       key_ = register_module("key", torch::nn::Linear(spec.out, spec.out));
       value_ = register_module("value", torch::nn::Linear(spec.out, spec.out));
       query_ = register_parameter("query", torch::randn({spec.out}) / std::sqrt(static_cast<double>(spec.out)));
@@ -43,13 +43,13 @@ EncoderImpl::EncoderImpl(const prior::EncoderSpec& spec, const std::vector<int64
 }
 
 torch::Tensor EncoderImpl::forward(const torch::Tensor& phi) {
-  if (spec_.type == "mlp") return mlp_->forward(phi.index_select(1, columns_));
+  if (spec_.type == prior::EncoderType::kMlp) return mlp_->forward(phi.index_select(1, columns_));
   // (B, M, k): one row per set member, the same MLP for every member.
   const int64_t m = columns_.size(0), k = columns_.size(1);
   auto members = phi.index_select(1, columns_.reshape({-1})).reshape({phi.size(0), m, k});
   auto e = mlp_->forward(members);  // (B, M, out)
-  if (spec_.pool == "max") return std::get<0>(e.max(1));
-  if (spec_.pool == "mean") return e.mean(1);
+  if (spec_.pool == prior::Pool::kMax) return std::get<0>(e.max(1));
+  if (spec_.pool == prior::Pool::kMean) return e.mean(1);
   auto scores = torch::matmul(key_->forward(e), query_) / std::sqrt(static_cast<double>(spec_.out));  // (B, M)
   auto w = torch::softmax(scores, 1).unsqueeze(2);
   return (w * value_->forward(e)).sum(1);
@@ -111,8 +111,8 @@ torch::Tensor PriorNetworkImpl::AuxiliaryLoss(const Encoded& enc, const torch::T
     auto y = targets.narrow(1, col, spec.dim);
     col += spec.dim;
     torch::Tensor per_row;
-    if (spec.loss == "mse") per_row = (pred - y).pow(2).mean(1);
-    else if (spec.loss == "l1") per_row = (pred - y).abs().mean(1);
+    if (spec.loss == prior::AuxLoss::kMse) per_row = (pred - y).pow(2).mean(1);
+    else if (spec.loss == prior::AuxLoss::kL1) per_row = (pred - y).abs().mean(1);
     else per_row = torch::binary_cross_entropy_with_logits(pred, y, {}, {}, at::Reduction::None).mean(1);
     auto m = mask.select(1, static_cast<int64_t>(h));
     auto loss = (per_row * m).sum() / m.sum().clamp_min(1.0) * spec.weight;

@@ -126,7 +126,7 @@ PriorNormalizers PriorNormalizers::Fit(const PriorSampler& sampler, const prior:
     APPL_CHECK(!rows[k].empty(), "prior '", program.id(), "': auxiliary head '", spec.name,
                "' has no valid target on the training data (its mask or future window never holds)");
     Normalizer a = Normalizer::Fit("gaussian", rows[k], spec.dim);
-    if (spec.loss == "bce") {
+    if (spec.loss == prior::AuxLoss::kBce) {
       for (float v : rows[k])
         APPL_CHECK(v >= 0 && v <= 1, "prior '", program.id(), "': bce head '", spec.name, "' has target ", v,
                    " outside [0, 1] on the training data");

@@ -1083,15 +1083,14 @@ void Compiler::Gates(const nlohmann::json& j) {
           CheckName(g.name, "gate name");
           if (!names.insert(g.name).second) Fail("duplicate", "gate name '" + g.name + "' is used twice");
           g.when = Str(j[i], "when", "gate");
-          g.mode = Str(j[i], "mode", "gate");
-          if (g.mode == "zero") {
+          const std::string mode = Str(j[i], "mode", "gate");
+          if (!Parse(mode, &g.mode)) Fail("type", "gate mode '" + mode + "' is unknown (" + Choices<GateMode>() + ")");
+          if (g.mode == GateMode::kZero) {
             if (j[i].contains("factor")) Fail("unknown-key", "mode \"zero\" takes no factor (use mode \"scale\")");
             g.factor = 0;
-          } else if (g.mode == "scale") {
+          } else {
             if (!j[i].contains("factor")) Fail("missing-key", "mode \"scale\" needs a factor");
             g.factor = Num(j[i], "factor", "gate", 0, 1);
-          } else {
-            Fail("type", "gate mode '" + g.mode + "' is unknown (zero, scale)");
           }
           const auto& targets = j[i]["apply_to"];
           if (!targets.is_array() || targets.empty()) Fail("type", "apply_to must be a non-empty array of input names");
@@ -1139,18 +1138,18 @@ void Compiler::Encoders(const nlohmann::json& j) {
     Try(path, Show(j[i], 120), [&] {
       EncoderSpec enc;
       if (!j[i].is_object() || !j[i].contains("type")) Fail("missing-key", "an encoder needs \"type\": mlp or relation");
-      enc.type = Str(j[i], "type", "encoder");
-      if (enc.type == "mlp") Keys(j[i], "mlp encoder", {"name", "type", "inputs", "hidden", "out"}, {"name", "inputs", "out"});
-      else if (enc.type == "relation")
-        Keys(j[i], "relation encoder", {"name", "type", "set", "hidden", "out", "pool"}, {"name", "set", "out", "pool"});
-      else Fail("type", "encoder type '" + enc.type + "' is unknown (mlp, relation)");
+      const std::string type = Str(j[i], "type", "encoder");
+      if (!Parse(type, &enc.type)) Fail("type", "encoder type '" + type + "' is unknown (" + Choices<EncoderType>() + ")");
+      const bool mlp = enc.type == EncoderType::kMlp;
+      if (mlp) Keys(j[i], "mlp encoder", {"name", "type", "inputs", "hidden", "out"}, {"name", "inputs", "out"});
+      else Keys(j[i], "relation encoder", {"name", "type", "set", "hidden", "out", "pool"}, {"name", "set", "out", "pool"});
       enc.name = Str(j[i], "name", "encoder");
       CheckName(enc.name, "encoder name");
       if (!names.insert(enc.name).second) Fail("duplicate", "encoder name '" + enc.name + "' is used twice");
       enc.hidden = Widths(j[i], "hidden", "encoder");
       enc.out = static_cast<int>(Num(j[i], "out", "encoder", 1, 512));
       if (enc.out != Num(j[i], "out", "encoder", 1, 512)) Fail("type", "encoder.out must be an integer");
-      const auto& list = j[i][enc.type == "mlp" ? "inputs" : "set"];
+      const auto& list = j[i][mlp ? "inputs" : "set"];
       if (!list.is_array() || list.empty()) Fail("type", "the encoder's input list must be a non-empty array of input names");
       for (const auto& x : list) {
         if (!x.is_string()) Fail("type", "the encoder's input list holds input names (strings)");
@@ -1161,7 +1160,7 @@ void Compiler::Encoders(const nlohmann::json& j) {
           Fail("duplicate", "encoder lists input '" + name + "' twice");
         enc.inputs.push_back(name);
         enc.input_offsets.push_back(it->offset);
-        if (enc.type == "mlp") {
+        if (mlp) {
           enc.in_dim += it->dim;
         } else {
           if (enc.in_dim != 0 && enc.in_dim != it->dim)
@@ -1170,10 +1169,9 @@ void Compiler::Encoders(const nlohmann::json& j) {
           enc.in_dim = it->dim;
         }
       }
-      if (enc.type == "relation") {
-        enc.pool = Str(j[i], "pool", "encoder");
-        if (enc.pool != "max" && enc.pool != "mean" && enc.pool != "attention")
-          Fail("type", "pool '" + enc.pool + "' is unknown (max, mean, attention)");
+      if (!mlp) {
+        const std::string pool = Str(j[i], "pool", "encoder");
+        if (!Parse(pool, &enc.pool)) Fail("type", "pool '" + pool + "' is unknown (" + Choices<Pool>() + ")");
         if (enc.inputs.size() < 2) Fail("range", "a relation encoder needs a set of at least 2 inputs");
       }
       p_.encoders.push_back(enc);
@@ -1204,9 +1202,8 @@ void Compiler::Aux(const nlohmann::json& j) {
                                  "learned encoder so their gradient shapes it)");
           h.target = Str(j[i], "target", "aux");
           if (j[i].contains("mask")) h.mask = Str(j[i], "mask", "aux");
-          h.loss = Str(j[i], "loss", "aux");
-          if (h.loss != "mse" && h.loss != "l1" && h.loss != "bce")
-            Fail("type", "loss '" + h.loss + "' is unknown (mse, l1, bce)");
+          const std::string loss = Str(j[i], "loss", "aux");
+          if (!Parse(loss, &h.loss)) Fail("type", "loss '" + loss + "' is unknown (" + Choices<AuxLoss>() + ")");
           h.weight = Num(j[i], "weight", "aux", 1e-6, 100);
           h.hidden = Widths(j[i], "hidden", "aux");
         }))
@@ -1225,7 +1222,7 @@ void Compiler::Aux(const nlohmann::json& j) {
     if (!Try(path + "/target", h.target, [&] {
           Type& t = p_.nodes[target].type;
           if (t.base == Base::kBool) t.base = Base::kNum;
-          if (h.loss == "bce" && t.dim != 1) Fail("dimension-mismatch", "a bce target must be one number in [0, 1]");
+          if (h.loss == AuxLoss::kBce && t.dim != 1) Fail("dimension-mismatch", "a bce target must be one number in [0, 1]");
         }))
       continue;
     h.dim = N(target).type.dim;
@@ -1254,36 +1251,34 @@ void Compiler::Action(const nlohmann::json& j) {
     c.offset = p_.act.OffsetOf(field.name);
     c.dim = field.dim;
     c.kind = field.kind;
-    c.codec = "native";
-    c.at = "chunk";
     CodecDef def;
     const std::string path = "/action/" + field.name;
     if (j.contains(field.name)) {
       const nlohmann::json& s = j[field.name];
       bool ok = Try(path, Show(s, 120), [&] {
         if (!s.is_object() || !s.contains("codec")) Fail("missing-key", "a codec needs \"codec\": native, frame, target or residual");
-        c.codec = Str(s, "codec", "codec");
+        const std::string codec = Str(s, "codec", "codec");
+        if (!Parse(codec, &c.codec)) Fail("type", "codec '" + codec + "' is unknown (" + Choices<Codec>() + ")");
         const bool geometric = field.dim == 3 && (field.kind == FieldKind::kVector || field.kind == FieldKind::kPoint);
         const bool displacement = field.kind == FieldKind::kVector;
-        if (c.codec == "native") {
-          Keys(s, "native codec", {"codec"}, {});
-        } else if (c.codec == "frame") {
-          Keys(s, "frame codec", {"codec", "frame", "at"}, {"frame"});
-        } else if (c.codec == "target") {
-          if (displacement) Keys(s, "target codec", {"codec", "frame", "origin", "scale", "at"}, {"frame", "origin", "scale"});
-          else Keys(s, "target codec", {"codec", "frame", "at"}, {"frame"});
-        } else if (c.codec == "residual") {
-          Keys(s, "residual codec", {"codec", "frame", "base", "gain", "fitted_gain", "at"}, {"base", "gain"});
-        } else {
-          Fail("type", "codec '" + c.codec + "' is unknown (native, frame, target, residual)");
+        switch (c.codec) {
+          case Codec::kNative: Keys(s, "native codec", {"codec"}, {}); break;
+          case Codec::kFrame: Keys(s, "frame codec", {"codec", "frame", "at"}, {"frame"}); break;
+          case Codec::kTarget:
+            if (displacement) Keys(s, "target codec", {"codec", "frame", "origin", "scale", "at"}, {"frame", "origin", "scale"});
+            else Keys(s, "target codec", {"codec", "frame", "at"}, {"frame"});
+            break;
+          case Codec::kResidual:
+            Keys(s, "residual codec", {"codec", "frame", "base", "gain", "fitted_gain", "at"}, {"base", "gain"});
+            break;
         }
-        if ((c.codec == "frame" || c.codec == "target" || s.contains("frame")) && !geometric)
+        if ((c.codec == Codec::kFrame || c.codec == Codec::kTarget || s.contains("frame")) && !geometric)
           Fail("not-invertible", "action field '" + field.name + "' (" + std::string(FieldKindName(field.kind)) + ", dim " +
                                      std::to_string(field.dim) + ") has no frame semantics; only 3-D points and "
                                      "vectors can be expressed in a frame");
         if (s.contains("at")) {
-          c.at = Str(s, "at", "codec");
-          if (c.at != "chunk" && c.at != "step") Fail("type", "\"at\" must be \"chunk\" or \"step\", got '" + c.at + "'");
+          const std::string at = Str(s, "at", "codec");
+          if (!Parse(at, &c.at)) Fail("type", "\"at\" must be \"chunk\" or \"step\", got '" + at + "'");
         }
         if (s.contains("frame")) {
           c.frame = Str(s, "frame", "codec");
@@ -1291,11 +1286,11 @@ void Compiler::Action(const nlohmann::json& j) {
           at.kind = Expr::Kind::kName;
           def.frame = Frame(c.frame, at);
         }
-        if (c.codec == "target" && displacement) {
+        if (c.codec == Codec::kTarget && displacement) {
           c.scale = Num(s, "scale", "codec", -1e3, 1e3);
           if (std::abs(c.scale) < 1e-9) Fail("not-invertible", "scale 0 maps every action to the same target");
         }
-        if (c.codec == "residual") {
+        if (c.codec == Codec::kResidual) {
           if (s["gain"].is_string()) {
             if (s["gain"] != "fit") Fail("type", "gain must be a number or \"fit\"");
             c.fit_gain = !s.contains("fitted_gain");
@@ -1307,7 +1302,7 @@ void Compiler::Action(const nlohmann::json& j) {
         }
       });
       if (!ok) continue;
-      if (c.codec == "target" && field.kind == FieldKind::kVector) {
+      if (c.codec == Codec::kTarget && field.kind == FieldKind::kVector) {
         c.origin = s["origin"].get<std::string>();
         def.origin = Site(path + "/origin", c.origin, false, "a codec's origin");
         if (def.origin < 0) continue;
@@ -1318,7 +1313,7 @@ void Compiler::Action(const nlohmann::json& j) {
             }))
           continue;
       }
-      if (c.codec == "residual") {
+      if (c.codec == Codec::kResidual) {
         c.base = s["base"].get<std::string>();
         def.base = Site(path + "/base", c.base, false, "a residual's base");
         if (def.base < 0) continue;
@@ -1331,6 +1326,11 @@ void Compiler::Action(const nlohmann::json& j) {
           continue;
       }
     }
+    using Map = CodecDef::Map;
+    def.map = c.codec == Codec::kNative || c.dim != 3 ? Map::kIdentity
+              : c.kind == FieldKind::kPoint          ? Map::kPoint
+              : c.codec == Codec::kTarget            ? Map::kDisplacedTarget
+                                                     : Map::kVector;
     p_.codecs.push_back(c);
     p_.codec_defs.push_back(def);
   }
@@ -1346,8 +1346,9 @@ void Compiler::Augment(const nlohmann::json& j) {
     Try(path, Show(j[i], 120), [&] {
       AugmentSpec a;
       Keys(j[i], "augmentation", {"type", "fields", "range"}, {"type", "range"});
-      a.type = Str(j[i], "type", "augmentation");
-      if (a.type != "translate") Fail("type", "augmentation type '" + a.type + "' is unknown (translate)");
+      const std::string type = Str(j[i], "type", "augmentation");
+      if (!Parse(type, &a.type))
+        Fail("type", "augmentation type '" + type + "' is unknown (" + Choices<AugmentType>() + ")");
       const auto& r = j[i]["range"];
       if (!r.is_array() || r.size() != 3) Fail("type", "range must be [x, y, z] in metres");
       for (int k = 0; k < 3; ++k) {
@@ -1377,21 +1378,21 @@ void Compiler::Augment(const nlohmann::json& j) {
         const CodecSpec& cs = p_.codecs[c];
         const CodecDef& def = p_.codec_defs[c];
         bool orient_variant = false;
-        const Motion o = cs.codec == "native" ? Motion::kInvariant : FrameOriginMoves(def.frame, moved, orient_variant);
+        const Motion o = cs.codec == Codec::kNative ? Motion::kInvariant : FrameOriginMoves(def.frame, moved, orient_variant);
         bool ok = !orient_variant;
         if (cs.kind == FieldKind::kPoint) {
           // z = R^T (a - o) with a moving: invariant only when the frame origin moves too.
-          ok = ok && cs.codec != "native" && o == Motion::kCovariant;
-          if (cs.codec == "residual") ok = ok && Moves(def.base, moved) == Motion::kInvariant;
+          ok = ok && cs.codec != Codec::kNative && o == Motion::kCovariant;
+          if (cs.codec == Codec::kResidual) ok = ok && Moves(def.base, moved) == Motion::kInvariant;
           if (ok) a.action_fields.push_back(cs.field);
-        } else if (cs.codec == "target") {
+        } else if (cs.codec == Codec::kTarget) {
           ok = ok && Moves(def.origin, moved) == o && o != Motion::kVariant;
-        } else if (cs.codec == "residual") {
+        } else if (cs.codec == Codec::kResidual) {
           ok = ok && Moves(def.base, moved) == Motion::kInvariant;
         }
         if (!ok)
           Fail("not-invariant", "translating " + Join(a.fields, ", ") + " changes the coordinates of action field '" +
-                                    cs.field + "' (codec " + cs.codec + (cs.frame.empty() ? "" : " in frame " + cs.frame) +
+                                    cs.field + "' (codec " + Name(cs.codec) + (cs.frame.empty() ? "" : " in frame " + cs.frame) +
                                     "), so the demonstrated labels would be wrong for the translated inputs");
       }
       for (size_t h = 0; h < p_.aux.size(); ++h) {
@@ -1459,8 +1460,8 @@ void Compiler::Run(const nlohmann::json& j) {
   for (size_t c = 0; c < p_.codecs.size(); ++c) {
     const CodecDef& d = p_.codec_defs[c];
     const CodecSpec& cs = p_.codecs[c];
-    if (cs.codec != "native")
-      FrameDeps(d.frame, fields, frames, lb, latched, cs.kind == FieldKind::kPoint || cs.codec == "target");
+    if (cs.codec != Codec::kNative)
+      FrameDeps(d.frame, fields, frames, lb, latched, cs.kind == FieldKind::kPoint || cs.codec == Codec::kTarget);
     if (d.origin >= 0) Deps(d.origin, fields, frames, lb, latched);
     if (d.base >= 0) Deps(d.base, fields, frames, lb, latched);
   }
@@ -1549,7 +1550,7 @@ int Program::cond_dim() const {
 
 bool Program::decodes_per_step() const {
   for (const auto& c : impl_->codecs)
-    if (c.at == "step" && c.codec != "native") return true;
+    if (c.at == CodecAt::kStep && c.codec != Codec::kNative) return true;
   return false;
 }
 
@@ -1573,7 +1574,7 @@ int64_t MlpParams(int in, const std::vector<int>& hidden, int out) {
 
 int64_t EncoderSpec::Params() const {
   int64_t n = MlpParams(in_dim, hidden, out);
-  if (type == "relation" && pool == "attention") n += 2 * static_cast<int64_t>(out + 1) * out + out;
+  if (type == EncoderType::kRelation && pool == Pool::kAttention) n += 2 * static_cast<int64_t>(out + 1) * out + out;
   return n;
 }
 

@@ -175,14 +175,14 @@ std::vector<Invariance> MeasureInvariances(const Program& p, const std::vector<T
 
 std::string DescribeCodec(const CodecSpec& c) {
   const std::string when =
-      c.at == "step" ? " (evaluated at the observation of the step it executes)" : " (evaluated at the observation the chunk is predicted from)";
+      c.at == CodecAt::kStep ? " (evaluated at the observation of the step it executes)" : " (evaluated at the observation the chunk is predicted from)";
   const std::string frame = c.frame.empty() ? "world" : c.frame;
-  if (c.codec == "native") return c.field + ": native coordinates, z = a";
-  if (c.codec == "frame") {
+  if (c.codec == Codec::kNative) return c.field + ": native coordinates, z = a";
+  if (c.codec == Codec::kFrame) {
     return c.kind == FieldKind::kPoint ? c.field + ": the point in frame " + frame + ", z = " + frame + ".point(a)" + when
                                        : c.field + ": the displacement in frame " + frame + " axes, z = " + frame + ".vec(a)" + when;
   }
-  if (c.codec == "target") {
+  if (c.codec == Codec::kTarget) {
     if (c.kind == FieldKind::kPoint) return c.field + ": absolute target in frame " + frame + ", z = " + frame + ".point(a)" + when;
     return c.field + ": the absolute target it moves " + c.origin + " to, in frame " + frame + ", z = " + frame + ".point(" +
            c.origin + " + " + FormatDouble(c.scale) + "·a)" + when;
@@ -254,21 +254,21 @@ std::string DescribeMarkdown(const Program& p, const Support& s, const std::vect
     md << "## Gates\n\n";
     for (const auto& g : p.gates())
       md << "- `" << g.name << "`: " << Join(g.apply_to, ", ") << " "
-         << (g.mode == "zero" ? "are zeroed" : "are scaled by " + FormatDouble(g.factor)) << " until `" << g.when << "`"
+         << (g.mode == GateMode::kZero ? "are zeroed" : "are scaled by " + FormatDouble(g.factor)) << " until `" << g.when << "`"
          << (g.smooth ? " (smooth: the multiplier blends with its value)" : " holds") << ".\n";
     md << "\n";
   }
   if (!p.encoders().empty()) {
     md << "## Learned encoders\n\n";
     for (const auto& e : p.encoders())
-      md << "- `" << e.name << "`: " << (e.type == "mlp" ? "MLP over " : "relation encoder (" + e.pool + " pooling) over the set ")
+      md << "- `" << e.name << "`: " << (e.type == EncoderType::kMlp ? "MLP over " : "relation encoder (" + std::string(Name(e.pool)) + " pooling) over the set ")
          << Join(e.inputs, ", ") << " -> " << e.out << " values, " << e.Params() << " parameters.\n";
     md << "\n";
   }
   if (!p.aux().empty()) {
     md << "## Auxiliary heads (training only)\n\n";
     for (const auto& a : p.aux())
-      md << "- `" << a.name << "` on `" << a.from << "`: predicts `" << a.target << "` (" << a.loss << ", weight "
+      md << "- `" << a.name << "` on `" << a.from << "`: predicts `" << a.target << "` (" << Name(a.loss) << ", weight "
          << FormatDouble(a.weight) << (a.mask.empty() ? "" : ", where `" + a.mask + "`") << ").\n";
     md << "\n";
   }

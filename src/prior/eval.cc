@@ -325,7 +325,7 @@ struct FieldTransform {
 FieldTransform Prepare(Ctx& ctx, const CodecSpec& c, const detail::CodecDef& def, int t) {
   const detail::Impl& p = *ctx.p;
   FieldTransform f;
-  if (c.codec == "native") return f;
+  if (c.codec == Codec::kNative) return f;
   EvalFrame(ctx, def.frame, t, f.R, f.o);
   if (def.origin >= 0) {
     Eval(ctx, def.origin, t);
@@ -342,37 +342,37 @@ FieldTransform Prepare(Ctx& ctx, const CodecSpec& c, const detail::CodecDef& def
 }
 
 // T(a) without the residual term.
-void Forward(const CodecSpec& c, const FieldTransform& f, const double* a, double* z) {
-  if (c.codec == "native") {
-    std::copy_n(a, c.dim, z);
-    return;
-  }
-  if (c.dim != 3) {  // residual on a scalar / non-geometric field: identity transform
+void Forward(const CodecSpec& c, const detail::CodecDef& def, const FieldTransform& f, const double* a, double* z) {
+  using Map = detail::CodecDef::Map;
+  if (def.map == Map::kIdentity) {
     std::copy_n(a, c.dim, z);
     return;
   }
   const Eigen::Vector3d v(a[0], a[1], a[2]);
   Eigen::Vector3d r;
-  const bool point = c.kind == FieldKind::kPoint;
-  if (c.codec == "target" && !point) r = f.R.transpose() * (f.origin + c.scale * v - f.o);
-  else if (point) r = f.R.transpose() * (v - f.o);
-  else r = f.R.transpose() * v;
+  switch (def.map) {
+    case Map::kDisplacedTarget: r = f.R.transpose() * (f.origin + c.scale * v - f.o); break;
+    case Map::kPoint: r = f.R.transpose() * (v - f.o); break;
+    default: r = f.R.transpose() * v; break;
+  }
   z[0] = r[0];
   z[1] = r[1];
   z[2] = r[2];
 }
 
-void Backward(const CodecSpec& c, const FieldTransform& f, const double* z, double* a) {
-  if (c.codec == "native" || c.dim != 3) {
+void Backward(const CodecSpec& c, const detail::CodecDef& def, const FieldTransform& f, const double* z, double* a) {
+  using Map = detail::CodecDef::Map;
+  if (def.map == Map::kIdentity) {
     std::copy_n(z, c.dim, a);
     return;
   }
   const Eigen::Vector3d v(z[0], z[1], z[2]);
   Eigen::Vector3d r;
-  const bool point = c.kind == FieldKind::kPoint;
-  if (c.codec == "target" && !point) r = (f.R * v + f.o - f.origin) / c.scale;
-  else if (point) r = f.R * v + f.o;
-  else r = f.R * v;
+  switch (def.map) {
+    case Map::kDisplacedTarget: r = (f.R * v + f.o - f.origin) / c.scale; break;
+    case Map::kPoint: r = f.R * v + f.o; break;
+    default: r = f.R * v; break;
+  }
   a[0] = r[0];
   a[1] = r[1];
   a[2] = r[2];
@@ -408,8 +408,8 @@ void Program::Encode(const Timeline& tl, int chunk_t, int step_t, const double* 
   Ctx ctx = MakeCtx(p, tl, chunk_t);
   for (size_t i = 0; i < p.codecs.size(); ++i) {
     const CodecSpec& c = p.codecs[i];
-    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == "step" ? step_t : chunk_t);
-    Forward(c, f, a + c.offset, z + c.offset);
+    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == CodecAt::kStep ? step_t : chunk_t);
+    Forward(c, p.codec_defs[i], f, a + c.offset, z + c.offset);
     for (size_t j = 0; j < f.base.size(); ++j) z[c.offset + j] += f.base[j];
   }
 }
@@ -420,9 +420,9 @@ void Program::Decode(const Timeline& tl, int chunk_t, int step_t, const double* 
   std::vector<double> zz(z, z + p.act.dim());
   for (size_t i = 0; i < p.codecs.size(); ++i) {
     const CodecSpec& c = p.codecs[i];
-    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == "step" ? step_t : chunk_t);
+    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == CodecAt::kStep ? step_t : chunk_t);
     for (size_t j = 0; j < f.base.size(); ++j) zz[c.offset + j] -= f.base[j];
-    Backward(c, f, zz.data() + c.offset, a + c.offset);
+    Backward(c, p.codec_defs[i], f, zz.data() + c.offset, a + c.offset);
   }
 }
 
@@ -457,7 +457,7 @@ void Program::FitGains(const std::vector<Trajectory>& data) {
         unit.gain = 1.0;
         const FieldTransform f = Prepare(ctx, unit, p.codec_defs[i], t);
         std::vector<double> ta(c.dim);
-        Forward(c, f, tr.actions.data() + static_cast<size_t>(t) * A + c.offset, ta.data());
+        Forward(c, p.codec_defs[i], f, tr.actions.data() + static_cast<size_t>(t) * A + c.offset, ta.data());
         for (int j = 0; j < c.dim; ++j) {
           num += ta[j] * f.base[j];
           den += f.base[j] * f.base[j];

@@ -59,6 +59,11 @@ struct FrameDef {
 
 /// Compiled codec (the parts of CodecSpec the evaluator needs).
 struct CodecDef {
+  /// The map T from the action field to z (without a residual's linear term), from the
+  /// codec, the field's kind and its dimension.  kIdentity: native, or a field that is
+  /// not 3-D; kPoint: z = R^T (a - o); kVector: z = R^T a; kDisplacedTarget (target
+  /// codec on a displacement): z = R^T (origin + scale·a - o).
+  enum class Map { kIdentity, kPoint, kVector, kDisplacedTarget } map = Map::kIdentity;
   int frame = 0;   ///< frame id (0 = world)
   int origin = -1; ///< node id (target codec on a displacement)
   int base = -1;   ///< node id (residual)
@@ -88,6 +93,14 @@ struct Impl {
   int lookback = 0;
   std::vector<std::string> fields_read;
 };
+
+/// Reads the program's spelling of a choice (names.cc); false when `text` is none of
+/// them.  Defined for the enums of program.h.
+template <typename E>
+bool Parse(const std::string& text, E* out);
+/// The spellings Parse accepts, in order, joined by ", " (for diagnostics).
+template <typename E>
+std::string Choices();
 
 /// Evaluation state for one call: the timeline, the chunk row and scratch space.
 struct Ctx {

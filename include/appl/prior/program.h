@@ -70,6 +70,35 @@ struct Trajectory {
   Timeline timeline(int obs_dim) const { return Timeline{obs.data(), length, obs_dim, nullptr}; }
 };
 
+// The choices a program makes by name are parsed once, when it compiles, into these
+// enums; the evaluator and the trainer switch on them.  Name() gives the program's
+// spelling back (descriptions and JSON use it), and to_json writes that same string, so
+// a spec field serializes as it was written.
+enum class GateMode { kZero, kScale };
+enum class EncoderType { kMlp, kRelation };
+enum class Pool { kNone, kMax, kMean, kAttention };  ///< kNone: an mlp encoder
+enum class AuxLoss { kMse, kL1, kBce };
+enum class Codec { kNative, kFrame, kTarget, kResidual };
+enum class CodecAt { kChunk, kStep };
+enum class AugmentType { kTranslate };
+
+/// "zero", "scale"; "mlp", "relation"; "" (kNone), "max", "mean", "attention"; "mse",
+/// "l1", "bce"; "native", "frame", "target", "residual"; "chunk", "step"; "translate".
+const char* Name(GateMode v);
+const char* Name(EncoderType v);
+const char* Name(Pool v);
+const char* Name(AuxLoss v);
+const char* Name(Codec v);
+const char* Name(CodecAt v);
+const char* Name(AugmentType v);
+inline void to_json(nlohmann::json& j, GateMode v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, EncoderType v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, Pool v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, AuxLoss v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, Codec v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, CodecAt v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, AugmentType v) { j = Name(v); }
+
 /// A named input: one block of the policy's input vector phi(o).
 struct InputSpec {
   std::string name;
@@ -90,7 +119,7 @@ struct GateSpec {
   std::string name;
   std::string when;
   std::vector<std::string> apply_to;  ///< input names
-  std::string mode;                   ///< "zero" (factor 0) or "scale"
+  GateMode mode = GateMode::kZero;    ///< kZero: factor 0
   double factor = 0;
   bool smooth = false;                ///< `when` is a number, not a condition
 };
@@ -98,13 +127,13 @@ struct GateSpec {
 /// A learned encoder over chosen inputs; its output joins the U-Net's global condition.
 struct EncoderSpec {
   std::string name;
-  std::string type;                   ///< "mlp" or "relation"
+  EncoderType type = EncoderType::kMlp;
   std::vector<std::string> inputs;    ///< mlp: concatenated; relation: the set's members
   std::vector<int> input_offsets;     ///< offsets of those inputs in the input vector
   int in_dim = 0;                     ///< mlp: sum of dims; relation: each member's dim
   std::vector<int> hidden;
   int out = 0;
-  std::string pool;                   ///< relation only: "max", "mean" or "attention"
+  Pool pool = Pool::kNone;            ///< relation only: max, mean or attention
   /// Number of learned parameters (weights and biases).
   int64_t Params() const;
 };
@@ -116,7 +145,7 @@ struct AuxSpec {
   int from_index = -1;
   std::string target;                 ///< expression; may read future(...)
   std::string mask;                   ///< optional condition; empty = always valid
-  std::string loss;                   ///< "mse", "l1" or "bce"
+  AuxLoss loss = AuxLoss::kMse;
   double weight = 0;
   std::vector<int> hidden;
   int dim = 0;
@@ -128,19 +157,21 @@ struct CodecSpec {
   std::string field;       ///< action schema field
   int offset = 0, dim = 0;
   FieldKind kind = FieldKind::kScalar;
-  std::string codec;       ///< "native", "frame", "target" or "residual"
+  Codec codec = Codec::kNative;
   std::string frame;       ///< frame name ("world" when absent)
   std::string origin;      ///< target codec on a displacement: the point it displaces
   double scale = 1;        ///< target codec on a displacement: metres per action unit
   std::string base;        ///< residual codec: the linear term's expression
   double gain = 0;         ///< residual codec: k in z = T(a) + k·base
   bool fit_gain = false;   ///< gain "fit": least squares on the training data
-  std::string at;          ///< "chunk" (observation the chunk is predicted from) or "step"
+  /// kChunk: the observation the chunk is predicted from; kStep: that of the step it
+  /// executes at.
+  CodecAt at = CodecAt::kChunk;
 };
 
 /// A label-preserving training-time transformation.
 struct AugmentSpec {
-  std::string type;                 ///< "translate"
+  AugmentType type = AugmentType::kTranslate;
   std::vector<std::string> fields;  ///< point fields moved together (resolved)
   /// World-point action fields that move with them (a target the demonstrator reached
   /// moves with the scene); training translates these labels by the same offset.

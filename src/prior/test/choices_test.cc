@@ -1,6 +1,7 @@
 // The choices a program makes by name (gate mode, encoder type and pool, auxiliary loss,
-// codec and its "at", augmentation type): a misspelt one is refused with a diagnostic
-// naming its path, the offending value, the rule and the spellings that exist.
+// codec and its "at", augmentation type) compile to enums that write back the spelling
+// they were read from; a misspelt one is refused with a diagnostic naming its path, the
+// offending value, the rule and the spellings that exist.
 #include <gtest/gtest.h>
 
 #include "appl/prior/program.h"
@@ -37,7 +38,71 @@ struct Misspelling {
   std::string message;  ///< expected diagnostic message
 };
 
-TEST(ChoicesTest, TheValidProgramCompiles) { EXPECT_NO_THROW(Compile(Valid())); }
+TEST(ChoicesTest, EverySpellingCompilesToItsEnum) {
+  const Program p = Compile(Valid());
+  EXPECT_EQ(p.gates()[0].mode, GateMode::kZero);
+  EXPECT_EQ(p.encoders()[0].type, EncoderType::kRelation);
+  EXPECT_EQ(p.encoders()[0].pool, Pool::kMax);
+  EXPECT_EQ(p.aux()[0].loss, AuxLoss::kMse);
+  EXPECT_EQ(p.codecs()[0].codec, Codec::kFrame);
+  EXPECT_EQ(p.codecs()[0].at, CodecAt::kStep);
+  EXPECT_EQ(p.codecs()[1].codec, Codec::kNative) << "grip, not named: native";
+  EXPECT_EQ(p.codecs()[1].at, CodecAt::kChunk);
+  EXPECT_EQ(p.augment()[0].type, AugmentType::kTranslate);
+
+  // The other spellings, one program each.
+  json j = Valid();
+  j["gates"][0]["mode"] = "scale";
+  j["gates"][0]["factor"] = 0.5;
+  j["encoders"][0]["pool"] = "mean";
+  j["aux"][0]["loss"] = "l1";
+  j["action"]["move"] = {{"codec", "target"}, {"frame", "H"}, {"origin", "hand_pos"}, {"scale", 0.01}, {"at", "chunk"}};
+  Program q = Compile(j);
+  EXPECT_EQ(q.gates()[0].mode, GateMode::kScale);
+  EXPECT_EQ(q.encoders()[0].pool, Pool::kMean);
+  EXPECT_EQ(q.aux()[0].loss, AuxLoss::kL1);
+  EXPECT_EQ(q.codecs()[0].codec, Codec::kTarget);
+  EXPECT_EQ(q.codecs()[0].at, CodecAt::kChunk);
+
+  j["encoders"][0] = {{"name", "e"}, {"type", "mlp"}, {"inputs", {"a", "b"}}, {"out", 8}};
+  j["aux"][0]["loss"] = "bce";
+  j["aux"][0]["target"] = "step(gripper_aperture - 0.5)";
+  j["action"]["move"] = {{"codec", "residual"}, {"base", "handle_pos - hand_pos"}, {"gain", 1}};
+  j.erase("augment");
+  q = Compile(j);
+  EXPECT_EQ(q.encoders()[0].type, EncoderType::kMlp);
+  EXPECT_EQ(q.encoders()[0].pool, Pool::kNone);
+  EXPECT_EQ(q.aux()[0].loss, AuxLoss::kBce);
+  EXPECT_EQ(q.codecs()[0].codec, Codec::kResidual);
+
+  j["encoders"][0] = {{"name", "e"}, {"type", "relation"}, {"set", {"a", "b"}}, {"out", 8}, {"pool", "attention"}};
+  EXPECT_EQ(Compile(j).encoders()[0].pool, Pool::kAttention);
+}
+
+TEST(ChoicesTest, EnumsWriteTheProgramsSpelling) {
+  EXPECT_EQ(json(GateMode::kZero), "zero");
+  EXPECT_EQ(json(GateMode::kScale), "scale");
+  EXPECT_EQ(json(EncoderType::kMlp), "mlp");
+  EXPECT_EQ(json(EncoderType::kRelation), "relation");
+  EXPECT_EQ(json(Pool::kNone), "") << "an mlp encoder has no pool";
+  EXPECT_EQ(json(Pool::kMax), "max");
+  EXPECT_EQ(json(Pool::kMean), "mean");
+  EXPECT_EQ(json(Pool::kAttention), "attention");
+  EXPECT_EQ(json(AuxLoss::kMse), "mse");
+  EXPECT_EQ(json(AuxLoss::kL1), "l1");
+  EXPECT_EQ(json(AuxLoss::kBce), "bce");
+  EXPECT_EQ(json(Codec::kNative), "native");
+  EXPECT_EQ(json(Codec::kFrame), "frame");
+  EXPECT_EQ(json(Codec::kTarget), "target");
+  EXPECT_EQ(json(Codec::kResidual), "residual");
+  EXPECT_EQ(json(CodecAt::kChunk), "chunk");
+  EXPECT_EQ(json(CodecAt::kStep), "step");
+  EXPECT_EQ(json(AugmentType::kTranslate), "translate");
+  EXPECT_STREQ(Name(Codec::kResidual), "residual");
+  // In a spec's JSON (DESCRIBE.json) the enum is the string, not a number.
+  const json spec = {{"codec", Codec::kTarget}, {"at", CodecAt::kStep}};
+  EXPECT_EQ(spec.dump(), R"({"at":"step","codec":"target"})");
+}
 
 TEST(ChoicesTest, MisspellingsAreRefusedWithPathValueRuleAndTheKnownSpellings) {
   const std::vector<Misspelling> cases = {

@@ -64,7 +64,7 @@ TEST(ProgramTest, MinimalProgramLaysOutInputs) {
   EXPECT_EQ(p.inputs()[0].fields, (std::vector<std::string>{"hand_pos", "handle_pos"}));
   EXPECT_EQ(p.cond_dim(), p.input_dim());
   EXPECT_EQ(p.codecs().size(), 2u);  // move and grip default to native
-  EXPECT_EQ(p.codecs()[0].codec, "native");
+  EXPECT_EQ(p.codecs()[0].codec, Codec::kNative);
   EXPECT_EQ(p.Sha256().size(), 64u);
 }
 
