@@ -36,9 +36,9 @@ int Run(const Args& args) {
   std::printf("training update, batch %d:   %8.1f ms   %6.2f GFLOP (3 x forward x batch)   %6.1f GFLOP/s\n",
               o.update_batch, r.update_ms, r.update_gflop, gf_update);
   std::printf("chunk %s-%d, batch 1:      %8.1f ms   %6.3f GFLOP (steps x forward)         %6.1f GFLOP/s\n",
-              o.recipe.sampler.c_str(), o.recipe.sampling_steps, r.chunk_ms_batch1, r.chunk_gflop_batch1, gf_b1);
+              policy::Name(o.recipe.sampler), o.recipe.sampling_steps, r.chunk_ms_batch1, r.chunk_gflop_batch1, gf_b1);
   std::printf("chunk %s-%d, batch %d:    %8.1f ms   %6.2f GFLOP                          %6.1f GFLOP/s\n",
-              o.recipe.sampler.c_str(), o.recipe.sampling_steps, o.large_batch, r.chunk_ms_large,
+              policy::Name(o.recipe.sampler), o.recipe.sampling_steps, o.large_batch, r.chunk_ms_large,
               r.chunk_gflop_large, gf_bl);
   std::printf("machine: float32 1024^3 matmul %.1f GFLOP/s (attainable); theoretical peak %.1f GFLOP/s = %s\n",
               r.sgemm_gflops, r.peak_gflops, r.peak_note.c_str());

@@ -40,11 +40,11 @@ int Run(const Args& args) {
               m.prior_id.c_str(), m.prior_sha256.substr(0, 16).c_str(), m.input_dim, m.cond_dim, m.obs_dim,
               m.schema.name().c_str(), m.action_dim);
   std::printf("chunks      horizon %d, execute %d from index %d; sampler %s, %d steps (of %d, %s)\n",
-              r.horizon, r.n_action_steps, r.n_obs_steps - 1, r.sampler.c_str(), r.sampling_steps,
+              r.horizon, r.n_action_steps, r.n_obs_steps - 1, policy::Name(r.sampler), r.sampling_steps,
               r.train_diffusion_steps, r.beta_schedule.c_str());
   std::printf("recipe      %s: %d updates, batch %d, AdamW lr %g (%s), wd %g, clip %g, EMA %s %g\n",
-              r.name.c_str(), r.updates, r.batch_size, r.lr, r.lr_schedule.c_str(), r.weight_decay,
-              r.grad_clip, r.ema.c_str(), r.ema_decay);
+              r.name.c_str(), r.updates, r.batch_size, r.lr, policy::Name(r.lr_schedule), r.weight_decay,
+              r.grad_clip, policy::Name(r.ema), r.ema_decay);
   std::printf("seeds       train %llu, loader %llu, diffusion %llu\n",
               static_cast<unsigned long long>(r.train_seed), static_cast<unsigned long long>(r.loader_seed),
               static_cast<unsigned long long>(r.diffusion_seed));

@@ -25,6 +25,26 @@ void Read(const nlohmann::json& j, const char* key, T* out, const std::string& w
   }
 }
 
+// The spellings of a choice with two values, in the order the error message lists them.
+template <typename E>
+constexpr E kChoices[2] = {E(0), E(1)};
+
+// Reads the choice `key` (absent: `*out` stays); a string naming neither value is refused
+// with both spellings.
+template <typename E>
+void ReadChoice(const nlohmann::json& j, const char* key, E* out, const std::string& where) {
+  std::string text = Name(*out);
+  Read(j, key, &text, where);
+  for (E v : kChoices<E>) {
+    if (text == Name(v)) {
+      *out = v;
+      return;
+    }
+  }
+  throw Error(internal::Concat(where, key, " = '", text, "': expected '", Name(kChoices<E>[0]), "' or '",
+                               Name(kChoices<E>[1]), "'"));
+}
+
 void CheckKeys(const nlohmann::json& j, const nlohmann::json& known, const std::string& where) {
   APPL_CHECK(j.is_object(), where, ": expected a JSON object, got ", j.dump());
   for (const auto& [key, value] : j.items()) {
@@ -37,6 +57,10 @@ void CheckKeys(const nlohmann::json& j, const nlohmann::json& known, const std::
 }
 
 }  // namespace
+
+const char* Name(LrSchedule v) { return v == LrSchedule::kCosine ? "cosine" : "constant"; }
+const char* Name(EmaSchedule v) { return v == EmaSchedule::kPower ? "power" : "fixed"; }
+const char* Name(SamplerKind v) { return v == SamplerKind::kDdpm ? "ddpm" : "ddim"; }
 
 void Recipe::Validate() const {
   auto positive = [&](const char* field, double v) {
@@ -76,22 +100,16 @@ void Recipe::Validate() const {
              "/", beta2, ": must lie in [0, 1)");
   APPL_CHECK(weight_decay >= 0, "recipe.weight_decay = ", weight_decay, ": must be >= 0");
   APPL_CHECK(grad_clip >= 0, "recipe.grad_clip = ", grad_clip, ": must be >= 0 (0 disables)");
-  APPL_CHECK(lr_schedule == "constant" || lr_schedule == "cosine", "recipe.lr_schedule = '",
-             lr_schedule, "': expected 'constant' or 'cosine'");
   APPL_CHECK(warmup_updates >= 0 && warmup_updates < updates, "recipe.warmup_updates = ",
              warmup_updates, ": must lie in [0, updates = ", updates, ")");
-  APPL_CHECK(ema == "fixed" || ema == "power", "recipe.ema = '", ema,
-             "': expected 'fixed' or 'power'");
   APPL_CHECK(ema_decay >= 0 && ema_decay < 1, "recipe.ema_decay = ", ema_decay,
              ": must lie in [0, 1)");
   APPL_CHECK(beta_schedule == "squaredcos_cap_v2" || beta_schedule == "linear",
              "recipe.beta_schedule = '", beta_schedule,
              "': expected 'squaredcos_cap_v2' or 'linear'");
-  APPL_CHECK(sampler == "ddim" || sampler == "ddpm", "recipe.sampler = '", sampler,
-             "': expected 'ddim' or 'ddpm'");
   APPL_CHECK(sampling_steps <= train_diffusion_steps, "recipe.sampling_steps = ", sampling_steps,
              ": must not exceed train_diffusion_steps = ", train_diffusion_steps);
-  APPL_CHECK(sampler != "ddpm" || sampling_steps == train_diffusion_steps,
+  APPL_CHECK(sampler != SamplerKind::kDdpm || sampling_steps == train_diffusion_steps,
              "recipe.sampling_steps = ", sampling_steps,
              ": the ddpm sampler runs every training step (", train_diffusion_steps, ")");
   APPL_CHECK(normalizer == "limits" || normalizer == "gaussian", "recipe.normalizer = '",
@@ -109,12 +127,12 @@ nlohmann::json Recipe::ToJson() const {
           {"beta2", beta2},
           {"weight_decay", weight_decay},
           {"adam_eps", adam_eps},
-          {"lr_schedule", lr_schedule},
+          {"lr_schedule", Name(lr_schedule)},
           {"warmup_updates", warmup_updates},
           {"updates", updates},
           {"batch_size", batch_size},
           {"grad_clip", grad_clip},
-          {"ema", ema},
+          {"ema", Name(ema)},
           {"ema_decay", ema_decay},
           {"ema_inv_gamma", ema_inv_gamma},
           {"ema_power", ema_power},
@@ -122,7 +140,7 @@ nlohmann::json Recipe::ToJson() const {
           {"train_diffusion_steps", train_diffusion_steps},
           {"beta_schedule", beta_schedule},
           {"clip_sample", clip_sample},
-          {"sampler", sampler},
+          {"sampler", Name(sampler)},
           {"sampling_steps", sampling_steps},
           {"normalizer", normalizer},
           {"train_seed", train_seed},
@@ -155,12 +173,12 @@ Recipe Recipe::FromJson(const nlohmann::json& j) {
   Read(j, "beta2", &r.beta2, w);
   Read(j, "weight_decay", &r.weight_decay, w);
   Read(j, "adam_eps", &r.adam_eps, w);
-  Read(j, "lr_schedule", &r.lr_schedule, w);
+  ReadChoice(j, "lr_schedule", &r.lr_schedule, w);
   Read(j, "warmup_updates", &r.warmup_updates, w);
   Read(j, "updates", &r.updates, w);
   Read(j, "batch_size", &r.batch_size, w);
   Read(j, "grad_clip", &r.grad_clip, w);
-  Read(j, "ema", &r.ema, w);
+  ReadChoice(j, "ema", &r.ema, w);
   Read(j, "ema_decay", &r.ema_decay, w);
   Read(j, "ema_inv_gamma", &r.ema_inv_gamma, w);
   Read(j, "ema_power", &r.ema_power, w);
@@ -168,7 +186,7 @@ Recipe Recipe::FromJson(const nlohmann::json& j) {
   Read(j, "train_diffusion_steps", &r.train_diffusion_steps, w);
   Read(j, "beta_schedule", &r.beta_schedule, w);
   Read(j, "clip_sample", &r.clip_sample, w);
-  Read(j, "sampler", &r.sampler, w);
+  ReadChoice(j, "sampler", &r.sampler, w);
   Read(j, "sampling_steps", &r.sampling_steps, w);
   Read(j, "normalizer", &r.normalizer, w);
   Read(j, "train_seed", &r.train_seed, w);
@@ -192,10 +210,10 @@ Recipe Recipe::Preset(const std::string& name) {
     // per skill policy.
     r.name = name;
     r.n_action_steps = 8;
-    r.lr_schedule = "cosine";
+    r.lr_schedule = LrSchedule::kCosine;
     r.warmup_updates = 500;
     r.ema_decay = 0.999;
-    r.sampler = "ddpm";
+    r.sampler = SamplerKind::kDdpm;
     r.sampling_steps = 100;
     r.updates = name == "exp2" ? 60000 : 20000;
   } else if (name == "quick") {

@@ -47,12 +47,11 @@ torch::Tensor NoiseSchedule::AddNoise(const torch::Tensor& x0, const torch::Tens
   return a * x0 + b * noise;
 }
 
-Sampler::Sampler(const NoiseSchedule& schedule, const std::string& kind, int steps, bool clip_sample)
+Sampler::Sampler(const NoiseSchedule& schedule, SamplerKind kind, int steps, bool clip_sample)
     : schedule_(schedule), kind_(kind), clip_(clip_sample) {
   const int n = schedule.train_steps();
-  APPL_CHECK(kind == "ddim" || kind == "ddpm", "sampler '", kind, "' is unknown (known: ddim, ddpm)");
   APPL_CHECK(steps >= 1 && steps <= n, "sampler: ", steps, " steps must lie in [1, ", n, "]");
-  APPL_CHECK(kind == "ddim" || steps == n, "sampler: ddpm runs all ", n, " training steps, got ",
+  APPL_CHECK(kind == SamplerKind::kDdim || steps == n, "sampler: ddpm runs all ", n, " training steps, got ",
              steps);
   step_ratio_ = n / steps;
   for (int i = steps - 1; i >= 0; --i) timesteps_.push_back(static_cast<int64_t>(i) * step_ratio_);
@@ -67,7 +66,7 @@ torch::Tensor Sampler::Step(const torch::Tensor& eps, int64_t t, const torch::Te
   const float b_t = 1.0f - a_t;
   auto x0 = (x - std::sqrt(b_t) * eps) / std::sqrt(a_t);
   if (clip_) x0 = x0.clamp(-1.0, 1.0);
-  if (kind_ == "ddim") {
+  if (kind_ == SamplerKind::kDdim) {
     // eta = 0: no noise; the direction term reuses the predicted epsilon.
     return std::sqrt(a_prev) * x0 + std::sqrt(1.0f - a_prev) * eps;
   }

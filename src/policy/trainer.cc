@@ -38,7 +38,7 @@ namespace {
 // Learning rate at update `step` (0-based): constant, or cosine decay to 0 after a linear
 // warm-up (the schedule of the seed's Table 8).
 double LearningRate(const Recipe& r, int step) {
-  if (r.lr_schedule == "constant") return r.lr;
+  if (r.lr_schedule == LrSchedule::kConstant) return r.lr;
   if (step < r.warmup_updates) return r.lr * step / std::max(1, r.warmup_updates);
   const double progress = static_cast<double>(step - r.warmup_updates) /
                           std::max(1, r.updates - r.warmup_updates);
@@ -48,7 +48,7 @@ double LearningRate(const Recipe& r, int step) {
 // EMA decay for update `step` (0-based): fixed, or the reference's power schedule
 // 1 - (1 + k/inv_gamma)^-power clamped to [0, max], with k = step - 1 (0 for the first two).
 double EmaDecay(const Recipe& r, int step) {
-  if (r.ema == "fixed") return r.ema_decay;
+  if (r.ema == EmaSchedule::kFixed) return r.ema_decay;
   const int k = std::max(0, step - 1);
   if (k <= 0) return 0.0;
   const double v = 1.0 - std::pow(1.0 + k / r.ema_inv_gamma, -r.ema_power);

@@ -11,6 +11,20 @@
 
 namespace appl::policy {
 
+// Named choices of a recipe, parsed once when a recipe is read (FromJson, Override).
+// Name() gives the recipe's spelling, which is what ToJson and to_json write.
+enum class LrSchedule { kConstant, kCosine };  ///< kCosine: cosine decay after a linear warm-up
+enum class EmaSchedule { kFixed, kPower };     ///< kFixed: ema_decay; kPower: the reference's schedule
+enum class SamplerKind { kDdim, kDdpm };       ///< kDdim: deterministic (eta 0)
+
+/// "constant", "cosine"; "fixed", "power"; "ddim", "ddpm".
+const char* Name(LrSchedule v);
+const char* Name(EmaSchedule v);
+const char* Name(SamplerKind v);
+inline void to_json(nlohmann::json& j, LrSchedule v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, EmaSchedule v) { j = Name(v); }
+inline void to_json(nlohmann::json& j, SamplerKind v) { j = Name(v); }
+
 /// Shape of the conditional 1-D U-Net.
 struct NetworkConfig {
   std::vector<int> down_dims = {64, 128, 256};  ///< channels per level (levels = size)
@@ -34,13 +48,13 @@ struct Recipe {
   double beta2 = 0.999;
   double weight_decay = 1e-6;
   double adam_eps = 1e-8;
-  std::string lr_schedule = "constant";  ///< "constant" or "cosine" (with warmup)
+  LrSchedule lr_schedule = LrSchedule::kConstant;
   int warmup_updates = 0;
   int updates = 20000;
   int batch_size = 128;
   double grad_clip = 1.0;  ///< max gradient norm; 0 disables clipping
   // Exponential moving average of the weights; the final EMA is the exported model.
-  std::string ema = "fixed";  ///< "fixed" (ema_decay) or "power" (the reference's schedule)
+  EmaSchedule ema = EmaSchedule::kFixed;
   double ema_decay = 0.995;
   double ema_inv_gamma = 1.0;
   double ema_power = 0.75;
@@ -49,7 +63,7 @@ struct Recipe {
   int train_diffusion_steps = 100;
   std::string beta_schedule = "squaredcos_cap_v2";
   bool clip_sample = true;  ///< clip the predicted x0 to [-1, 1]
-  std::string sampler = "ddim";  ///< "ddim" (eta 0) or "ddpm"
+  SamplerKind sampler = SamplerKind::kDdim;
   int sampling_steps = 16;
   std::string normalizer = "limits";  ///< "limits" (to [-1, 1]) or "gaussian"
   // Seeds: network initialization, window sampling, diffusion noise and timesteps.

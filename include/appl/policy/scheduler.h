@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "appl/policy/recipe.h"
+
 namespace appl {
 class Rng;
 }
@@ -38,8 +40,8 @@ class NoiseSchedule {
 /// One reverse step of a sampler.
 class Sampler {
  public:
-  /// kind: "ddim" (eta 0) or "ddpm".  For ddpm, steps must equal the training steps.
-  Sampler(const NoiseSchedule& schedule, const std::string& kind, int steps, bool clip_sample);
+  /// For ddpm, steps must equal the training steps.
+  Sampler(const NoiseSchedule& schedule, SamplerKind kind, int steps, bool clip_sample);
 
   /// The timesteps visited, in order (e.g. DDIM 16 of 100: 90, 84, ..., 6, 0).
   const std::vector<int64_t>& timesteps() const { return timesteps_; }
@@ -50,7 +52,7 @@ class Sampler {
 
  private:
   const NoiseSchedule& schedule_;
-  std::string kind_;
+  SamplerKind kind_;
   bool clip_;
   int step_ratio_;
   std::vector<int64_t> timesteps_;

@@ -17,17 +17,17 @@ TEST(RecipeTest, PresetsMatchTheSeedTables) {
   EXPECT_EQ(e1.updates, 20000);
   EXPECT_EQ(e1.batch_size, 128);
   EXPECT_DOUBLE_EQ(e1.ema_decay, 0.995);
-  EXPECT_EQ(e1.sampler, "ddim");
+  EXPECT_EQ(e1.sampler, SamplerKind::kDdim);
   EXPECT_EQ(e1.sampling_steps, 16);
   EXPECT_EQ(e1.train_seed, 0u);
   EXPECT_EQ(e1.loader_seed, 100u);
   EXPECT_EQ(e1.diffusion_seed, 200u);
   const Recipe e2 = Recipe::Preset("exp2");
   EXPECT_EQ(e2.n_action_steps, 8);
-  EXPECT_EQ(e2.lr_schedule, "cosine");
+  EXPECT_EQ(e2.lr_schedule, LrSchedule::kCosine);
   EXPECT_EQ(e2.warmup_updates, 500);
   EXPECT_DOUBLE_EQ(e2.ema_decay, 0.999);
-  EXPECT_EQ(e2.sampler, "ddpm");
+  EXPECT_EQ(e2.sampler, SamplerKind::kDdpm);
   EXPECT_EQ(e2.sampling_steps, 100);
   EXPECT_EQ(e2.updates, 60000);
   EXPECT_EQ(Recipe::Preset("exp2-skill").updates, 20000);
@@ -43,7 +43,7 @@ TEST(RecipeTest, JsonRoundTripAndOverrides) {
   r.Override("sampler=ddpm");
   EXPECT_EQ(r.updates, 123);
   EXPECT_EQ(r.network.down_dims, (std::vector<int>{16, 32}));
-  EXPECT_EQ(r.sampler, "ddpm");
+  EXPECT_EQ(r.sampler, SamplerKind::kDdpm);
   const Recipe back = Recipe::FromJson(r.ToJson());
   EXPECT_EQ(back.ToJson(), r.ToJson());
 }

@@ -46,7 +46,7 @@ TEST(SchedulerTest, AddNoiseIsTheForwardProcess) {
 
 TEST(SchedulerTest, DdimVisitsEvenlySpacedStepsAndStepsInClosedForm) {
   const NoiseSchedule s(100, "squaredcos_cap_v2");
-  const Sampler ddim(s, "ddim", 16, true);
+  const Sampler ddim(s, SamplerKind::kDdim, 16, true);
   ASSERT_EQ(ddim.timesteps().size(), 16u);
   EXPECT_EQ(ddim.timesteps().front(), 90);
   EXPECT_EQ(ddim.timesteps()[1], 84);
@@ -69,7 +69,7 @@ TEST(SchedulerTest, DdimVisitsEvenlySpacedStepsAndStepsInClosedForm) {
 
 TEST(SchedulerTest, DdpmStepUsesFixedSmallVariance) {
   const NoiseSchedule s(100, "squaredcos_cap_v2");
-  const Sampler ddpm(s, "ddpm", 100, true);
+  const Sampler ddpm(s, SamplerKind::kDdpm, 100, true);
   EXPECT_EQ(ddpm.timesteps().front(), 99);
   auto x = torch::tensor({0.3f}).view({1, 1, 1});
   auto eps = torch::tensor({-0.5f}).view({1, 1, 1});
@@ -88,7 +88,7 @@ TEST(SchedulerTest, DdpmStepUsesFixedSmallVariance) {
   const double a0 = AlphaBar(0, 100);
   const double x00 = std::clamp((0.3 + 0.5 * std::sqrt(1 - a0)) / std::sqrt(a0), -1.0, 1.0);
   EXPECT_NEAR(p0.item<float>(), x00, 1e-5);
-  APPL_EXPECT_THROWS_MESSAGE(Sampler(s, "ddpm", 10, true), Error, "ddpm runs all 100 training steps");
+  APPL_EXPECT_THROWS_MESSAGE(Sampler(s, SamplerKind::kDdpm, 10, true), Error, "ddpm runs all 100 training steps");
 }
 
 }  // namespace
