@@ -63,5 +63,30 @@ TEST(RecipeTest, InvalidValuesNameTheFieldAndRule) {
   EXPECT_EQ(r.horizon, 16);  // a failed override leaves the recipe unchanged
 }
 
+TEST(RecipeTest, ChoicesAreReadOnceAndWrittenAsTheirSpelling) {
+  const Recipe e2 = Recipe::Preset("exp2");
+  const nlohmann::json j = e2.ToJson();
+  EXPECT_EQ(j.at("lr_schedule"), "cosine");
+  EXPECT_EQ(j.at("ema"), "fixed");
+  EXPECT_EQ(j.at("sampler"), "ddpm");
+  EXPECT_EQ(Recipe::Preset("exp1").ToJson().at("lr_schedule"), "constant");
+  Recipe r = Recipe::Preset("quick");
+  r.Override("ema=power");
+  EXPECT_EQ(r.ema, EmaSchedule::kPower);
+  EXPECT_EQ(r.ToJson().at("ema"), "power");
+  r.Override("lr_schedule=cosine");
+  EXPECT_EQ(r.lr_schedule, LrSchedule::kCosine);
+  EXPECT_EQ(Recipe::FromJson({{"sampler", "ddim"}}).sampler, SamplerKind::kDdim);
+  EXPECT_STREQ(Name(SamplerKind::kDdpm), "ddpm");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("lr_schedule=step"), Error,
+                             "recipe.lr_schedule = 'step': expected 'constant' or 'cosine'");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("ema=ramp"), Error, "recipe.ema = 'ramp': expected 'fixed' or 'power'");
+  APPL_EXPECT_THROWS_MESSAGE(Recipe::FromJson({{"sampler", 3}}), Error,
+                             "recipe.sampler: value 3 has the wrong type");
+  // Validation that depends on a choice still runs.
+  APPL_EXPECT_THROWS_MESSAGE(Recipe::FromJson({{"sampler", "ddpm"}}), Error,
+                             "recipe.sampling_steps = 16: the ddpm sampler runs every training step (100)");
+}
+
 }  // namespace
 }  // namespace appl::policy
