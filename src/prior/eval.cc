@@ -319,7 +319,9 @@ struct FieldTransform {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // world from frame
   Eigen::Vector3d o = Eigen::Vector3d::Zero();       // frame origin
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // target codec: displaced point
-  std::vector<double> base;                          // residual: k·base
+  // Residual: the base term's value in the scratch buffer (the term is c.gain times it),
+  // valid until the next evaluation; null for other codecs.
+  const double* base = nullptr;
 };
 
 FieldTransform Prepare(Ctx& ctx, const CodecSpec& c, const detail::CodecDef& def, int t) {
@@ -334,9 +336,7 @@ FieldTransform Prepare(Ctx& ctx, const CodecSpec& c, const detail::CodecDef& def
   }
   if (def.base >= 0) {
     Eval(ctx, def.base, t);
-    const double* v = ctx.s + p.nodes[def.base].slot;
-    f.base.assign(v, v + c.dim);
-    for (double& b : f.base) b *= c.gain;
+    f.base = ctx.s + p.nodes[def.base].slot;
   }
   return f;
 }
@@ -388,7 +388,8 @@ void Program::Inputs(const Timeline& tl, int t, double* phi, double* gate) const
     Eval(ctx, root, t);
     std::copy_n(ctx.s + p.nodes[root].slot, p.inputs[i].dim, phi + p.inputs[i].offset);
   }
-  std::vector<double> g(p.gates.size());
+  thread_local std::vector<double> g;  // per-gate multipliers, reused across calls
+  g.resize(p.gates.size());
   for (size_t k = 0; k < p.gates.size(); ++k) {
     const int root = p.gate_roots[k];
     Eval(ctx, root, t);
@@ -410,18 +411,21 @@ void Program::Encode(const Timeline& tl, int chunk_t, int step_t, const double* 
     const CodecSpec& c = p.codecs[i];
     const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == CodecAt::kStep ? step_t : chunk_t);
     Forward(c, p.codec_defs[i], f, a + c.offset, z + c.offset);
-    for (size_t j = 0; j < f.base.size(); ++j) z[c.offset + j] += f.base[j];
+    if (f.base)
+      for (int j = 0; j < c.dim; ++j) z[c.offset + j] += f.base[j] * c.gain;
   }
 }
 
 void Program::Decode(const Timeline& tl, int chunk_t, int step_t, const double* z, double* a) const {
   const detail::Impl& p = *impl_;
   Ctx ctx = MakeCtx(p, tl, chunk_t);
-  std::vector<double> zz(z, z + p.act.dim());
+  thread_local std::vector<double> zz;  // z less the residual terms, reused across calls
+  zz.assign(z, z + p.act.dim());
   for (size_t i = 0; i < p.codecs.size(); ++i) {
     const CodecSpec& c = p.codecs[i];
     const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == CodecAt::kStep ? step_t : chunk_t);
-    for (size_t j = 0; j < f.base.size(); ++j) zz[c.offset + j] -= f.base[j];
+    if (f.base)
+      for (int j = 0; j < c.dim; ++j) zz[c.offset + j] -= f.base[j] * c.gain;
     Backward(c, p.codec_defs[i], f, zz.data() + c.offset, a + c.offset);
   }
 }
@@ -449,14 +453,12 @@ void Program::FitGains(const std::vector<Trajectory>& data) {
     CodecSpec& c = p.codecs[i];
     if (!c.fit_gain) continue;
     double num = 0, den = 0;
+    std::vector<double> ta(c.dim);
     for (const Trajectory& tr : data) {
       const Timeline tl = tr.timeline(D);
       for (int t = 0; t < tr.length; ++t) {
         Ctx ctx = MakeCtx(p, tl, t);
-        CodecSpec unit = c;
-        unit.gain = 1.0;
-        const FieldTransform f = Prepare(ctx, unit, p.codec_defs[i], t);
-        std::vector<double> ta(c.dim);
+        const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], t);  // the base at gain 1
         Forward(c, p.codec_defs[i], f, tr.actions.data() + static_cast<size_t>(t) * A + c.offset, ta.data());
         for (int j = 0; j < c.dim; ++j) {
           num += ta[j] * f.base[j];
