@@ -1,6 +1,6 @@
 # Prior programs: parser, compiler, evaluator, codecs (torch-free; depends on core only).
 appl_add_module(prior
-  SOURCES expr.cc compile.cc eval.cc names.cc support.cc describe.cc
+  SOURCES expr.cc compile.cc compile_expr.cc eval.cc names.cc support.cc describe.cc
   DEPS appl_core)
 
 # The tests use the real task schemas, hence appl_tasks.
