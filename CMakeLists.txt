@@ -38,6 +38,11 @@ if(APPL_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
+  # Test-only headers (tests/support/appl/testing/*.h): only test executables link this
+  # target, so no library or program can include them.
+  add_library(appl_testing INTERFACE)
+  target_include_directories(appl_testing INTERFACE ${PROJECT_SOURCE_DIR}/tests/support)
+  target_link_libraries(appl_testing INTERFACE GTest::gtest)
 endif()
 
 include(cmake/appl_module.cmake)

@@ -1,6 +1,7 @@
 # Helpers that give every module the same shape:
 #   appl_add_module(<name> SOURCES ... DEPS ...)      -> library target appl_<name>
 #   appl_add_test(<exe> LABEL unit|integration|slow SOURCES ... DEPS ...)
+#                                                     -> test executable (links appl_testing)
 #
 # Precompiled headers: appl_core compiles include/appl/core/pch.h once and every other
 # target reuses it (same flags everywhere), which keeps a clean 2-core build short.
@@ -35,7 +36,7 @@ function(appl_add_test exe)
     return()
   endif()
   add_executable(${exe} ${T_SOURCES})
-  target_link_libraries(${exe} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${exe} PRIVATE ${T_DEPS} appl_testing GTest::gtest GTest::gtest_main)
   target_include_directories(${exe} PRIVATE ${PROJECT_BINARY_DIR}/generated)
   if(T_PCH_FROM AND APPL_PCH)
     target_precompile_headers(${exe} REUSE_FROM ${T_PCH_FROM})

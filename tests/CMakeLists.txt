@@ -29,7 +29,7 @@ gtest_discover_tests(dp_end_to_end_test PROPERTIES LABELS slow TIMEOUT 1800 DISC
 
 # The shipped prior programs (priors/): B0/B1 per task and the language examples.
 add_executable(prior_programs_test prior_programs_test.cc)
-target_link_libraries(prior_programs_test PRIVATE appl_policy GTest::gtest GTest::gtest_main)
+target_link_libraries(prior_programs_test PRIVATE appl_policy appl_testing GTest::gtest GTest::gtest_main)
 target_include_directories(prior_programs_test PRIVATE ${PROJECT_BINARY_DIR}/generated)
 if(APPL_PCH)
   target_precompile_headers(prior_programs_test REUSE_FROM appl_policy)

@@ -5,7 +5,7 @@
 #include "appl/tasks/single_skill.h"
 #include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
-#include "appl/tasks/testing.h"
+#include "appl/testing/tasks.h"
 
 namespace appl::tasks {
 namespace {

@@ -12,8 +12,8 @@
 #include "appl/tasks/evaluate.h"
 #include "appl/tasks/registry.h"
 #include "appl/tasks/scene.h"
-#include "appl/tasks/testing.h"
 #include "appl/testing/expect_throws.h"
+#include "appl/testing/tasks.h"
 
 namespace appl::tasks {
 namespace {
