@@ -319,13 +319,15 @@ struct FieldTransform {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // world from frame
   Eigen::Vector3d o = Eigen::Vector3d::Zero();       // frame origin
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // target codec: displaced point
-  std::vector<double> base;                          // residual: k·base
+  // Residual: the base term's value in the scratch buffer (the term is c.gain times it),
+  // valid until the next evaluation; null for other codecs.
+  const double* base = nullptr;
 };
 
 FieldTransform Prepare(Ctx& ctx, const CodecSpec& c, const detail::CodecDef& def, int t) {
   const detail::Impl& p = *ctx.p;
   FieldTransform f;
-  if (c.codec == "native") return f;
+  if (c.codec == Codec::kNative) return f;
   EvalFrame(ctx, def.frame, t, f.R, f.o);
   if (def.origin >= 0) {
     Eval(ctx, def.origin, t);
@@ -334,45 +336,43 @@ FieldTransform Prepare(Ctx& ctx, const CodecSpec& c, const detail::CodecDef& def
   }
   if (def.base >= 0) {
     Eval(ctx, def.base, t);
-    const double* v = ctx.s + p.nodes[def.base].slot;
-    f.base.assign(v, v + c.dim);
-    for (double& b : f.base) b *= c.gain;
+    f.base = ctx.s + p.nodes[def.base].slot;
   }
   return f;
 }
 
 // T(a) without the residual term.
-void Forward(const CodecSpec& c, const FieldTransform& f, const double* a, double* z) {
-  if (c.codec == "native") {
-    std::copy_n(a, c.dim, z);
-    return;
-  }
-  if (c.dim != 3) {  // residual on a scalar / non-geometric field: identity transform
+void Forward(const CodecSpec& c, const detail::CodecDef& def, const FieldTransform& f, const double* a, double* z) {
+  using Map = detail::CodecDef::Map;
+  if (def.map == Map::kIdentity) {
     std::copy_n(a, c.dim, z);
     return;
   }
   const Eigen::Vector3d v(a[0], a[1], a[2]);
   Eigen::Vector3d r;
-  const bool point = c.kind == FieldKind::kPoint;
-  if (c.codec == "target" && !point) r = f.R.transpose() * (f.origin + c.scale * v - f.o);
-  else if (point) r = f.R.transpose() * (v - f.o);
-  else r = f.R.transpose() * v;
+  switch (def.map) {
+    case Map::kDisplacedTarget: r = f.R.transpose() * (f.origin + c.scale * v - f.o); break;
+    case Map::kPoint: r = f.R.transpose() * (v - f.o); break;
+    default: r = f.R.transpose() * v; break;
+  }
   z[0] = r[0];
   z[1] = r[1];
   z[2] = r[2];
 }
 
-void Backward(const CodecSpec& c, const FieldTransform& f, const double* z, double* a) {
-  if (c.codec == "native" || c.dim != 3) {
+void Backward(const CodecSpec& c, const detail::CodecDef& def, const FieldTransform& f, const double* z, double* a) {
+  using Map = detail::CodecDef::Map;
+  if (def.map == Map::kIdentity) {
     std::copy_n(z, c.dim, a);
     return;
   }
   const Eigen::Vector3d v(z[0], z[1], z[2]);
   Eigen::Vector3d r;
-  const bool point = c.kind == FieldKind::kPoint;
-  if (c.codec == "target" && !point) r = (f.R * v + f.o - f.origin) / c.scale;
-  else if (point) r = f.R * v + f.o;
-  else r = f.R * v;
+  switch (def.map) {
+    case Map::kDisplacedTarget: r = (f.R * v + f.o - f.origin) / c.scale; break;
+    case Map::kPoint: r = f.R * v + f.o; break;
+    default: r = f.R * v; break;
+  }
   a[0] = r[0];
   a[1] = r[1];
   a[2] = r[2];
@@ -388,7 +388,8 @@ void Program::Inputs(const Timeline& tl, int t, double* phi, double* gate) const
     Eval(ctx, root, t);
     std::copy_n(ctx.s + p.nodes[root].slot, p.inputs[i].dim, phi + p.inputs[i].offset);
   }
-  std::vector<double> g(p.gates.size());
+  thread_local std::vector<double> g;  // per-gate multipliers, reused across calls
+  g.resize(p.gates.size());
   for (size_t k = 0; k < p.gates.size(); ++k) {
     const int root = p.gate_roots[k];
     Eval(ctx, root, t);
@@ -408,21 +409,24 @@ void Program::Encode(const Timeline& tl, int chunk_t, int step_t, const double* 
   Ctx ctx = MakeCtx(p, tl, chunk_t);
   for (size_t i = 0; i < p.codecs.size(); ++i) {
     const CodecSpec& c = p.codecs[i];
-    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == "step" ? step_t : chunk_t);
-    Forward(c, f, a + c.offset, z + c.offset);
-    for (size_t j = 0; j < f.base.size(); ++j) z[c.offset + j] += f.base[j];
+    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == CodecAt::kStep ? step_t : chunk_t);
+    Forward(c, p.codec_defs[i], f, a + c.offset, z + c.offset);
+    if (f.base)
+      for (int j = 0; j < c.dim; ++j) z[c.offset + j] += f.base[j] * c.gain;
   }
 }
 
 void Program::Decode(const Timeline& tl, int chunk_t, int step_t, const double* z, double* a) const {
   const detail::Impl& p = *impl_;
   Ctx ctx = MakeCtx(p, tl, chunk_t);
-  std::vector<double> zz(z, z + p.act.dim());
+  thread_local std::vector<double> zz;  // z less the residual terms, reused across calls
+  zz.assign(z, z + p.act.dim());
   for (size_t i = 0; i < p.codecs.size(); ++i) {
     const CodecSpec& c = p.codecs[i];
-    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == "step" ? step_t : chunk_t);
-    for (size_t j = 0; j < f.base.size(); ++j) zz[c.offset + j] -= f.base[j];
-    Backward(c, f, zz.data() + c.offset, a + c.offset);
+    const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], c.at == CodecAt::kStep ? step_t : chunk_t);
+    if (f.base)
+      for (int j = 0; j < c.dim; ++j) zz[c.offset + j] -= f.base[j] * c.gain;
+    Backward(c, p.codec_defs[i], f, zz.data() + c.offset, a + c.offset);
   }
 }
 
@@ -449,15 +453,13 @@ void Program::FitGains(const std::vector<Trajectory>& data) {
     CodecSpec& c = p.codecs[i];
     if (!c.fit_gain) continue;
     double num = 0, den = 0;
+    std::vector<double> ta(c.dim);
     for (const Trajectory& tr : data) {
       const Timeline tl = tr.timeline(D);
       for (int t = 0; t < tr.length; ++t) {
         Ctx ctx = MakeCtx(p, tl, t);
-        CodecSpec unit = c;
-        unit.gain = 1.0;
-        const FieldTransform f = Prepare(ctx, unit, p.codec_defs[i], t);
-        std::vector<double> ta(c.dim);
-        Forward(c, f, tr.actions.data() + static_cast<size_t>(t) * A + c.offset, ta.data());
+        const FieldTransform f = Prepare(ctx, c, p.codec_defs[i], t);  // the base at gain 1
+        Forward(c, p.codec_defs[i], f, tr.actions.data() + static_cast<size_t>(t) * A + c.offset, ta.data());
         for (int j = 0; j < c.dim; ++j) {
           num += ta[j] * f.base[j];
           den += f.base[j] * f.base[j];

@@ -17,17 +17,17 @@ TEST(RecipeTest, PresetsMatchTheSeedTables) {
   EXPECT_EQ(e1.updates, 20000);
   EXPECT_EQ(e1.batch_size, 128);
   EXPECT_DOUBLE_EQ(e1.ema_decay, 0.995);
-  EXPECT_EQ(e1.sampler, "ddim");
+  EXPECT_EQ(e1.sampler, SamplerKind::kDdim);
   EXPECT_EQ(e1.sampling_steps, 16);
   EXPECT_EQ(e1.train_seed, 0u);
   EXPECT_EQ(e1.loader_seed, 100u);
   EXPECT_EQ(e1.diffusion_seed, 200u);
   const Recipe e2 = Recipe::Preset("exp2");
   EXPECT_EQ(e2.n_action_steps, 8);
-  EXPECT_EQ(e2.lr_schedule, "cosine");
+  EXPECT_EQ(e2.lr_schedule, LrSchedule::kCosine);
   EXPECT_EQ(e2.warmup_updates, 500);
   EXPECT_DOUBLE_EQ(e2.ema_decay, 0.999);
-  EXPECT_EQ(e2.sampler, "ddpm");
+  EXPECT_EQ(e2.sampler, SamplerKind::kDdpm);
   EXPECT_EQ(e2.sampling_steps, 100);
   EXPECT_EQ(e2.updates, 60000);
   EXPECT_EQ(Recipe::Preset("exp2-skill").updates, 20000);
@@ -43,7 +43,7 @@ TEST(RecipeTest, JsonRoundTripAndOverrides) {
   r.Override("sampler=ddpm");
   EXPECT_EQ(r.updates, 123);
   EXPECT_EQ(r.network.down_dims, (std::vector<int>{16, 32}));
-  EXPECT_EQ(r.sampler, "ddpm");
+  EXPECT_EQ(r.sampler, SamplerKind::kDdpm);
   const Recipe back = Recipe::FromJson(r.ToJson());
   EXPECT_EQ(back.ToJson(), r.ToJson());
 }
@@ -61,6 +61,31 @@ TEST(RecipeTest, InvalidValuesNameTheFieldAndRule) {
   APPL_EXPECT_THROWS_MESSAGE(Recipe::FromJson({{"horizon", "long"}}), Error,
                              "recipe.horizon: value \"long\" has the wrong type");
   EXPECT_EQ(r.horizon, 16);  // a failed override leaves the recipe unchanged
+}
+
+TEST(RecipeTest, ChoicesAreReadOnceAndWrittenAsTheirSpelling) {
+  const Recipe e2 = Recipe::Preset("exp2");
+  const nlohmann::json j = e2.ToJson();
+  EXPECT_EQ(j.at("lr_schedule"), "cosine");
+  EXPECT_EQ(j.at("ema"), "fixed");
+  EXPECT_EQ(j.at("sampler"), "ddpm");
+  EXPECT_EQ(Recipe::Preset("exp1").ToJson().at("lr_schedule"), "constant");
+  Recipe r = Recipe::Preset("quick");
+  r.Override("ema=power");
+  EXPECT_EQ(r.ema, EmaSchedule::kPower);
+  EXPECT_EQ(r.ToJson().at("ema"), "power");
+  r.Override("lr_schedule=cosine");
+  EXPECT_EQ(r.lr_schedule, LrSchedule::kCosine);
+  EXPECT_EQ(Recipe::FromJson({{"sampler", "ddim"}}).sampler, SamplerKind::kDdim);
+  EXPECT_STREQ(Name(SamplerKind::kDdpm), "ddpm");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("lr_schedule=step"), Error,
+                             "recipe.lr_schedule = 'step': expected 'constant' or 'cosine'");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("ema=ramp"), Error, "recipe.ema = 'ramp': expected 'fixed' or 'power'");
+  APPL_EXPECT_THROWS_MESSAGE(Recipe::FromJson({{"sampler", 3}}), Error,
+                             "recipe.sampler: value 3 has the wrong type");
+  // Validation that depends on a choice still runs.
+  APPL_EXPECT_THROWS_MESSAGE(Recipe::FromJson({{"sampler", "ddpm"}}), Error,
+                             "recipe.sampling_steps = 16: the ddpm sampler runs every training step (100)");
 }
 
 }  // namespace
