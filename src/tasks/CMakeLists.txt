@@ -1,5 +1,7 @@
 file(GLOB APPL_SINGLE_SKILL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/single/*.cc)
-file(GLOB APPL_PANDA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/panda/*.cc)
+# The suite's shared code in panda/, each long-horizon task in its own folder below it.
+file(GLOB_RECURSE APPL_PANDA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/panda/*.cc)
+list(FILTER APPL_PANDA_SOURCES EXCLUDE REGEX "/panda/test/")
 appl_add_module(tasks
   SOURCES layout.cc task.cc gripper.cc scene.cc env.cc episode.cc evaluate.cc registry.cc
           ${APPL_SINGLE_SKILL_SOURCES} ${APPL_PANDA_SOURCES}

@@ -87,6 +87,33 @@ CaseSpec CaseSpec::FromJson(const nlohmann::json& j, const std::string& where) {
   return c;
 }
 
+CaseSpec MakeCase(const LongHorizonTask& task, const std::string& suite, const std::string& name,
+                  const std::string& description, PandaLayout layout, CaseStart start,
+                  std::vector<std::string> goal) {
+  CheckSuiteName(suite);
+  CaseSpec c;
+  c.task = task.name();
+  c.suite = suite;
+  c.id = suite + "/" + name;
+  c.description = description;
+  c.layout = std::move(layout);
+  c.start = std::move(start);
+  c.goal = std::move(goal);
+  return c;
+}
+
+CaseSpec NominalCase(const LongHorizonTask& task, const std::string& suite, const std::string& name,
+                     const std::string& description, CaseStart start, std::vector<std::string> goal) {
+  return MakeCase(task, suite, name, description, task.NominalLayout(), std::move(start), std::move(goal));
+}
+
+CaseStart PrefixStart(const std::string& until, bool robot_home) {
+  CaseStart s;
+  s.prefix_until = until;
+  s.robot_home = robot_home;
+  return s;
+}
+
 double HalveOutOfRange(double d, double b) {
   const double a = std::fabs(d);
   return std::copysign(std::min(a, b) + 0.5 * std::max(a - b, 0.0), d);
@@ -129,15 +156,12 @@ std::vector<PandaLayout> MotionOodLayouts(const LongHorizonTask& task, int n) {
 
 std::vector<CaseSpec> GenerateCases(const LongHorizonTask& task) {
   std::vector<CaseSpec> cases;
-  for (const auto& layout : MotionOodLayouts(task)) {
-    CaseSpec c;
-    c.task = task.name();
-    c.suite = "motion";
-    c.id = layout.id;
-    c.description = "complete the task with the manipulated objects moved beyond their demonstrated ranges";
-    c.layout = layout;
-    c.goal = {"success"};
-    cases.push_back(c);
+  const auto motion = MotionOodLayouts(task);
+  for (size_t i = 0; i < motion.size(); ++i) {
+    cases.push_back(MakeCase(task, "motion", std::to_string(i),
+                             "complete the task with the manipulated objects moved beyond their "
+                             "demonstrated ranges",
+                             motion[i], CaseStart(), {"success"}));
   }
   for (auto list : {task.TaskLevelCases(), task.CompositionCases()})
     for (auto& c : list) cases.push_back(std::move(c));

@@ -3,18 +3,24 @@
 #pragma once
 
 #include <cmath>
+#include <initializer_list>
+#include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <mujoco/mujoco.h>
 
+#include "appl/tasks/panda/cases.h"
 #include "appl/tasks/panda/env.h"
 #include "appl/tasks/panda/scene.h"
 #include "appl/tasks/panda/task.h"
 
 namespace appl::tasks::panda {
 
+// The five tasks.
 const LongHorizonTask& DrawerExchange();
 const LongHorizonTask& BufferExchange();
 const LongHorizonTask& RetrieveAndStore();
@@ -29,6 +35,49 @@ class LongHorizonTaskBase : public LongHorizonTask {
 
  private:
   LongHorizonInfo info_;
+};
+
+/// The parts of a long-horizon task, each written in its own file of the task's folder
+/// (<task>/scene.cc, planner.cc, cases.cc) and put together by AssembledTask.
+struct TaskParts {
+  LongHorizonInfo info;
+  /// MJCF of the scene for a layout (already validated against the task).
+  std::string (*scene)(const PandaLayout& layout) = nullptr;
+  std::unique_ptr<LongHorizonInstance> (*bind)(const sim::Model& model, const PandaLayout& layout) = nullptr;
+  /// The goal-conditioned planner; throws appl::Error for a goal it cannot pursue.
+  std::unique_ptr<PandaController> (*planner)(const LongHorizonInfo& info,
+                                              const std::vector<std::string>& goal) = nullptr;
+  std::vector<CaseSpec> (*task_cases)(const LongHorizonTask& task) = nullptr;
+  std::vector<CaseSpec> (*composition_cases)(const LongHorizonTask& task) = nullptr;
+};
+
+/// TaskParts::bind for a task whose binding `Instance` is built from the model alone.
+template <typename Instance>
+std::unique_ptr<LongHorizonInstance> BindInstance(const sim::Model& model, const PandaLayout&) {
+  return std::make_unique<Instance>(model);
+}
+
+/// A long-horizon task made of its parts.
+class AssembledTask : public LongHorizonTask {
+ public:
+  explicit AssembledTask(TaskParts parts) : parts_(std::move(parts)) {}
+  const LongHorizonInfo& info() const override { return parts_.info; }
+  std::string BuildScene(const PandaLayout& layout) const override {
+    ValidateLayout(layout);
+    return parts_.scene(layout);
+  }
+  std::unique_ptr<LongHorizonInstance> Bind(const sim::Model& model,
+                                            const PandaLayout& layout) const override {
+    return parts_.bind(model, layout);
+  }
+  std::unique_ptr<PandaController> MakePlanner(const std::vector<std::string>& goal) const override {
+    return parts_.planner(parts_.info, goal);
+  }
+  std::vector<CaseSpec> TaskLevelCases() const override { return parts_.task_cases(*this); }
+  std::vector<CaseSpec> CompositionCases() const override { return parts_.composition_cases(*this); }
+
+ private:
+  TaskParts parts_;
 };
 
 // ---- reading the simulator (positions must be current) ---------------------------------
@@ -60,12 +109,30 @@ inline double FoldQuarterTurn(double yaw) {
   return y;
 }
 
+/// The placement of a free body in a case start (CaseStart::placements): its centre `p`
+/// and, when given, its quaternion (w, x, y, z).
+inline std::vector<double> PlacementAt(const Eigen::Vector3d& p, std::initializer_list<double> quat = {}) {
+  std::vector<double> v = {p.x(), p.y(), p.z()};
+  v.insert(v.end(), quat.begin(), quat.end());
+  return v;
+}
+
 // ---- scene parts --------------------------------------------------------------------
 /// A box geom in `body`, centred at `centre` (body frame) with half sizes `half`.
 inline sim::XmlElement& AddBox(sim::XmlElement& body, const char* name, const Eigen::Vector3d& centre,
                                const Eigen::Vector3d& half, const char* material) {
   return body.Add("geom").Set("name", name).Set("type", "box").Set("pos", centre).Set("size", half)
       .Set("material", material);
+}
+
+/// A flat mark on the table (a square of half width `half` centred at `centre`), visual
+/// only, so objects rest on the table plane.
+inline void AddMark(PandaSceneBuilder& s, const char* name, const Eigen::Vector3d& centre, double half,
+                    const char* material) {
+  s.worldbody().Add("geom").Set("name", name).Set("type", "box")
+      .Set("pos", Eigen::Vector3d(centre + Eigen::Vector3d(0, 0, 0.0005)))
+      .Set("size", {half, half, 0.0005}).Set("material", material)
+      .Set("contype", 0).Set("conaffinity", 0);
 }
 
 /// The wooden cabinet of drawer exchange and retrieve-and-store: a static case in front of
@@ -129,11 +196,15 @@ inline void Add(PandaSceneBuilder& s) {
 /// path.  Deterministic; holds no simulator state.
 class TcpCarrot {
  public:
+  /// What a goal orientation is: the heading (rad) of the downward-pointing TCP.
+  using Orientation = double;
   /// Starts at `pos` (m, world) with heading `yaw` (rad).
   void Reset(const Eigen::Vector3d& pos, double yaw) {
     pos_ = pos;
     yaw_ = yaw;
   }
+  /// Starts at the TCP pose (`pos`, `rot`): its heading about world z.
+  void ResetToTcp(const Eigen::Vector3d& pos, const Eigen::Matrix3d& rot) { Reset(pos, YawOf(rot)); }
   /// Advances toward (`goal`, `goal_yaw`); returns whether the target now equals the goal.
   bool Advance(const Eigen::Vector3d& goal, double goal_yaw, double speed, double yaw_speed) {
     const double step = speed * PandaSpec::kControlDt;
@@ -148,6 +219,7 @@ class TcpCarrot {
   }
   const Eigen::Vector3d& pos() const { return pos_; }
   double yaw() const { return yaw_; }
+  Orientation orientation() const { return yaw_; }
   /// The action for the current target and gripper command `g`.
   PandaAction Action(double g) const { return PandaAction::FromPose(pos_, TcpDown(yaw_), g); }
 
@@ -162,10 +234,13 @@ class TcpCarrot {
 /// rotation (world frame).  Deterministic; holds no simulator state.
 class PoseCarrot {
  public:
+  /// What a goal orientation is: the TCP rotation (world).
+  using Orientation = Eigen::Matrix3d;
   void Reset(const Eigen::Vector3d& pos, const Eigen::Matrix3d& rot) {
     pos_ = pos;
     rot_ = rot;
   }
+  void ResetToTcp(const Eigen::Vector3d& pos, const Eigen::Matrix3d& rot) { Reset(pos, rot); }
   bool Advance(const Eigen::Vector3d& goal, const Eigen::Matrix3d& goal_rot, double speed,
                double ang_speed) {
     const double step = speed * PandaSpec::kControlDt;
@@ -181,6 +256,7 @@ class PoseCarrot {
   }
   const Eigen::Vector3d& pos() const { return pos_; }
   const Eigen::Matrix3d& rot() const { return rot_; }
+  const Orientation& orientation() const { return rot_; }
   PandaAction Action(double g) const { return PandaAction::FromPose(pos_, rot_, g); }
 
  private:

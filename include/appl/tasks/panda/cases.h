@@ -58,6 +58,19 @@ struct CaseSpec {
   static CaseSpec FromJson(const nlohmann::json& j, const std::string& where);
 };
 
+/// A case of `task` in `suite` with the id "<suite>/<name>" (how the task-level and
+/// composition cases of every task are written).
+CaseSpec MakeCase(const LongHorizonTask& task, const std::string& suite, const std::string& name,
+                  const std::string& description, PandaLayout layout, CaseStart start,
+                  std::vector<std::string> goal);
+/// MakeCase from the task's nominal layout.
+CaseSpec NominalCase(const LongHorizonTask& task, const std::string& suite, const std::string& name,
+                     const std::string& description, CaseStart start, std::vector<std::string> goal);
+/// A start at a demonstrated stage: the full-task planner runs from the layout until
+/// `until` holds; `robot_home` says whether the arm is then sent home or stays where the
+/// demonstration left it.
+CaseStart PrefixStart(const std::string& until, bool robot_home);
+
 /// The out-of-distribution offset of the motion suite: the halving rule
 /// sign(d)·(min(|d|, b) + ½·max(|d| − b, 0)).
 double HalveOutOfRange(double d, double b);
