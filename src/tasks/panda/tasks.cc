@@ -1,0 +1,21 @@
+// The five long-horizon tasks, each made of the parts in its folder
+// (<task>/scene.cc, planner.cc, cases.cc) and created on first use.
+#include "drawer_exchange/drawer_exchange.h"
+#include "long_horizon.h"
+
+namespace appl::tasks::panda {
+
+namespace {
+
+// One instance of the task made of `parts`, created on first use.
+template <TaskParts (*parts)()>
+const LongHorizonTask& Assembled() {
+  static const AssembledTask kTask(parts());
+  return kTask;
+}
+
+}  // namespace
+
+const LongHorizonTask& DrawerExchange() { return Assembled<drawer_exchange::Parts>(); }
+
+}  // namespace appl::tasks::panda
