@@ -1,5 +1,6 @@
 // The five long-horizon tasks, each made of the parts in its folder
 // (<task>/scene.cc, planner.cc, cases.cc) and created on first use.
+#include "buffer_exchange/buffer_exchange.h"
 #include "drawer_exchange/drawer_exchange.h"
 #include "long_horizon.h"
 
@@ -17,5 +18,6 @@ const LongHorizonTask& Assembled() {
 }  // namespace
 
 const LongHorizonTask& DrawerExchange() { return Assembled<drawer_exchange::Parts>(); }
+const LongHorizonTask& BufferExchange() { return Assembled<buffer_exchange::Parts>(); }
 
 }  // namespace appl::tasks::panda
