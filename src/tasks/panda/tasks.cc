@@ -3,6 +3,7 @@
 #include "buffer_exchange/buffer_exchange.h"
 #include "drawer_exchange/drawer_exchange.h"
 #include "long_horizon.h"
+#include "retrieve_and_store/retrieve_and_store.h"
 
 namespace appl::tasks::panda {
 
@@ -19,5 +20,6 @@ const LongHorizonTask& Assembled() {
 
 const LongHorizonTask& DrawerExchange() { return Assembled<drawer_exchange::Parts>(); }
 const LongHorizonTask& BufferExchange() { return Assembled<buffer_exchange::Parts>(); }
+const LongHorizonTask& RetrieveAndStore() { return Assembled<retrieve_and_store::Parts>(); }
 
 }  // namespace appl::tasks::panda
