@@ -1,6 +1,7 @@
 // The five long-horizon tasks, each made of the parts in its folder
 // (<task>/scene.cc, planner.cc, cases.cc) and created on first use.
 #include "buffer_exchange/buffer_exchange.h"
+#include "covered_peg_assembly/covered_peg_assembly.h"
 #include "drawer_exchange/drawer_exchange.h"
 #include "long_horizon.h"
 #include "retrieve_and_store/retrieve_and_store.h"
@@ -21,5 +22,6 @@ const LongHorizonTask& Assembled() {
 const LongHorizonTask& DrawerExchange() { return Assembled<drawer_exchange::Parts>(); }
 const LongHorizonTask& BufferExchange() { return Assembled<buffer_exchange::Parts>(); }
 const LongHorizonTask& RetrieveAndStore() { return Assembled<retrieve_and_store::Parts>(); }
+const LongHorizonTask& CoveredPegAssembly() { return Assembled<covered_peg_assembly::Parts>(); }
 
 }  // namespace appl::tasks::panda
