@@ -20,22 +20,12 @@
 
 namespace appl::tasks::panda {
 
-// The five tasks.
+// The five tasks (tasks.cc), each made of the parts in its folder.
 const LongHorizonTask& DrawerExchange();
 const LongHorizonTask& BufferExchange();
 const LongHorizonTask& RetrieveAndStore();
 const LongHorizonTask& CoveredPegAssembly();
 const LongHorizonTask& PourAndReturn();
-
-/// Base for the tasks: holds the LongHorizonInfo.
-class LongHorizonTaskBase : public LongHorizonTask {
- public:
-  explicit LongHorizonTaskBase(LongHorizonInfo info) : info_(std::move(info)) {}
-  const LongHorizonInfo& info() const override { return info_; }
-
- private:
-  LongHorizonInfo info_;
-};
 
 /// The parts of a long-horizon task, each written in its own file of the task's folder
 /// (<task>/scene.cc, planner.cc, cases.cc) and put together by AssembledTask.

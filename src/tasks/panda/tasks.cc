@@ -4,6 +4,7 @@
 #include "covered_peg_assembly/covered_peg_assembly.h"
 #include "drawer_exchange/drawer_exchange.h"
 #include "long_horizon.h"
+#include "pour_and_return/pour_and_return.h"
 #include "retrieve_and_store/retrieve_and_store.h"
 
 namespace appl::tasks::panda {
@@ -23,5 +24,6 @@ const LongHorizonTask& DrawerExchange() { return Assembled<drawer_exchange::Part
 const LongHorizonTask& BufferExchange() { return Assembled<buffer_exchange::Parts>(); }
 const LongHorizonTask& RetrieveAndStore() { return Assembled<retrieve_and_store::Parts>(); }
 const LongHorizonTask& CoveredPegAssembly() { return Assembled<covered_peg_assembly::Parts>(); }
+const LongHorizonTask& PourAndReturn() { return Assembled<pour_and_return::Parts>(); }
 
 }  // namespace appl::tasks::panda
