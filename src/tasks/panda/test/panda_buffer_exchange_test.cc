@@ -1,16 +1,13 @@
-// buffer-exchange: geometry of the initial state, the sub-goal predicates and metrics on
-// hand-made states, the goal-conditioned planner on demonstration layouts and on cases,
-// grasp hold during transport, and IK replay of its targets.
+// buffer-exchange: its expectations of the checks every task passes (panda_task_test.h:
+// the initial state, the planner on demonstration layouts with IK replay, the goals it
+// rejects, cases), and what only it has: the sub-goal predicates and metrics on hand-made
+// states, the demonstrated order, grasp hold during transport, the stages its task-level
+// cases resume from, and the placement order of its compositions.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
 
-#include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
-#include "appl/testing/expect_throws.h"
+#include "panda_task_test.h"
 
 namespace appl::tasks::panda {
 namespace {
@@ -36,40 +33,61 @@ void Arrange(PandaEnv& env, const Eigen::Vector3d& red, const Eigen::Vector3d& b
   env.SetState(s);
 }
 
-const CaseSpec& Case(const std::string& id) {
-  static const std::vector<CaseSpec> cases = GenerateCases(T());
-  for (const auto& c : cases)
-    if (c.id == id) return c;
-  ADD_FAILURE() << "no case " << id;
-  return cases.front();
+CaseSpec Case(const std::string& id) { return FindCase(T(), id); }
+
+// Steps at which red first lay in the buffer and blue first in the red region.
+int FirstStep(const PandaEpisodeRecord& rec, const char* predicate) {
+  const int k = T().info().PredicateIndex(predicate);
+  for (size_t t = 0; t < rec.predicates.size(); ++t)
+    if (rec.predicates[t][k]) return static_cast<int>(t) + 1;
+  return -1;
 }
 
-TEST(PandaBufferExchangeTest, StartsWithTheBlocksInTheirRegionsAndTheBufferFree) {
-  const PandaLayout l = T().DemoLayouts(1)[0];
-  PandaEnv env(T(), l);
-  EXPECT_EQ(env.settle_warnings(), 0);
-  for (const char* p : {"red_in_red_region", "blue_in_blue_region", "buffer_free", "red_at_start",
-                        "blue_at_start"})
-    EXPECT_TRUE(env.Predicate(p)) << p;
-  for (const char* p : {"red_grasped", "blue_grasped", "red_held", "blue_held", "red_in_blue_region",
-                        "red_in_buffer", "blue_in_red_region", "blue_in_buffer", "red_region_free",
-                        "blue_region_free", "red_placed_first", "success"})
-    EXPECT_FALSE(env.Predicate(p)) << p;
-  const Eigen::Vector3d red = env.FieldVec3("red_pos"), blue = env.FieldVec3("blue_pos");
-  EXPECT_LT((red - (kRedRegion + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0))).norm(), 5e-4);
-  EXPECT_LT((blue - (kBlueRegion + Eigen::Vector3d(l.offsets[2], l.offsets[3], 0))).norm(), 5e-4);
-  EXPECT_LT((env.FieldVec3("red_region_pos") - Eigen::Vector3d(-0.04, 0.20, 0)).norm(), 1e-12);
-  EXPECT_LT((env.FieldVec3("blue_region_pos") - Eigen::Vector3d(-0.04, -0.20, 0)).norm(), 1e-12);
-  EXPECT_LT((env.FieldVec3("buffer_pos") - Eigen::Vector3d(0.12, 0, 0)).norm(), 1e-12);
-  EXPECT_NEAR(env.Metric("red_lift"), 0.0, 1e-12);
-  EXPECT_NEAR(env.Metric("red_start_dist"), 0.0, 1e-12);
-  EXPECT_NEAR(env.Metric("gripper_width"), 0.08, 1e-3);
+TaskChecks Checks() {
+  TaskChecks c;
+  c.task = "buffer-exchange";
+  c.start_layouts = [](const LongHorizonTask& t) { return t.DemoLayouts(1); };
+  c.start_true = {"red_in_red_region", "blue_in_blue_region", "buffer_free", "red_at_start", "blue_at_start"};
+  c.start_false = {"red_grasped",        "blue_grasped",       "red_held",        "blue_held",
+                   "red_in_blue_region", "red_in_buffer",      "blue_in_red_region", "blue_in_buffer",
+                   "red_region_free",    "blue_region_free",   "red_placed_first", "success"};
+  c.check_start = [](const PandaEnv& env, const PandaLayout& l) {
+    const Eigen::Vector3d red = env.FieldVec3("red_pos"), blue = env.FieldVec3("blue_pos");
+    EXPECT_LT((red - (kRedRegion + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0))).norm(), 5e-4);
+    EXPECT_LT((blue - (kBlueRegion + Eigen::Vector3d(l.offsets[2], l.offsets[3], 0))).norm(), 5e-4);
+    EXPECT_LT((env.FieldVec3("red_region_pos") - Eigen::Vector3d(-0.04, 0.20, 0)).norm(), 1e-12);
+    EXPECT_LT((env.FieldVec3("blue_region_pos") - Eigen::Vector3d(-0.04, -0.20, 0)).norm(), 1e-12);
+    EXPECT_LT((env.FieldVec3("buffer_pos") - Eigen::Vector3d(0.12, 0, 0)).norm(), 1e-12);
+    EXPECT_NEAR(env.Metric("red_lift"), 0.0, 1e-12);
+    EXPECT_NEAR(env.Metric("red_start_dist"), 0.0, 1e-12);
+    EXPECT_NEAR(env.Metric("gripper_width"), 0.08, 1e-3);
+  };
   // nothing moves while the robot holds still for 5 s
-  for (int i = 0; i < 100; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
-  EXPECT_LT((env.FieldVec3("red_pos") - red).norm(), 1e-4);
-  EXPECT_LT((env.FieldVec3("blue_pos") - blue).norm(), 1e-4);
-  EXPECT_EQ(env.warning_count(), 0);
+  c.still_fields = {{"red_pos", 1e-4}, {"blue_pos", 1e-4}};
+  c.demo_layouts = 6;
+  c.max_success_step = 650;  // measured: 573-589
+  c.check_demo = [](const PandaLayout& l, const PandaEpisodeRecord& rec, const PandaEnv& env) {
+    // the demonstrated order: buffer_red, place_blue, place_red
+    const int red_buffered = FirstStep(rec, "red_in_buffer"), blue_placed = FirstStep(rec, "blue_in_red_region");
+    EXPECT_GT(red_buffered, 0) << l.id;
+    EXPECT_GT(blue_placed, red_buffered) << l.id;
+    EXPECT_FALSE(env.Predicate("red_placed_first")) << l.id;
+    EXPECT_TRUE(env.Predicate("buffer_free")) << l.id;
+  };
+  c.exact_replay = c.ik_replay = {2, 9};
+  c.accepted_goals = {{"red_in_buffer", "blue_held"}, {"success", "red_placed_first"}};
+  c.rejected_goals = {
+      {{"buffer_free"}, "cannot pursue goal predicate 'buffer_free'"},
+      {{"success", "red_in_buffer"}, "'red_in_buffer' contradicts another goal predicate for the red block"},
+      {{"red_held", "blue_held"}, "cannot hold both blocks"},
+      {{"red_in_buffer", "blue_in_buffer"}, "both blocks cannot lie in the buffer"},
+  };
+  c.solved_cases = {"task/resume-red-in-hand", "task/resume-blue-placed", "task/prefix-red-to-buffer",
+                    "task/prefix-hold-blue", "composition/red-before-blue", "composition/red-in-buffer"};
+  return c;
 }
+
+INSTANTIATE_TEST_SUITE_P(BufferExchange, PandaTaskTest, ::testing::Values(Checks()));
 
 TEST(PandaBufferExchangeTest, PredicatesAndMetricsOnHandMadeStates) {
   PandaEnv env(T(), T().NominalLayout());
@@ -116,108 +134,29 @@ TEST(PandaBufferExchangeTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_FALSE(env.Predicate("red_in_red_region"));
 }
 
-TEST(PandaBufferExchangeTest, PlannerRejectsGoalsItCannotPursue) {
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"buffer_free"}), Error, "cannot pursue goal predicate 'buffer_free'");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"success", "red_in_buffer"}), Error,
-                             "'red_in_buffer' contradicts another goal predicate for the red block");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_held", "blue_held"}), Error, "cannot hold both blocks");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_in_buffer", "blue_in_buffer"}), Error,
-                             "both blocks cannot lie in the buffer");
-  EXPECT_NO_THROW(T().MakePlanner({"red_in_buffer", "blue_held"}));
-  EXPECT_NO_THROW(T().MakePlanner({"success", "red_placed_first"}));
-}
-
-TEST(PandaBufferExchangeTest, PlannerSolvesDemonstrationLayoutsInTheDemonstratedOrder) {
-  const auto layouts = T().DemoLayouts(6);
-  for (const auto& l : layouts) {
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    planner->Reset(env);
-    int red_buffered = -1, blue_placed = -1;
-    while (!env.done()) {
-      env.Step(planner->Act(env));
-      if (red_buffered < 0 && env.Predicate("red_in_buffer")) red_buffered = env.step_count();
-      if (blue_placed < 0 && env.Predicate("blue_in_red_region")) blue_placed = env.step_count();
-      EXPECT_TRUE(env.last_ik().converged) << l.id << " step " << env.step_count();
-    }
-    EXPECT_TRUE(env.success()) << l.id;
-    EXPECT_EQ(env.warning_count(), 0) << l.id << ": " << env.warning_summary();
-    EXPECT_LT(env.success_step(), 650) << l.id;  // measured: 573-589
-    // buffer_red, place_blue, place_red
-    EXPECT_GT(red_buffered, 0) << l.id;
-    EXPECT_GT(blue_placed, red_buffered) << l.id;
-    EXPECT_FALSE(env.Predicate("red_placed_first")) << l.id;
-    EXPECT_TRUE(env.Predicate("buffer_free")) << l.id;
-  }
-}
-
 TEST(PandaBufferExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
   PandaEnv env(T(), T().DemoLayouts(4)[3]);
   auto planner = T().MakePlanner();
   planner->Reset(env);
   // block centre in the TCP frame while it is carried (grasped and lifted > 2 cm), per carry
-  double slip[2] = {0, 0};
-  int carries[2] = {0, 0};
-  bool carried[2] = {false, false};
-  Eigen::Vector3d held[2];
+  GraspDrift drift[2] = {GraspDrift(true), GraspDrift(true)};
   while (!env.done()) {
     env.Step(planner->Act(env));
-    const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
-    const Eigen::Vector3d tcp = env.FieldVec3("tcp_pos");
     for (int b = 0; b < 2; ++b) {
       const std::string name = b == 0 ? "red" : "blue";
       const bool up = env.Predicate(name + "_grasped") && env.Metric(name + "_lift") > 0.02;
-      const Eigen::Vector3d in_tcp = r.transpose() * (env.FieldVec3(name + "_pos") - tcp);
-      if (up && !carried[b]) {
-        held[b] = in_tcp;
-        ++carries[b];
-      }
-      if (up) slip[b] = std::max(slip[b], (in_tcp - held[b]).norm());
-      carried[b] = up;
+      drift[b].Observe(up, InTcpFrame(env, name + "_pos"));
     }
   }
   ASSERT_TRUE(env.success());
-  EXPECT_EQ(carries[0], 2);  // red: to the buffer, then to the blue region
-  EXPECT_EQ(carries[1], 1);
-  EXPECT_LT(slip[0], 2e-3);
-  EXPECT_LT(slip[1], 2e-3);
+  EXPECT_EQ(drift[0].carries(), 2);  // red: to the buffer, then to the blue region
+  EXPECT_EQ(drift[1].carries(), 1);
+  EXPECT_LT(drift[0].drift(), 2e-3);
+  EXPECT_LT(drift[1].drift(), 2e-3);
 }
 
-TEST(PandaBufferExchangeTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds) {
-  const auto layouts = T().DemoLayouts(12);
-  for (int i : {2, 9}) {
-    const PandaLayout& l = layouts[i];
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
-    ASSERT_TRUE(rec.success) << l.id;
-    // the commanded targets, replayed: the same episode, bit for bit
-    ActionReplay targets(rec.actions);
-    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
-    EXPECT_TRUE(again.success);
-    EXPECT_EQ(again.success_step, rec.success_step);
-    EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
-                             sizeof(double) * rec.final_state.size()));
-    // the TCP poses the joint commands reach, replayed through the IK with the recorded
-    // joint commands as its posture set (how demonstrations are replayed)
-    PandaEnv fresh(T(), l);
-    fresh.set_postures(PostureSet(rec.joint_commands));
-    ActionReplay reached(rec.reached);
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
-    EXPECT_TRUE(rep.success) << l.id;
-    EXPECT_EQ(rep.warnings, 0);
-    EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10);
-  }
-}
-
-TEST(PandaBufferExchangeTest, PlannerSolvesTaskLevelCases) {
-  for (const char* id : {"task/resume-red-in-hand", "task/resume-blue-placed", "task/prefix-red-to-buffer",
-                         "task/prefix-hold-blue"}) {
-    const CaseSpec& c = Case(id);
-    const CaseOutcome o = RunPlannerOnCase(T(), c);
-    EXPECT_TRUE(o.success) << id << " after " << o.steps << " steps";
-    EXPECT_EQ(o.warnings, 0) << id;
-  }
+// The stages the task-level cases resume from hold at the case's start.
+TEST(PandaBufferExchangeTest, TaskLevelCasesStartAtTheirStages) {
   // the resumed stages hold at the case's start
   {
     PandaEnv env(T(), Case("task/resume-red-in-hand").layout);
@@ -256,12 +195,10 @@ TEST(PandaBufferExchangeTest, PlannerSolvesTheCompositions) {
     EXPECT_FALSE(buffer_used);
     EXPECT_EQ(env.warning_count(), 0);
   }
-  // red before blue: the order predicate holds only when red went first
+  // red before blue (the case itself runs in PandaTaskTest.PlannerSolvesCases): the order
+  // predicate holds only when red went first
   {
     const CaseSpec& c = Case("composition/red-before-blue");
-    const CaseOutcome o = RunPlannerOnCase(T(), c);
-    EXPECT_TRUE(o.success) << o.steps;
-    EXPECT_EQ(o.warnings, 0);
     // the plain success planner from the same start also goes red first (the blue region
     // is free, so no buffer is needed); the demonstrated skill order (red to the buffer,
     // then blue) would leave red_placed_first false, see RedPlacedFirstNeedsRedToGoFirst
@@ -272,12 +209,6 @@ TEST(PandaBufferExchangeTest, PlannerSolvesTheCompositions) {
     while (!env.done()) env.Step(planner->Act(env));
     EXPECT_TRUE(env.success());
     EXPECT_TRUE(env.Predicate("red_placed_first"));  // with blue aside, red goes straight first
-  }
-  {
-    const CaseSpec& c = Case("composition/red-in-buffer");
-    const CaseOutcome o = RunPlannerOnCase(T(), c);
-    EXPECT_TRUE(o.success) << o.steps;
-    EXPECT_EQ(o.warnings, 0);
   }
 }
 

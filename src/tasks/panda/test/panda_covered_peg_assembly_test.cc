@@ -1,16 +1,13 @@
-// covered-peg-assembly: the initial state, the sub-goal predicates and metrics on hand-made
-// states, the grasp of the peg while it is carried and turned, the scripted planner on
-// demonstration layouts and cases, and IK replay of its targets.
+// covered-peg-assembly: its expectations of the checks every task passes
+// (panda_task_test.h: the initial state, the planner on demonstration layouts with IK
+// replay, the goals it rejects, cases), and what only it has: the sub-goal predicates and
+// metrics on hand-made states, the grasp of the peg while it is carried and turned, and
+// holding still at a prefix goal.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
 
-#include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
-#include "appl/testing/expect_throws.h"
+#include "panda_task_test.h"
 
 namespace appl::tasks::panda {
 namespace {
@@ -44,32 +41,45 @@ void HoldStill(PandaEnv& env, int steps) {
   for (int i = 0; i < steps; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
 }
 
-TEST(PandaCoveredPegAssemblyTest, StartsClosedWithThePegInTheBox) {
-  const PandaLayout l = T().DemoLayouts(3)[2];
-  PandaEnv env(T(), l);
-  EXPECT_EQ(env.settle_warnings(), 0);
-  EXPECT_TRUE(env.Predicate("cover_closed"));
-  EXPECT_TRUE(env.Predicate("peg_in_box"));
-  for (const char* p : {"cover_open", "handle_grasped", "peg_grasped", "peg_in_hand", "peg_upright",
-                        "peg_staged", "peg_inserted", "success"}) {
-    EXPECT_FALSE(env.Predicate(p)) << p;
-  }
-  // the peg lies along y where the layout put it, on the table inside the box
-  const Eigen::Vector3d peg = env.FieldVec3("peg_pos");
-  EXPECT_LT((peg - (kBox + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0.01))).norm(), 5e-4);
-  EXPECT_LT((env.FieldVec3("peg_axis").cwiseAbs() - Eigen::Vector3d(0, 1, 0)).norm(), 1e-3);
-  EXPECT_NEAR(env.Metric("peg_tilt"), M_PI / 2, 1e-3);
-  EXPECT_NEAR(env.Metric("cover_angle"), 0.0, 2e-3);
-  EXPECT_LT((env.FieldVec3("box_pos") - kBox).norm(), 1e-12);
-  EXPECT_LT((env.FieldVec3("hole_pos") - (kHole + Eigen::Vector3d(0, 0, 0.05))).norm(), 1e-12);
-  // handle bar: 20 mm in front of the cover's near edge (y 0.23 - 0.083 - 0.02), 61 mm high
-  EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(-0.06, 0.127, 0.061)).norm(), 1e-3);
+TaskChecks Checks() {
+  TaskChecks c;
+  c.task = "covered-peg-assembly";
+  c.start_layouts = [](const LongHorizonTask& t) { return std::vector<PandaLayout>{t.DemoLayouts(3)[2]}; };
+  c.start_true = {"cover_closed", "peg_in_box"};
+  c.start_false = {"cover_open",  "handle_grasped", "peg_grasped",  "peg_in_hand",
+                   "peg_upright", "peg_staged",     "peg_inserted", "success"};
+  c.check_start = [](const PandaEnv& env, const PandaLayout& l) {
+    // the peg lies along y where the layout put it, on the table inside the box
+    const Eigen::Vector3d peg = env.FieldVec3("peg_pos");
+    EXPECT_LT((peg - (kBox + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0.01))).norm(), 5e-4);
+    EXPECT_LT((env.FieldVec3("peg_axis").cwiseAbs() - Eigen::Vector3d(0, 1, 0)).norm(), 1e-3);
+    EXPECT_NEAR(env.Metric("peg_tilt"), M_PI / 2, 1e-3);
+    EXPECT_NEAR(env.Metric("cover_angle"), 0.0, 2e-3);
+    EXPECT_LT((env.FieldVec3("box_pos") - kBox).norm(), 1e-12);
+    EXPECT_LT((env.FieldVec3("hole_pos") - (kHole + Eigen::Vector3d(0, 0, 0.05))).norm(), 1e-12);
+    // handle bar: 20 mm in front of the cover's near edge (y 0.23 - 0.083 - 0.02), 61 mm high
+    EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(-0.06, 0.127, 0.061)).norm(), 1e-3);
+  };
   // nothing moves while the robot holds still for 5 s (the cover rests on its hinge limit)
-  HoldStill(env, 100);
-  EXPECT_LT((env.FieldVec3("peg_pos") - peg).norm(), 1e-4);
-  EXPECT_NEAR(env.Metric("cover_angle"), 0.0, 2e-3);
-  EXPECT_EQ(env.warning_count(), 0);
+  c.still_fields = {{"peg_pos", 1e-4}};
+  c.check_still = [](const PandaEnv& env) { EXPECT_NEAR(env.Metric("cover_angle"), 0.0, 2e-3); };
+  c.demo_layouts = 8;
+  c.max_success_step = 600;  // measured: 478-480
+  c.check_demo = [](const PandaLayout& l, const PandaEpisodeRecord&, const PandaEnv& env) {
+    EXPECT_GT(env.Metric("cover_angle"), 1.85) << l.id;  // released, it fell onto its stop
+  };
+  c.exact_replay = c.ik_replay = {1, 6};
+  c.rejected_goals = {
+      {{"cover_closed"}, "goal predicate 'cover_closed' is not reached along the demonstrated sequence"},
+      {{"peg_in_box"}, "goal predicate 'peg_in_box'"},
+  };
+  // (the first two cases of each suite run in PandaCasesTest.PlannerSolvesASampleOfEverySuite)
+  c.solved_cases = {"task/resume-peg-in-hand", "task/resume-peg-staged", "task/stage-peg-above-hole",
+                    "composition/peg-on-table"};
+  return c;
 }
+
+INSTANTIATE_TEST_SUITE_P(CoveredPegAssembly, PandaTaskTest, ::testing::Values(Checks()));
 
 TEST(PandaCoveredPegAssemblyTest, PredicatesAndMetricsOnHandMadeStates) {
   PandaEnv env(T(), T().NominalLayout());
@@ -138,95 +148,29 @@ TEST(PandaCoveredPegAssemblyTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_FALSE(env.Predicate("peg_in_box"));
 }
 
-TEST(PandaCoveredPegAssemblyTest, PlannerSolvesDemonstrationLayouts) {
-  int solved = 0;
-  const auto layouts = T().DemoLayouts(8);
-  for (const PandaLayout& l : layouts) {
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    PandaRunOptions run;
-    run.record = false;
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner, run);
-    EXPECT_TRUE(rec.success) << l.id;
-    EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
-    EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 478-480
-    EXPECT_GT(env.Metric("cover_angle"), 1.85) << l.id;  // released, it fell onto its stop
-    solved += rec.success;
-  }
-  EXPECT_EQ(solved, static_cast<int>(layouts.size()));
-}
-
 TEST(PandaCoveredPegAssemblyTest, HeldPegDoesNotSlipWhileCarriedAndTurned) {
   PandaEnv env(T(), T().DemoLayouts(5)[4]);
   auto planner = T().MakePlanner();
   planner->Reset(env);
   // the peg centre in the TCP frame, from the lift out of the box (peg_in_hand) until the
   // peg reaches the fixture top: lifted, carried, turned upright, carried, staged, aligned
-  double slip = 0, tilt_when_staged = 1;
-  bool carried = false, staged = false;
-  Eigen::Vector3d held = Eigen::Vector3d::Zero();
+  GraspDrift slip;
+  double tilt_when_staged = 1;
+  bool staged = false;
   while (!env.done()) {
     env.Step(planner->Act(env));
-    const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
-    const Eigen::Vector3d in_tcp = r.transpose() * (env.FieldVec3("peg_pos") - env.FieldVec3("tcp_pos"));
-    const bool up = env.Predicate("peg_in_hand") && env.Metric("peg_depth") < 0;
-    if (up && !carried) held = in_tcp;
-    if (up) slip = std::max(slip, (in_tcp - held).norm());
-    carried = carried || up;
+    slip.Observe(env.Predicate("peg_in_hand") && env.Metric("peg_depth") < 0, InTcpFrame(env, "peg_pos"));
     if (env.Predicate("peg_staged") && !staged) tilt_when_staged = env.Metric("peg_tilt");
     staged = staged || env.Predicate("peg_staged");
   }
   ASSERT_TRUE(env.success());
-  EXPECT_TRUE(carried && staged);
-  EXPECT_LT(slip, 2e-3);  // measured: 0.63 mm
+  EXPECT_TRUE(slip.carried() && staged);
+  EXPECT_LT(slip.drift(), 2e-3);  // measured: 0.63 mm
   EXPECT_LT(tilt_when_staged, 0.01);
   EXPECT_EQ(env.warning_count(), 0);
 }
 
-TEST(PandaCoveredPegAssemblyTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds) {
-  for (int i : {1, 6}) {
-    const PandaLayout l = T().DemoLayouts(i + 1)[i];
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
-    ASSERT_TRUE(rec.success) << l.id;
-    // the commanded targets, replayed: the same episode, bit for bit
-    ActionReplay targets(rec.actions);
-    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
-    EXPECT_TRUE(again.success);
-    EXPECT_EQ(again.success_step, rec.success_step);
-    EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
-                             sizeof(double) * rec.final_state.size()));
-    // the TCP poses the joint commands reach, replayed through the IK with the recorded
-    // joint commands as its posture set (how demonstrations are replayed)
-    PandaEnv fresh(T(), l);
-    fresh.set_postures(PostureSet(rec.joint_commands));
-    ActionReplay reached(rec.reached);
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
-    EXPECT_TRUE(rep.success) << l.id;
-    EXPECT_EQ(rep.warnings, 0);
-    EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10);
-  }
-}
-
-TEST(PandaCoveredPegAssemblyTest, PlannerSolvesTaskLevelAndCompositionCases) {
-  // (the first two cases of each suite run in PandaCasesTest.PlannerSolvesASampleOfEverySuite)
-  for (const char* id : {"task/resume-peg-in-hand", "task/resume-peg-staged", "task/stage-peg-above-hole",
-                         "composition/peg-on-table"}) {
-    bool found = false;
-    for (const CaseSpec& c : GenerateCases(T())) {
-      if (c.id != id) continue;
-      found = true;
-      const CaseOutcome o = RunPlannerOnCase(T(), c);
-      EXPECT_TRUE(o.success) << id << " after " << o.steps << " steps";
-      EXPECT_EQ(o.warnings, 0) << id;
-    }
-    EXPECT_TRUE(found) << id;
-  }
-}
-
-TEST(PandaCoveredPegAssemblyTest, PlannerStopsAtItsGoalAndRejectsOthers) {
+TEST(PandaCoveredPegAssemblyTest, PlannerStopsAtItsGoal) {
   // open the cover only: once open, the planner holds still (hand on the handle)
   PandaEnv env(T(), T().NominalLayout());
   auto planner = T().MakePlanner({"cover_open"});
@@ -240,9 +184,6 @@ TEST(PandaCoveredPegAssemblyTest, PlannerStopsAtItsGoalAndRejectsOthers) {
   EXPECT_TRUE(env.Predicate("cover_open"));
   EXPECT_TRUE(env.Predicate("peg_in_box"));
   EXPECT_EQ(env.warning_count(), 0);
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"cover_closed"}), Error,
-                             "goal predicate 'cover_closed' is not reached along the demonstrated sequence");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"peg_in_box"}), Error, "goal predicate 'peg_in_box'");
 }
 
 }  // namespace

@@ -1,17 +1,15 @@
-// drawer-exchange: geometry of the initial state, the sub-goal predicates and metrics on
-// hand-made states, the goal-conditioned planner on demonstration layouts, prefix goals,
-// mid-task starts and compositions, goals it rejects, and IK replay of its targets.
+// drawer-exchange: its expectations of the checks every task passes (panda_task_test.h:
+// the initial state, the planner on demonstration layouts with IK replay, the goals it
+// rejects, cases), and what only it has: the sub-goal predicates and metrics on hand-made
+// states, the grasp during transport, lifting, holding still at a prefix goal, and a block
+// lost during the carry.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
+#include <memory>
 
 #include "appl/core/rng.h"
-#include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
-#include "appl/testing/expect_throws.h"
+#include "panda_task_test.h"
 
 namespace appl::tasks::panda {
 namespace {
@@ -44,32 +42,72 @@ Eigen::Vector3d InTray(double disp, double dx = 0, double dy = 0) {
   return {0.112 - disp + 0.136 + dx, dy, 0.036};
 }
 
-TEST(PandaDrawerExchangeTest, StartsClosedWithTheRedBlockInside) {
-  const PandaLayout l = Seeded(0);
-  PandaEnv env(T(), l);
-  EXPECT_EQ(env.settle_warnings(), 0);
-  EXPECT_TRUE(env.Predicate("drawer_closed"));
-  EXPECT_TRUE(env.Predicate("red_in_drawer"));
-  for (const char* p : {"drawer_open", "handle_grasped", "red_grasped", "blue_grasped",
-                        "blue_in_drawer", "red_on_pad", "blue_on_pad", "red_lifted", "blue_lifted",
-                        "success"}) {
-    EXPECT_FALSE(env.Predicate(p)) << p;
-  }
-  // blocks where the layout put them, resting (red on the tray floor, blue on the table)
-  const Eigen::Vector3d red = env.FieldVec3("red_pos"), blue = env.FieldVec3("blue_pos");
-  EXPECT_LT((red - Eigen::Vector3d(0.242 + l.offsets[0], l.offsets[1], 0.036)).norm(), 5e-4);
-  const Eigen::Vector3d blue0(-0.06 + l.offsets[2], -0.24 + l.offsets[3], 0.02);
-  EXPECT_LT((blue - blue0).norm(), 5e-4);
-  EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4);
-  EXPECT_NEAR(env.Metric("red_lift"), 0.0, 1e-12);
-  EXPECT_LT((env.FieldVec3("pad_pos") - Eigen::Vector3d(-0.06, 0.24, 0)).norm(), 1e-12);
-  EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(0.07, 0, 0.06)).norm(), 1e-4);
+TaskChecks Checks() {
+  TaskChecks c;
+  c.task = "drawer-exchange";
+  c.start_layouts = [](const LongHorizonTask&) { return std::vector<PandaLayout>{Seeded(0)}; };
+  c.start_true = {"drawer_closed", "red_in_drawer"};
+  c.start_false = {"drawer_open", "handle_grasped", "red_grasped", "blue_grasped", "blue_in_drawer",
+                   "red_on_pad",  "blue_on_pad",    "red_lifted",  "blue_lifted",  "success"};
+  c.check_start = [](const PandaEnv& env, const PandaLayout& l) {
+    // blocks where the layout put them, resting (red on the tray floor, blue on the table)
+    const Eigen::Vector3d red = env.FieldVec3("red_pos"), blue = env.FieldVec3("blue_pos");
+    EXPECT_LT((red - Eigen::Vector3d(0.242 + l.offsets[0], l.offsets[1], 0.036)).norm(), 5e-4);
+    const Eigen::Vector3d blue0(-0.06 + l.offsets[2], -0.24 + l.offsets[3], 0.02);
+    EXPECT_LT((blue - blue0).norm(), 5e-4);
+    EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4);
+    EXPECT_NEAR(env.Metric("red_lift"), 0.0, 1e-12);
+    EXPECT_LT((env.FieldVec3("pad_pos") - Eigen::Vector3d(-0.06, 0.24, 0)).norm(), 1e-12);
+    EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(0.07, 0, 0.06)).norm(), 1e-4);
+  };
   // nothing moves while the robot holds still for 5 s (no sinking on the tray floor)
-  for (int i = 0; i < 100; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
-  EXPECT_LT((env.FieldVec3("red_pos") - red).norm(), 1e-4);
-  EXPECT_LT((env.FieldVec3("blue_pos") - blue).norm(), 1e-4);
-  EXPECT_EQ(env.warning_count(), 0);
+  c.still_fields = {{"red_pos", 1e-4}, {"blue_pos", 1e-4}};
+  c.demo_layouts = 8;
+  c.max_success_step = 600;  // measured: 486-491
+  c.exact_replay = c.ik_replay = {1, 7};
+  c.accepted_goals = {{"drawer_closed", "red_in_drawer", "blue_in_drawer"}, {"blue_on_pad"},
+                      {"handle_grasped", "drawer_open"}};
+  c.rejected_goals = {
+      {{"drawer_opened"}, "has no predicate 'drawer_opened'"},
+      {{}, "needs at least one predicate"},
+      {{"drawer_open", "drawer_closed"}, "cannot be open and closed at once"},
+      {{"red_on_pad", "red_in_drawer"},
+       "'red_on_pad' and 'red_in_drawer' want the red block on the pad and in the drawer"},
+      {{"success", "blue_on_pad"}, "want the blue block in the drawer and on the pad"},
+      {{"red_lifted", "blue_grasped"}, "holds one thing at a time"},
+      {{"handle_grasped", "red_grasped"}, "holds one thing at a time"},
+      {{"drawer_closed", "blue_lifted"}, "no block can be held when it is closed"},
+      {{"red_on_pad", "blue_on_pad"}, "one block on the pad"},
+  };
+  c.task_cases = 8;
+  c.composition_cases = 4;
+  // mid-task starts and new compositions: a sample of the frozen cases (appl planner runs
+  // them all)
+  c.solved_cases = {"task/resume-red-lifted", "task/red-to-pad-lift-blue",
+                    "composition/store-blue-keep-red-close", "composition/both-in-open-drawer"};
+  c.case_steps = 2500;
+  // the red block riding along in the drawer: it never leaves the tray
+  struct Ride {
+    Eigen::Vector3d red0 = Eigen::Vector3d::Zero();
+    bool left = false;
+  };
+  auto ride = std::make_shared<Ride>();
+  c.start_case = [ride](const CaseSpec&, const PandaEnv& env) {
+    *ride = Ride();
+    ride->red0 = env.FieldVec3("red_pos");
+  };
+  c.during_case = [ride](const CaseSpec&, const PandaEnv& env) {
+    ride->left = ride->left || !env.Predicate("red_in_drawer");
+  };
+  c.after_case = [ride](const CaseSpec& cs, const PandaEnv& env) {
+    if (cs.id != "composition/store-blue-keep-red-close") return;
+    EXPECT_FALSE(ride->left);
+    EXPECT_NEAR(env.FieldVec3("red_pos").x() - ride->red0.x(), 0.29, 0.01);
+  };
+  return c;
 }
+
+INSTANTIATE_TEST_SUITE_P(DrawerExchange, PandaTaskTest, ::testing::Values(Checks()));
 
 TEST(PandaDrawerExchangeTest, PredicatesAndMetricsOnHandMadeStates) {
   PandaEnv env(T(), T().NominalLayout());
@@ -113,82 +151,28 @@ TEST(PandaDrawerExchangeTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_TRUE(env.Predicate("drawer_closed"));
 }
 
-TEST(PandaDrawerExchangeTest, PlannerSolvesDemonstrationLayouts) {
-  int solved = 0;
-  const auto layouts = T().DemoLayouts(8);
-  for (const PandaLayout& l : layouts) {
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    PandaRunOptions run;
-    run.record = false;
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner, run);
-    EXPECT_TRUE(rec.success) << l.id;
-    EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
-    EXPECT_LT(rec.success_step, 600) << l.id;  // measured: 486-491
-    solved += rec.success;
-  }
-  EXPECT_EQ(solved, static_cast<int>(layouts.size()));
-}
-
 TEST(PandaDrawerExchangeTest, HeldBlocksDoNotSlipInTheGrasp) {
   PandaEnv env(T(), Seeded(3));
   auto planner = T().MakePlanner();
   planner->Reset(env);
   // block centre in the TCP frame while it is carried (grasped and lifted > 2 cm)
-  double slip[2] = {0, 0};
-  bool carried[2] = {false, false};
-  Eigen::Vector3d held[2];
+  GraspDrift drift[2];
   bool lifted[2] = {false, false};
   while (!env.done()) {
     env.Step(planner->Act(env));
     lifted[0] = lifted[0] || env.Predicate("red_lifted");
     lifted[1] = lifted[1] || env.Predicate("blue_lifted");
-    const Eigen::Matrix3d r = env.arm().TcpRot(env.d());
-    const Eigen::Vector3d tcp = env.FieldVec3("tcp_pos");
     for (int b = 0; b < 2; ++b) {
-      const char* name = b == 0 ? "red" : "blue";
-      const bool up = env.Predicate(b == 0 ? "red_grasped" : "blue_grasped") &&
-                      env.Metric(b == 0 ? "red_lift" : "blue_lift") > 0.02;
-      const Eigen::Vector3d pos = env.FieldVec3(std::string(name) + "_pos");
-      const Eigen::Vector3d in_tcp = r.transpose() * (pos - tcp);
-      if (up && !carried[b]) held[b] = in_tcp;
-      if (up) slip[b] = std::max(slip[b], (in_tcp - held[b]).norm());
-      carried[b] = carried[b] || up;
+      const std::string name = b == 0 ? "red" : "blue";
+      const bool up = env.Predicate(name + "_grasped") && env.Metric(name + "_lift") > 0.02;
+      drift[b].Observe(up, InTcpFrame(env, name + "_pos"));
     }
   }
   ASSERT_TRUE(env.success());
-  EXPECT_TRUE(carried[0] && carried[1]);
+  EXPECT_TRUE(drift[0].carried() && drift[1].carried());
   EXPECT_TRUE(lifted[0] && lifted[1]);
-  EXPECT_LT(slip[0], 2e-3);
-  EXPECT_LT(slip[1], 2e-3);
-}
-
-TEST(PandaDrawerExchangeTest, ReplayingThePlannersTcpTargetsThroughTheIkSucceeds) {
-  const auto layouts = T().DemoLayouts(8);
-  for (int i : {1, 7}) {
-    const PandaLayout& l = layouts[i];
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
-    ASSERT_TRUE(rec.success) << l.id;
-    // the commanded targets, replayed: the same episode, bit for bit
-    ActionReplay targets(rec.actions);
-    const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
-    EXPECT_TRUE(again.success);
-    EXPECT_EQ(again.success_step, rec.success_step);
-    EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
-                             sizeof(double) * rec.final_state.size()));
-    // the TCP poses the joint commands reach, replayed through the IK with the recorded
-    // joint commands as its posture set (how demonstrations are replayed)
-    PandaEnv fresh(T(), l);
-    fresh.set_postures(PostureSet(rec.joint_commands));
-    ActionReplay reached(rec.reached);
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached);
-    EXPECT_TRUE(rep.success) << l.id;
-    EXPECT_EQ(rep.warnings, 0);
-    EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10);
-  }
+  EXPECT_LT(drift[0].drift(), 2e-3);
+  EXPECT_LT(drift[1].drift(), 2e-3);
 }
 
 TEST(PandaDrawerExchangeTest, LiftedNeedsAGraspAndHeight) {
@@ -211,30 +195,6 @@ TEST(PandaDrawerExchangeTest, LiftedNeedsAGraspAndHeight) {
   EXPECT_GT(env.FieldVec3("red_pos").z(), 0.10);
   EXPECT_TRUE(env.Predicate("red_grasped"));
   EXPECT_TRUE(env.Predicate("red_in_drawer") == false);
-}
-
-TEST(PandaDrawerExchangeTest, PlannerRejectsGoalsItCannotPursue) {
-  EXPECT_NO_THROW(T().MakePlanner({"drawer_closed", "red_in_drawer", "blue_in_drawer"}));
-  EXPECT_NO_THROW(T().MakePlanner({"blue_on_pad"}));
-  EXPECT_NO_THROW(T().MakePlanner({"handle_grasped", "drawer_open"}));
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"drawer_opened"}), Error,
-                             "has no predicate 'drawer_opened'");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({}), Error, "needs at least one predicate");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"drawer_open", "drawer_closed"}), Error,
-                             "cannot be open and closed at once");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_on_pad", "red_in_drawer"}), Error,
-                             "'red_on_pad' and 'red_in_drawer' want the red block on the pad and "
-                             "in the drawer");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"success", "blue_on_pad"}), Error,
-                             "want the blue block in the drawer and on the pad");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_lifted", "blue_grasped"}), Error,
-                             "holds one thing at a time");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"handle_grasped", "red_grasped"}), Error,
-                             "holds one thing at a time");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"drawer_closed", "blue_lifted"}), Error,
-                             "no block can be held when it is closed");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"red_on_pad", "blue_on_pad"}), Error,
-                             "one block on the pad");
 }
 
 TEST(PandaDrawerExchangeTest, PlannerStopsPursuingOnceThePrefixGoalHolds) {
@@ -280,44 +240,6 @@ TEST(PandaDrawerExchangeTest, PlannerPicksUpABlockLostDuringTheCarry) {
   EXPECT_TRUE(env.success()) << "after " << env.step_count() << " steps";
   EXPECT_LT(env.step_count(), 600);  // measured: 368 after the drop
   EXPECT_EQ(env.warning_count(), 0);
-}
-
-// Mid-task starts and new compositions: a sample of the frozen cases (appl planner runs
-// them all).
-TEST(PandaDrawerExchangeTest, PlannerSolvesTaskLevelAndCompositionCases) {
-  const auto task_cases = CasesOf(T(), "task");
-  const auto comp_cases = CasesOf(T(), "composition");
-  ASSERT_EQ(task_cases.size(), 8u);
-  ASSERT_EQ(comp_cases.size(), 4u);
-  auto find = [](const std::vector<CaseSpec>& cases, const std::string& id) {
-    for (const auto& c : cases)
-      if (c.id == id) return c;
-    ADD_FAILURE() << "no case " << id;
-    return cases.front();
-  };
-  for (const auto& c :
-       {find(task_cases, "task/resume-red-lifted"), find(task_cases, "task/red-to-pad-lift-blue"),
-        find(comp_cases, "composition/store-blue-keep-red-close"),
-        find(comp_cases, "composition/both-in-open-drawer")}) {
-    PandaEnv env(T(), c.layout);
-    PrepareCase(env, c);
-    EXPECT_FALSE(GoalHolds(env, c.goal)) << c.id;
-    const Eigen::Vector3d red0 = env.FieldVec3("red_pos");
-    auto planner = T().MakePlanner(c.goal);
-    planner->Reset(env);
-    bool red_left_drawer = false;
-    while (!GoalHolds(env, c.goal) && env.step_count() < 2500) {
-      env.Step(planner->Act(env));
-      red_left_drawer = red_left_drawer || !env.Predicate("red_in_drawer");
-    }
-    EXPECT_TRUE(GoalHolds(env, c.goal)) << c.id << " after " << env.step_count() << " steps";
-    EXPECT_EQ(env.warning_count(), 0) << c.id << ": " << env.warning_summary();
-    if (c.id == "composition/store-blue-keep-red-close") {
-      // the red block rode along in the drawer: it never left the tray
-      EXPECT_FALSE(red_left_drawer);
-      EXPECT_NEAR(env.FieldVec3("red_pos").x() - red0.x(), 0.29, 0.01);
-    }
-  }
 }
 
 }  // namespace

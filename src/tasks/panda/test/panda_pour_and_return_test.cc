@@ -1,20 +1,17 @@
-// pour-and-return: the initial state, the sub-goal predicates and metrics on hand-made
-// states, the goal-conditioned planner on demonstration layouts (with the cup's hold in the
-// hand while it is carried, tilted and righted, and IK replay of its reached TCP poses), on
-// a task-level and a composition case, and the goals it rejects.
+// pour-and-return: its expectations of the checks every task passes (panda_task_test.h:
+// the initial state, the planner on demonstration layouts with the cup's hold in the hand
+// and IK replay of its reached TCP poses, the goals it rejects, a composition case), and
+// what only it has: the sub-goal predicates and metrics on hand-made states, and holding
+// the cup still at a prefix goal.
 // Episodes of this task are slow (12 free particles: about 75 control steps per CPU
-// second), so each full episode here does several checks at once.
+// second), so each full episode does several checks at once.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <string>
 
-#include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
-#include "appl/testing/expect_throws.h"
+#include "panda_task_test.h"
 
 namespace appl::tasks::panda {
 namespace {
@@ -67,39 +64,128 @@ void HoldStill(PandaEnv& env, int steps) {
   for (int i = 0; i < steps; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
 }
 
-TEST(PandaPourAndReturnTest, StartsWithTheFullCupStandingOnItsMark) {
-  const PandaLayout l = T().DemoLayouts(3)[2];
-  PandaEnv env(T(), l);
-  EXPECT_EQ(env.settle_warnings(), 0);
-  EXPECT_TRUE(env.Predicate("container_upright"));
-  EXPECT_TRUE(env.Predicate("particles_in_container"));
-  for (const char* p : {"container_grasped", "container_lifted", "container_over_bowl",
-                        "container_over_region", "container_in_region", "particles_in_bowl_ge_10",
-                        "container_empty", "success"}) {
-    EXPECT_FALSE(env.Predicate(p)) << p;
+// Per demonstration: at most 2 particles spilled; the cup does not slip in the hand from the
+// lift to the release (carried, tilted 135°, shaken by the pour, righted, carried,
+// lowered); for the first layout, the demonstrated order.
+void CheckDemo(const PandaLayout& l, const PandaEpisodeRecord& rec, const PandaEnv& env) {
+  const auto& schema = T().info().schema;
+  const int tcp = schema.OffsetOf("tcp_pos"), tq = schema.OffsetOf("tcp_quat"),
+            cup = schema.OffsetOf("container_pos"), cq = schema.OffsetOf("container_quat");
+  const int lifted = T().info().PredicateIndex("container_lifted"),
+            upright = T().info().PredicateIndex("container_upright");
+  const int in_bowl = T().info().MetricIndex("particles_in_bowl");
+  EXPECT_GE(env.Metric("particles_in_bowl"), 10) << l.id;
+  EXPECT_LE(env.Metric("particles_spilled"), 2) << l.id;
+
+  // the cup's pose in the TCP frame while it is lifted (obs[t + 1] follows action t):
+  // its drift from the grasp over the whole hold (tilted 135°, shaken by the pour,
+  // righted), and within each upright carry (to the bowl, to the region) from its start
+  double hold_slip = 0, carry_slip = 0, turn = 0;
+  bool held = false, carrying = false, poured_while_held = false;
+  int carries = 0;
+  Eigen::Vector3d grasp = Eigen::Vector3d::Zero(), carry_ref = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond grasp_rot = Eigen::Quaterniond::Identity();
+  for (size_t t = 0; t + 1 < rec.obs.size(); ++t) {
+    if (!rec.predicates[t][lifted]) {
+      carrying = false;
+      continue;
+    }
+    const auto& o = rec.obs[t + 1];
+    const Eigen::Quaterniond qt(o[tq], o[tq + 1], o[tq + 2], o[tq + 3]);
+    const Eigen::Quaterniond qc(o[cq], o[cq + 1], o[cq + 2], o[cq + 3]);
+    const Eigen::Vector3d d(o[cup] - o[tcp], o[cup + 1] - o[tcp + 1], o[cup + 2] - o[tcp + 2]);
+    const Eigen::Vector3d in_tcp = qt.conjugate() * d;
+    const Eigen::Quaterniond rel = qt.conjugate() * qc;
+    if (!held) {
+      grasp = in_tcp;
+      grasp_rot = rel;
+    }
+    held = true;
+    hold_slip = std::max(hold_slip, (in_tcp - grasp).norm());
+    turn = std::max(turn, grasp_rot.angularDistance(rel));
+    const bool upright_carry = rec.predicates[t][upright] != 0;
+    if (upright_carry && !carrying) {
+      carry_ref = in_tcp;
+      ++carries;
+    }
+    carrying = upright_carry;
+    if (carrying) carry_slip = std::max(carry_slip, (in_tcp - carry_ref).norm());
+    poured_while_held = poured_while_held || rec.metrics[t][in_bowl] >= 10;
   }
-  const Eigen::Vector3d cup = env.FieldVec3("container_pos");
-  const Eigen::Vector3d expected = kStartMark + Eigen::Vector3d(l.offsets[0], l.offsets[1], kCupHalfZ);
-  EXPECT_LT((cup - expected).norm(), 5e-4);
-  EXPECT_NEAR(env.Metric("container_elevation"), 0.0, 5e-4);
-  EXPECT_NEAR(env.Metric("container_tilt"), 0.0, 2e-3);
-  EXPECT_NEAR(env.Metric("container_region_dist"), (cup - kRegion).head<2>().norm(), 1e-12);
-  EXPECT_NEAR(env.Metric("container_bowl_dist"), (cup - kBowl).head<2>().norm(), 1e-12);
-  EXPECT_EQ(env.Metric("particles_in_container"), 12);
-  EXPECT_EQ(env.Metric("particles_in_bowl"), 0);
-  EXPECT_EQ(env.Metric("particles_spilled"), 0);
-  EXPECT_GT(env.Metric("gripper_width"), 0.075);  // open at home
-  EXPECT_LT((env.FieldVec3("bowl_pos") - (kBowl + Eigen::Vector3d(0, 0, 0.006))).norm(), 1e-12);
-  EXPECT_LT((env.FieldVec3("region_pos") - kRegion).norm(), 1e-12);
-  EXPECT_EQ(env.Field("particles_in_bowl")[0], 0);
-  EXPECT_EQ(env.Field("particles_in_container")[0], 12);
-  // nothing moves while the robot holds still for 3 s: the cup stands, the spheres stay in
-  HoldStill(env, 60);
-  EXPECT_LT((env.FieldVec3("container_pos") - cup).norm(), 2e-4);
-  EXPECT_TRUE(env.Predicate("particles_in_container"));
-  EXPECT_LT(env.Metric("container_tilt"), 2e-3);
-  EXPECT_EQ(env.warning_count(), 0);
+  EXPECT_TRUE(held && poured_while_held) << l.id;
+  EXPECT_EQ(carries, 2) << l.id;     // full to the bowl, empty to the region
+  EXPECT_LT(carry_slip, 2e-3) << l.id;  // measured: 0.39 mm
+  EXPECT_LT(hold_slip, 3e-3) << l.id;   // measured: 2.5 mm, 1.4 mm of it while tilting
+  EXPECT_LT(turn, 0.035) << l.id;       // 2°; measured 0.56°
+  std::printf("%s: success at step %d, cup drift in the hand %.2f mm (upright carries %.2f mm), "
+              "%.2f deg, %d in the bowl\n",
+              l.id.c_str(), rec.success_step, 1e3 * hold_slip, 1e3 * carry_slip, turn * 180 / M_PI,
+              static_cast<int>(env.Metric("particles_in_bowl")));
+
+  if (l.id == T().DemoLayouts(1)[0].id) {
+    // the demonstrated order: first step at which each predicate holds
+    const auto& preds = T().info().predicates;
+    for (size_t k = 0; k < preds.size(); ++k) {
+      for (size_t t = 0; t < rec.predicates.size(); ++t) {
+        if (!rec.predicates[t][k]) continue;
+        std::printf("  %s first at step %zu\n", preds[k].name.c_str(), t + 1);
+        break;
+      }
+    }
+  }
 }
+
+TaskChecks Checks() {
+  TaskChecks c;
+  c.task = "pour-and-return";
+  c.start_layouts = [](const LongHorizonTask& t) { return std::vector<PandaLayout>{t.DemoLayouts(3)[2]}; };
+  c.start_true = {"container_upright", "particles_in_container"};
+  c.start_false = {"container_grasped",   "container_lifted",        "container_over_bowl",
+                   "container_over_region", "container_in_region", "particles_in_bowl_ge_10",
+                   "container_empty",     "success"};
+  c.check_start = [](const PandaEnv& env, const PandaLayout& l) {
+    const Eigen::Vector3d cup = env.FieldVec3("container_pos");
+    const Eigen::Vector3d expected = kStartMark + Eigen::Vector3d(l.offsets[0], l.offsets[1], kCupHalfZ);
+    EXPECT_LT((cup - expected).norm(), 5e-4);
+    EXPECT_NEAR(env.Metric("container_elevation"), 0.0, 5e-4);
+    EXPECT_NEAR(env.Metric("container_tilt"), 0.0, 2e-3);
+    EXPECT_NEAR(env.Metric("container_region_dist"), (cup - kRegion).head<2>().norm(), 1e-12);
+    EXPECT_NEAR(env.Metric("container_bowl_dist"), (cup - kBowl).head<2>().norm(), 1e-12);
+    EXPECT_EQ(env.Metric("particles_in_container"), 12);
+    EXPECT_EQ(env.Metric("particles_in_bowl"), 0);
+    EXPECT_EQ(env.Metric("particles_spilled"), 0);
+    EXPECT_GT(env.Metric("gripper_width"), 0.075);  // open at home
+    EXPECT_LT((env.FieldVec3("bowl_pos") - (kBowl + Eigen::Vector3d(0, 0, 0.006))).norm(), 1e-12);
+    EXPECT_LT((env.FieldVec3("region_pos") - kRegion).norm(), 1e-12);
+    EXPECT_EQ(env.Field("particles_in_bowl")[0], 0);
+    EXPECT_EQ(env.Field("particles_in_container")[0], 12);
+  };
+  // nothing moves while the robot holds still for 3 s: the cup stands, the spheres stay in
+  c.still_steps = 60;
+  c.still_fields = {{"container_pos", 2e-4}};
+  c.check_still = [](const PandaEnv& env) {
+    EXPECT_TRUE(env.Predicate("particles_in_container"));
+    EXPECT_LT(env.Metric("container_tilt"), 2e-3);
+  };
+  // three layouts here (the particles make each episode ~6 s of CPU); all 12
+  // demonstration layouts are solved and replayed through the IK by panda_demos_test
+  c.demo_layouts = 3;
+  c.max_success_step = 500;  // measured: 433-442
+  c.check_demo = CheckDemo;
+  c.ik_replay = {0};
+  c.accepted_goals = {{"container_in_region", "particles_in_container"}};
+  c.rejected_goals = {
+      {{"container_in_region", "container_grasped"}, "needs the cup released"},
+      {{"particles_in_container", "particles_in_bowl_ge_10"}, "contradicts pouring"},
+      {{"container_over_bowl", "container_over_region"}, "over the bowl and over its region"},
+      {{"container_flying"}, "unknown goal predicate 'container_flying'"},
+  };
+  // (PandaCasesTest.PlannerSolvesASampleOfEverySuite runs the first two of each suite)
+  c.solved_cases = {"composition/return-after-particles-in-bowl"};
+  return c;
+}
+
+INSTANTIATE_TEST_SUITE_P(PourAndReturn, PandaTaskTest, ::testing::Values(Checks()));
 
 TEST(PandaPourAndReturnTest, PredicatesAndMetricsOnHandMadeStates) {
   PandaEnv env(T(), T().NominalLayout());
@@ -169,118 +255,9 @@ TEST(PandaPourAndReturnTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_FALSE(env.Predicate("container_in_region"));
 }
 
-// Per demonstration layout: success, no warnings, the IK converged; the cup does not slip
-// in the hand from the lift to the release (carried, tilted 135°, shaken by the pour,
-// righted, carried, lowered); at most 2 particles spilled.  For the first layout the reached
-// TCP poses replay through the IK with the recorded joint commands as its posture set.
-TEST(PandaPourAndReturnTest, PlannerSolvesDemonstrationLayoutsHoldsTheCupAndReplaysThroughTheIk) {
-  const auto& schema = T().info().schema;
-  const int tcp = schema.OffsetOf("tcp_pos"), tq = schema.OffsetOf("tcp_quat"),
-            cup = schema.OffsetOf("container_pos"), cq = schema.OffsetOf("container_quat");
-  const int lifted = T().info().PredicateIndex("container_lifted"),
-            upright = T().info().PredicateIndex("container_upright");
-  const int in_bowl = T().info().MetricIndex("particles_in_bowl");
-  // Three layouts here (the particles make each episode ~6 s of CPU); all 12
-  // demonstration layouts are solved and replayed through the IK by panda_demos_test.
-  const auto layouts = T().DemoLayouts(3);
-  for (size_t i = 0; i < layouts.size(); ++i) {
-    const PandaLayout& l = layouts[i];
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
-    ASSERT_TRUE(rec.success) << l.id;
-    EXPECT_LT(rec.success_step, 500) << l.id;  // measured: 433-442
-    EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
-    EXPECT_GE(env.Metric("particles_in_bowl"), 10) << l.id;
-    EXPECT_LE(env.Metric("particles_spilled"), 2) << l.id;
-
-    // the cup's pose in the TCP frame while it is lifted (obs[t + 1] follows action t):
-    // its drift from the grasp over the whole hold (tilted 135°, shaken by the pour,
-    // righted), and within each upright carry (to the bowl, to the region) from its start
-    double hold_slip = 0, carry_slip = 0, turn = 0;
-    bool held = false, carrying = false, poured_while_held = false;
-    int carries = 0;
-    Eigen::Vector3d grasp = Eigen::Vector3d::Zero(), carry_ref = Eigen::Vector3d::Zero();
-    Eigen::Quaterniond grasp_rot = Eigen::Quaterniond::Identity();
-    for (size_t t = 0; t + 1 < rec.obs.size(); ++t) {
-      if (!rec.predicates[t][lifted]) {
-        carrying = false;
-        continue;
-      }
-      const auto& o = rec.obs[t + 1];
-      const Eigen::Quaterniond qt(o[tq], o[tq + 1], o[tq + 2], o[tq + 3]);
-      const Eigen::Quaterniond qc(o[cq], o[cq + 1], o[cq + 2], o[cq + 3]);
-      const Eigen::Vector3d d(o[cup] - o[tcp], o[cup + 1] - o[tcp + 1], o[cup + 2] - o[tcp + 2]);
-      const Eigen::Vector3d in_tcp = qt.conjugate() * d;
-      const Eigen::Quaterniond rel = qt.conjugate() * qc;
-      if (!held) {
-        grasp = in_tcp;
-        grasp_rot = rel;
-      }
-      held = true;
-      hold_slip = std::max(hold_slip, (in_tcp - grasp).norm());
-      turn = std::max(turn, grasp_rot.angularDistance(rel));
-      const bool upright_carry = rec.predicates[t][upright] != 0;
-      if (upright_carry && !carrying) {
-        carry_ref = in_tcp;
-        ++carries;
-      }
-      carrying = upright_carry;
-      if (carrying) carry_slip = std::max(carry_slip, (in_tcp - carry_ref).norm());
-      poured_while_held = poured_while_held || rec.metrics[t][in_bowl] >= 10;
-    }
-    EXPECT_TRUE(held && poured_while_held) << l.id;
-    EXPECT_EQ(carries, 2) << l.id;     // full to the bowl, empty to the region
-    EXPECT_LT(carry_slip, 2e-3) << l.id;  // measured: 0.39 mm
-    EXPECT_LT(hold_slip, 3e-3) << l.id;   // measured: 2.5 mm, 1.4 mm of it while tilting
-    EXPECT_LT(turn, 0.035) << l.id;       // 2°; measured 0.56°
-    std::printf("%s: success at step %d, cup drift in the hand %.2f mm (upright carries %.2f mm), "
-                "%.2f deg, %d in the bowl\n",
-                l.id.c_str(), rec.success_step, 1e3 * hold_slip, 1e3 * carry_slip, turn * 180 / M_PI,
-                static_cast<int>(env.Metric("particles_in_bowl")));
-
-    if (i == 0) {
-      // the demonstrated order: first step at which each predicate holds
-      const auto& preds = T().info().predicates;
-      for (size_t k = 0; k < preds.size(); ++k) {
-        for (size_t t = 0; t < rec.predicates.size(); ++t) {
-          if (!rec.predicates[t][k]) continue;
-          std::printf("  %s first at step %zu\n", preds[k].name.c_str(), t + 1);
-          break;
-        }
-      }
-      PandaEnv fresh(T(), l);
-      fresh.set_postures(PostureSet(rec.joint_commands));
-      ActionReplay reached(rec.reached);
-      PandaRunOptions replay;
-      replay.record = false;
-      const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached, replay);
-      EXPECT_TRUE(rep.success) << l.id;
-      EXPECT_EQ(rep.warnings, 0) << l.id;
-      EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10) << l.id;
-      std::printf("  IK replay of the reached poses: success at step %d\n", rep.success_step);
-    }
-  }
-}
-
-const CaseSpec& FindCase(const std::vector<CaseSpec>& cases, const std::string& id) {
-  for (const CaseSpec& c : cases) {
-    if (c.id == id) return c;
-  }
-  ADD_FAILURE() << "no case " << id;
-  return cases.front();
-}
-
-TEST(PandaPourAndReturnTest, PlannerSolvesATaskLevelAndACompositionCaseAndStopsAtItsGoal) {
-  const auto cases = GenerateCases(T());
-  // (PandaCasesTest.PlannerSolvesASampleOfEverySuite runs the first two of each suite)
-  const CaseOutcome o = RunPlannerOnCase(T(), FindCase(cases, "composition/return-after-particles-in-bowl"));
-  EXPECT_TRUE(o.success) << o.id << " after " << o.steps << " steps";
-  EXPECT_EQ(o.warnings, 0);
-
+TEST(PandaPourAndReturnTest, PlannerStopsAtItsGoal) {
+  const CaseSpec c = FindCase(T(), "task/prefix-grasp-lift");
   // grasp and lift only: once lifted, the planner holds the full cup still
-  const CaseSpec& c = FindCase(cases, "task/prefix-grasp-lift");
   PandaEnv env(T(), c.layout);
   PrepareCase(env, c);
   auto planner = T().MakePlanner(c.goal);
@@ -299,18 +276,6 @@ TEST(PandaPourAndReturnTest, PlannerSolvesATaskLevelAndACompositionCaseAndStopsA
   EXPECT_TRUE(env.Predicate("container_upright"));
   EXPECT_LT((env.FieldVec3("container_pos") - cup).norm(), 0.003);
   EXPECT_EQ(env.warning_count(), 0);
-}
-
-TEST(PandaPourAndReturnTest, PlannerRejectsGoalsItCannotPursue) {
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"container_in_region", "container_grasped"}), Error,
-                             "needs the cup released");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"particles_in_container", "particles_in_bowl_ge_10"}),
-                             Error, "contradicts pouring");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"container_over_bowl", "container_over_region"}), Error,
-                             "over the bowl and over its region");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"container_flying"}), Error,
-                             "unknown goal predicate 'container_flying'");
-  EXPECT_NE(T().MakePlanner({"container_in_region", "particles_in_container"}), nullptr);
 }
 
 }  // namespace

@@ -1,16 +1,15 @@
-// retrieve-and-store: the initial state, a blocked top-down grasp under the tunnel roof, the
-// sub-goal predicates and metrics on hand-made states, the goal-conditioned planner on the
-// demonstration layouts and on task-level and composition cases, grasp hold, and IK replay.
+// retrieve-and-store: its expectations of the checks every task passes (panda_task_test.h:
+// the initial state, the planner on the twelve demonstration layouts with IK replay, the
+// goals it rejects, cases), and what only it has: a blocked top-down grasp under the
+// tunnel roof, the sub-goal predicates and metrics on hand-made states, the grasp while the
+// block is slid out and carried, the far mouth, hand-over at every stage, and closing the
+// drawer alone.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
+#include <cstdio>
 
-#include "appl/tasks/panda/cases.h"
-#include "appl/tasks/panda/env.h"
-#include "appl/tasks/panda/episode.h"
-#include "appl/tasks/panda/registry.h"
-#include "appl/testing/expect_throws.h"
+#include "panda_task_test.h"
 
 namespace appl::tasks::panda {
 namespace {
@@ -36,17 +35,42 @@ void Arrange(PandaEnv& env, double disp, const Eigen::Vector3d& block, double ya
   });
 }
 
-TEST(PandaRetrieveAndStoreTest, StartsWithTheBlockInTheTunnelAndTheDrawerClosed) {
-  const auto layouts = T().DemoLayouts(3);
-  for (const auto& l : layouts) {
-    PandaEnv env(T(), l);
-    EXPECT_EQ(env.settle_warnings(), 0);
-    EXPECT_TRUE(env.Predicate("drawer_closed"));
-    EXPECT_TRUE(env.Predicate("block_in_tunnel"));
-    for (const char* p : {"drawer_open", "handle_grasped", "block_grasped", "block_out_of_tunnel",
-                          "block_on_table", "block_held", "block_in_drawer", "success"}) {
-      EXPECT_FALSE(env.Predicate(p)) << p;
-    }
+// The block does not slip in the grasp (TCP frame) while its end is gripped and slid out of
+// the tunnel, nor while it is carried lifted (grasped, more than 2 cm up).
+void CheckGraspDuringDemo(const PandaLayout& l, const PandaEpisodeRecord& rec, const PandaEnv&) {
+  const auto& schema = T().info().schema;
+  const int tcp = schema.OffsetOf("tcp_pos"), quat = schema.OffsetOf("tcp_quat"),
+            block = schema.OffsetOf("block_pos");
+  const int grasped = T().info().PredicateIndex("block_grasped"),
+            in_tunnel = T().info().PredicateIndex("block_in_tunnel");
+  // slip: the block centre in the TCP frame after step t is in obs[t + 1]
+  GraspDrift slip[2];  // sliding, carrying
+  const double z0 = rec.obs[0][block + 2];
+  for (size_t t = 0; t + 1 < rec.obs.size(); ++t) {
+    const auto& o = rec.obs[t + 1];
+    const Eigen::Quaterniond q(o[quat], o[quat + 1], o[quat + 2], o[quat + 3]);
+    const Eigen::Vector3d p_block(o[block], o[block + 1], o[block + 2]);
+    const Eigen::Vector3d p_tcp(o[tcp], o[tcp + 1], o[tcp + 2]);
+    const Eigen::Vector3d in_tcp = q.toRotationMatrix().transpose() * (p_block - p_tcp);
+    const bool g = rec.predicates[t][grasped];
+    slip[0].Observe(g && rec.predicates[t][in_tunnel], in_tcp);
+    slip[1].Observe(g && p_block.z() - z0 > 0.02, in_tcp);
+  }
+  EXPECT_TRUE(slip[0].carried() && slip[1].carried()) << l.id;
+  EXPECT_LT(slip[0].drift(), 2e-3) << l.id << " sliding";
+  EXPECT_LT(slip[1].drift(), 2e-3) << l.id << " carrying";
+  std::printf("%s: success at step %d, slip sliding %.2f mm, carrying %.2f mm\n", l.id.c_str(),
+              rec.success_step, 1e3 * slip[0].drift(), 1e3 * slip[1].drift());
+}
+
+TaskChecks Checks() {
+  TaskChecks c;
+  c.task = "retrieve-and-store";
+  c.start_layouts = [](const LongHorizonTask& t) { return t.DemoLayouts(3); };
+  c.start_true = {"drawer_closed", "block_in_tunnel"};
+  c.start_false = {"drawer_open",    "handle_grasped", "block_grasped",   "block_out_of_tunnel",
+                   "block_on_table", "block_held",     "block_in_drawer", "success"};
+  c.check_start = [](const PandaEnv& env, const PandaLayout& l) {
     const Eigen::Vector3d block = env.FieldVec3("block_pos");
     EXPECT_LT((block - (kNominalBlock + Eigen::Vector3d(l.offsets[0], l.offsets[1], 0))).norm(), 5e-4);
     EXPECT_NEAR(env.Metric("block_height"), 0.0, 5e-4);
@@ -56,13 +80,30 @@ TEST(PandaRetrieveAndStoreTest, StartsWithTheBlockInTheTunnelAndTheDrawerClosed)
     EXPECT_NEAR(env.Metric("block_tunnel_clearance"), std::max(-0.125 + dx, -0.095 - dx), 5e-4);
     EXPECT_LT((env.FieldVec3("tunnel_pos") - kTunnel).norm(), 1e-12);
     EXPECT_LT((env.FieldVec3("handle_pos") - Eigen::Vector3d(0.07, 0, 0.06)).norm(), 1e-4);
-    // nothing moves while the robot holds still for 5 s
-    for (int i = 0; i < 100; ++i) env.StepJoints(PandaSpec::Rest(), -1.0);
-    EXPECT_LT((env.FieldVec3("block_pos") - block).norm(), 1e-4);
-    EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4);
-    EXPECT_EQ(env.warning_count(), 0);
-  }
+  };
+  // nothing moves while the robot holds still for 5 s
+  c.still_fields = {{"block_pos", 1e-4}};
+  c.check_still = [](const PandaEnv& env) { EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4); };
+  // the twelve demonstration layouts (those of appl demos --n 12)
+  c.demo_layouts = 12;
+  c.max_success_step = 700;
+  c.check_demo = CheckGraspDuringDemo;
+  c.exact_replay = {0};
+  c.ik_replay = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
+  c.accepted_goals = {{"drawer_closed", "block_in_tunnel"}, {"drawer_open", "block_out_of_tunnel"}};
+  c.rejected_goals = {
+      {{"handle_grasped"}, "is not pursued"},
+      {{"block_in_tunnel", "block_in_drawer"}, "contradicts another goal predicate about the block"},
+      {{"success", "drawer_open"}, "contradicts another goal predicate about the drawer"},
+      {{"block_held", "drawer_closed"}, "cannot hold the block with the drawer closed"},
+      {{"block_in_tunnel", "block_out_of_tunnel"}, "contradicts"},
+  };
+  c.solved_cases = {"task/resume-block-held", "task/retrieve-and-hold", "composition/close-drawer-block-stays",
+                    "composition/store-leave-open"};
+  return c;
 }
+
+INSTANTIATE_TEST_SUITE_P(RetrieveAndStore, PandaTaskTest, ::testing::Values(Checks()));
 
 // A top-down grasp over the block's middle: the fingers come down on the roof, never reach
 // the block, and closing grasps nothing.
@@ -152,89 +193,6 @@ TEST(PandaRetrieveAndStoreTest, PredicatesAndMetricsOnHandMadeStates) {
   EXPECT_TRUE(env.Predicate("drawer_closed"));
 }
 
-TEST(PandaRetrieveAndStoreTest, PlannerRejectsGoalsItCannotPursue) {
-  EXPECT_NO_THROW(T().MakePlanner({"drawer_closed", "block_in_tunnel"}));
-  EXPECT_NO_THROW(T().MakePlanner({"drawer_open", "block_out_of_tunnel"}));
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"handle_grasped"}), Error, "is not pursued");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"block_in_tunnel", "block_in_drawer"}), Error,
-                             "contradicts another goal predicate about the block");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"success", "drawer_open"}), Error,
-                             "contradicts another goal predicate about the drawer");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"block_held", "drawer_closed"}), Error,
-                             "cannot hold the block with the drawer closed");
-  APPL_EXPECT_THROWS_MESSAGE(T().MakePlanner({"block_in_tunnel", "block_out_of_tunnel"}), Error,
-                             "contradicts");
-}
-
-// The twelve demonstration layouts (those of appl demos --n 12): the planner succeeds
-// without warnings and with every IK solve converged; the carried block does not slip in
-// the grasp (TCP frame) while its end is gripped and slid out of the tunnel, nor while it is
-// carried lifted (grasped, more than 2 cm up); and the TCP poses the joint commands reach,
-// replayed through the IK with the recorded joint commands as its posture set (how
-// demonstrations are replayed), succeed too.  The first episode is also replayed from its
-// commanded targets, bit for bit.
-TEST(PandaRetrieveAndStoreTest, PlannerSolvesTheDemonstrationLayoutsAndItsTcpPosesReplayThroughTheIk) {
-  const auto& schema = T().info().schema;
-  const int tcp = schema.OffsetOf("tcp_pos"), quat = schema.OffsetOf("tcp_quat"),
-            block = schema.OffsetOf("block_pos");
-  const int grasped = T().info().PredicateIndex("block_grasped"),
-            in_tunnel = T().info().PredicateIndex("block_in_tunnel");
-  const auto layouts = T().DemoLayouts(12);
-  for (size_t i = 0; i < layouts.size(); ++i) {
-    const PandaLayout& l = layouts[i];
-    PandaEnv env(T(), l);
-    auto planner = T().MakePlanner();
-    const PandaEpisodeRecord rec = RunPandaEpisode(env, *planner);
-    ASSERT_TRUE(rec.success) << l.id;
-    EXPECT_LT(rec.success_step, 700) << l.id;
-    EXPECT_EQ(rec.warnings, 0) << l.id << ": " << env.warning_summary();
-    EXPECT_EQ(rec.ik_unconverged, 0) << l.id;
-
-    // slip: the block centre in the TCP frame after step t is in obs[t + 1]
-    double slip[2] = {0, 0};  // sliding, carrying
-    bool was[2] = {false, false};
-    Eigen::Vector3d ref[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-    const double z0 = rec.obs[0][block + 2];
-    for (size_t t = 0; t + 1 < rec.obs.size(); ++t) {
-      const auto& o = rec.obs[t + 1];
-      const Eigen::Quaterniond q(o[quat], o[quat + 1], o[quat + 2], o[quat + 3]);
-      const Eigen::Vector3d p_block(o[block], o[block + 1], o[block + 2]);
-      const Eigen::Vector3d p_tcp(o[tcp], o[tcp + 1], o[tcp + 2]);
-      const Eigen::Vector3d in_tcp = q.toRotationMatrix().transpose() * (p_block - p_tcp);
-      const bool g = rec.predicates[t][grasped];
-      const bool now[2] = {g && rec.predicates[t][in_tunnel], g && p_block.z() - z0 > 0.02};
-      for (int k = 0; k < 2; ++k) {
-        if (now[k] && !was[k]) ref[k] = in_tcp;
-        if (now[k]) slip[k] = std::max(slip[k], (in_tcp - ref[k]).norm());
-        was[k] = was[k] || now[k];
-      }
-    }
-    EXPECT_TRUE(was[0] && was[1]) << l.id;
-    EXPECT_LT(slip[0], 2e-3) << l.id << " sliding";
-    EXPECT_LT(slip[1], 2e-3) << l.id << " carrying";
-
-    if (i == 0) {
-      ActionReplay targets(rec.actions);
-      const PandaEpisodeRecord again = RunPandaEpisode(env, targets);
-      EXPECT_TRUE(again.success);
-      EXPECT_EQ(again.success_step, rec.success_step);
-      EXPECT_EQ(0, std::memcmp(again.final_state.data(), rec.final_state.data(),
-                               sizeof(double) * rec.final_state.size()));
-    }
-    PandaEnv fresh(T(), l);
-    fresh.set_postures(PostureSet(rec.joint_commands));
-    ActionReplay reached(rec.reached);
-    PandaRunOptions replay;
-    replay.record = false;
-    const PandaEpisodeRecord rep = RunPandaEpisode(fresh, reached, replay);
-    EXPECT_TRUE(rep.success) << l.id;
-    EXPECT_EQ(rep.warnings, 0) << l.id;
-    EXPECT_LT(std::abs(rep.success_step - rec.success_step), 10) << l.id;
-    std::printf("%s: success at step %d (IK replay %d), slip sliding %.2f mm, carrying %.2f mm\n",
-                l.id.c_str(), rec.success_step, rep.success_step, 1e3 * slip[0], 1e3 * slip[1]);
-  }
-}
-
 // Beyond the suites: pushed 35 mm away from the robot, only 20 mm of the block stick out of
 // the near mouth, too little for the fingers; the planner grasps the 60 mm sticking out of
 // the far mouth instead and slides the block out that way.
@@ -273,21 +231,6 @@ TEST(PandaRetrieveAndStoreTest, AFreshPlannerTakesOverAtEveryStage) {
     while (!env.success() && env.step_count() < 2000) env.Step(second->Act(env));
     EXPECT_TRUE(env.success()) << "taken over at " << stage << " (step " << handover << ")";
     EXPECT_EQ(env.warning_count(), 0) << stage;
-  }
-}
-
-TEST(PandaRetrieveAndStoreTest, PlannerSolvesTaskLevelAndCompositionCases) {
-  for (const char* id : {"task/resume-block-held", "task/retrieve-and-hold",
-                         "composition/close-drawer-block-stays", "composition/store-leave-open"}) {
-    bool found = false;
-    for (const auto& c : GenerateCases(T())) {
-      if (c.id != id) continue;
-      found = true;
-      const CaseOutcome o = RunPlannerOnCase(T(), c);
-      EXPECT_TRUE(o.success) << id << " after " << o.steps << " steps";
-      EXPECT_EQ(o.warnings, 0) << id;
-    }
-    EXPECT_TRUE(found) << id;
   }
 }
 
