@@ -3,7 +3,7 @@
 appl_add_module(policy
   SOURCES recipe.cc normalizer.cc dataset.cc prior_data.cc prior_check.cc unet.cc scheduler.cc network.cc package.cc serialize.cc optimizer.cc small_conv.cc
           blocked_conv.cc blocked_unet.cc
-          trainer.cc policy.cc rollout.cc bench.cc
+          trainer.cc policy.cc controller.cc rollout.cc bench.cc
   DEPS appl_data appl_prior ${TORCH_LIBRARIES}
   PCH ${PROJECT_SOURCE_DIR}/include/appl/policy/pch.h)
 
@@ -27,5 +27,5 @@ target_link_libraries(appl_policy PUBLIC OpenMP::OpenMP_CXX)
 
 appl_add_test(policy_test LABEL unit PCH_FROM appl_policy
   SOURCES test/recipe_test.cc test/normalizer_test.cc test/unet_test.cc test/scheduler_test.cc
-          test/dataset_test.cc test/trainer_test.cc test/rollout_test.cc test/optimizer_test.cc
+          test/dataset_test.cc test/trainer_test.cc test/rollout_test.cc test/controller_test.cc test/optimizer_test.cc
   DEPS appl_policy)

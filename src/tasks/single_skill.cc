@@ -163,6 +163,8 @@ TaskInfo SingleSkillInfo() {
       "(dx, dy, dz, g) in [-1, 1]^4 at 80 Hz: the mocap target of the gripper moves by "
       "0.01 m per unit along each world axis (clipped), g > 0 closes the fingers, g < 0 "
       "opens them";
+  info.action_low = {-1.0, -1.0, -1.0, -1.0};
+  info.action_high = {1.0, 1.0, 1.0, 1.0};
   info.control_hz = 1.0 / GripperSpec::kControlDt;
   info.predicates = {{"success", "the task's success predicate (success_rule)"}};
   info.max_steps = 500;

@@ -29,7 +29,7 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
                                                  const RolloutOptions& options = {},
                                                  ProgressBar* progress = nullptr);
 
-/// Checks that `policy` can act in `task` (same schema, the single-skill action layout).
+/// Checks that `policy` can act in `task` (controller.h's CheckCompatible on its spec).
 void CheckCompatible(const Policy& policy, const tasks::SingleSkillTask& task);
 
 }  // namespace appl::policy

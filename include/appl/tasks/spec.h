@@ -54,6 +54,9 @@ struct TaskSpec {
   std::vector<std::string> action_names;
   /// One paragraph on what an action does (for agents and documentation).
   std::string action_description;
+  /// Bounds of each action component (action_schema order), ±infinity where there are
+  /// none.  Controllers that produce continuous actions (learned policies) clamp to them.
+  std::vector<double> action_low, action_high;
   double control_hz = 0;  ///< control steps per second
   std::vector<MetricSpec> metrics;
   /// Named sub-goals; always ends with "success" (the task's success predicate).

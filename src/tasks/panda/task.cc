@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "appl/core/error.h"
 #include "appl/core/rng.h"
@@ -21,6 +22,11 @@ LongHorizonInfo::LongHorizonInfo() {
       "first two columns of the target rotation matrix, orthonormalized), gripper in [-1, 1] "
       "(+1 closes, -1 opens); the shared IK turns the pose into joint targets for the arm's "
       "joint PD, resolving redundancy toward the nearest demonstrated posture";
+  // the pose is unbounded (the IK answers for what it reaches); the gripper is [-1, 1]
+  action_low.assign(PandaAction::kDim, -std::numeric_limits<double>::infinity());
+  action_high.assign(PandaAction::kDim, std::numeric_limits<double>::infinity());
+  action_low.back() = -1.0;
+  action_high.back() = 1.0;
   control_hz = 1.0 / PandaSpec::kControlDt;
   max_steps = 5000;
 }
