@@ -57,6 +57,7 @@ add_subdirectory(src/data)
 add_subdirectory(src/prior)
 add_subdirectory(src/policy)
 add_subdirectory(src/agent)
+add_subdirectory(src/exec)
 add_subdirectory(src/eval)
 add_subdirectory(apps/appl)
 

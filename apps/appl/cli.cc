@@ -194,7 +194,7 @@ const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
       MakeTasksCommand(),  MakeLayoutsCommand(), MakeExpertCommand(),
       MakeDemosCommand(),  MakeReplayCommand(), MakeRenderCommand(), MakeInspectCommand(),
-      MakeCasesCommand(),  MakePlannerCommand(),
+      MakeCasesCommand(),  MakePlannerCommand(), MakeExecCommand(),
       MakePriorCommand(),  MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
       MakeDesignCommand(),
       MakeExp1Command(),

@@ -88,6 +88,7 @@ Command MakeDesignCommand();
 Command MakeExp1Command();
 Command MakeCasesCommand();
 Command MakePlannerCommand();
+Command MakeExecCommand();
 Command MakeHelpCommand();
 
 }  // namespace appl::cli

@@ -14,7 +14,17 @@ namespace {
 int Run(const Args& args) {
   const auto& task = tasks::panda::FindLongHorizonTask(args.Get("task"));
   const std::string suite = args.Get("suite");
-  auto cases = suite == "all" ? tasks::panda::GenerateCases(task) : tasks::panda::CasesOf(task, suite);
+  if (suite != "all") tasks::panda::CheckSuiteName(suite);
+  std::vector<tasks::panda::CaseSpec> cases;
+  if (args.Has("cases")) {
+    // A user's case file: every case is validated against its task when read.
+    for (auto& c : tasks::panda::ReadCaseFile(args.Get("cases")))
+      if (c.task == task.name() && (suite == "all" || c.suite == suite)) cases.push_back(std::move(c));
+    APPL_CHECK(!cases.empty(), "--cases ", args.Get("cases"), ": holds no ", suite == "all" ? "" : suite + " ",
+               "case of ", task.name());
+  } else {
+    cases = suite == "all" ? tasks::panda::GenerateCases(task) : tasks::panda::CasesOf(task, suite);
+  }
   if (args.Has("limit")) {
     const int64_t n = args.GetInt("limit");
     APPL_CHECK(n >= 1, "--limit: expected a positive integer, got ", n);
@@ -49,12 +59,15 @@ Command MakePlannerCommand() {
   c.name = "planner";
   c.summary = "run a long-horizon task's scripted planner on a case suite";
   c.description =
-      "Prepares every case of the suite (see appl cases) and runs the task's planner for the "
+      "Prepares every case of the suite (see appl cases; or of a case file in the same format, "
+      "--cases) and runs the task's planner for the "
       "case's goal until the goal first holds or the 5,000-step cap.  One line per case, then "
       "the count; exits with status 3 when a case fails or raises simulator warnings.";
-  c.examples = {"appl planner --task drawer-exchange --suite motion"};
+  c.examples = {"appl planner --task drawer-exchange --suite motion",
+                "appl planner --task drawer-exchange --cases my_cases.json"};
   c.flags = {{"task", "NAME", "long-horizon task", "", true},
              {"suite", "SUITE", "motion, task, composition or all", "all", false},
+             {"cases", "FILE", "run the cases of this case file (docs/formats.md) instead of the frozen ones", "", false},
              {"limit", "N", "run only the first N cases", "", false},
              {"threads", "N", "worker threads (auto: one per hardware thread)", DefaultThreads(), false}};
   c.run = Run;
