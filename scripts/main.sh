@@ -4,11 +4,12 @@
 # one; for each long-horizon (Panda) task record its 12 planner demonstrations and check
 # that they replay bit-exactly and succeed when replayed through the shared IK; then train
 # a plain diffusion policy (recipe quick) on 5 drawer-open demonstrations and evaluate it
-# on the 50 development states.
+# on the 50 development states; and compose drawer-exchange from planner sub-goal calls
+# through the executor on its 8 motion-OOD cases (examples/calls/drawer-exchange.json).
 #   scripts/main.sh                         every task
 #   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
 # Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
-#          runs/policies/drawer-open-quick-d5/ (a policy package).
+#          runs/policies/drawer-open-quick-d5/ (a policy package), runs/exec/*.json (traces).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -36,5 +37,13 @@ if [[ -f runs/demos/drawer-open.h5 ]]; then
     --out runs/policies/drawer-open-quick-d5 --force
   "$APPL" rollout --policy runs/policies/drawer-open-quick-d5 --split dev --quiet
 fi
+if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
+  echo "== executor: drawer-exchange composed from planner calls on its motion cases"
+  mkdir -p runs/exec
+  for k in 0 1 2 3 4 5 6 7; do
+    "$APPL" exec --task drawer-exchange --case "motion/$k" --calls examples/calls/drawer-exchange.json \
+      --out "runs/exec/drawer-exchange-motion-$k.json" | tail -n 1
+  done
+fi
 echo "done: demonstrations in runs/demos/, filmstrips in runs/render/<task>/filmstrip.png,"
-echo "      a policy in runs/policies/drawer-open-quick-d5"
+echo "      a policy in runs/policies/drawer-open-quick-d5, executor traces in runs/exec/"
