@@ -3,7 +3,8 @@ project(appl VERSION 0.1.0 LANGUAGES C CXX)
 
 # APPL: Agent Priors-guided Policy Learning.  One CMake target per module, in the
 # dependency order written in docs/architecture.md: core -> sim -> tasks -> data -> prior -> policy
-# -> agent -> eval.
+# -> agent -> eval;
+# library (the Exp. 2 construction agent) depends on data.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -59,6 +60,7 @@ add_subdirectory(src/policy)
 add_subdirectory(src/agent)
 add_subdirectory(src/exec)
 add_subdirectory(src/eval)
+add_subdirectory(src/library)
 add_subdirectory(apps/appl)
 
 if(APPL_BUILD_TESTS)

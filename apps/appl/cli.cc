@@ -198,6 +198,7 @@ const std::vector<Command>& Commands() {
       MakePriorCommand(),  MakeTrainCommand(),  MakePolicyCommand(), MakeRolloutCommand(), MakeBenchCommand(),
       MakeDesignCommand(),
       MakeExp1Command(),
+      MakeLibraryCommand(),
       MakeHelpCommand(),
   };
   return commands;

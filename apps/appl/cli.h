@@ -86,6 +86,7 @@ Command MakeRolloutCommand();
 Command MakeBenchCommand();
 Command MakeDesignCommand();
 Command MakeExp1Command();
+Command MakeLibraryCommand();
 Command MakeCasesCommand();
 Command MakePlannerCommand();
 Command MakeExecCommand();
