@@ -21,6 +21,12 @@ double MedianD(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Fixed-point text that never shows "-0.000".
+std::string Fixed(double x, int digits) {
+  const double unit = std::pow(10.0, -digits);
+  return FormatFixed(std::abs(x) < unit / 2 ? 0.0 : x, digits);
+}
+
 std::string RangeText(const std::vector<int>& v) {
   const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
   return *lo == *hi ? std::to_string(*lo) : std::to_string(*lo) + "–" + std::to_string(*hi);
@@ -60,9 +66,9 @@ std::vector<std::string> MovedFields(const TaskSignals& sig, const std::vector<D
 std::string ListFields(const std::vector<std::string>& names) {
   constexpr size_t kMax = 4;
   std::vector<std::string> shown(names.begin(), names.begin() + std::min(names.size(), kMax));
-  std::string s = Quoted(shown);
-  if (names.size() > kMax) s += " and " + std::to_string(names.size() - kMax) + " more";
-  return s;
+  if (names.size() <= kMax) return Quoted(shown);
+  for (auto& n : shown) n = "`" + n + "`";
+  return Join(shown, ", ") + " and " + std::to_string(names.size() - kMax) + " more";
 }
 
 }  // namespace
@@ -72,7 +78,7 @@ void DescribeSkill(const TaskSignals& sig, const std::vector<data::DemoEpisode>&
   SkillEntry& s = seg.skills[k];
   const Piece& p = pieces[0][k];
   const int n_skills = static_cast<int>(seg.skills.size());
-  const std::string obj = s.grasped.empty() ? "" : "the " + s.grasped;
+  const std::string obj = s.grasped.empty() ? "" : "`" + s.grasped + "`";
   std::vector<int> core;
   for (const auto& d : seg.demos) core.push_back(d.ranges[k].core_stop - d.ranges[k].core_start);
 
@@ -92,9 +98,9 @@ void DescribeSkill(const TaskSignals& sig, const std::vector<data::DemoEpisode>&
         for (int t = r.core_start; t < r.core_stop; ++t) a += events[d].object_turn_rate[p.object][t] / sig.spec.control_hz;
         turned.push_back(a);
       }
-      what += "turns it in the hand (" + FormatFixed(MedianD(turned) * 180 / M_PI, 0) + "° of turning, median)";
+      what += "turns it in the hand (" + Fixed(MedianD(turned) * 180 / M_PI, 0) + "° of turning, median)";
     } else {
-      what += "carries it";
+      what += "moves it";
     }
     if (p.flags & kPieceRelease) what += " and releases it";
   }
@@ -109,7 +115,7 @@ void DescribeSkill(const TaskSignals& sig, const std::vector<data::DemoEpisode>&
       a.push_back(eps[d].obs.Row(r.core_start)[off]);
       b.push_back(eps[d].obs.Row(r.core_stop - 1)[off]);
     }
-    what += " `" + f + "` goes from " + FormatFixed(MedianD(a), 3) + " to " + FormatFixed(MedianD(b), 3) + " " +
+    what += " `" + f + "` goes from " + Fixed(MedianD(a), 3) + " to " + Fixed(MedianD(b), 3) + " " +
             sig.spec.schema.Field(f).unit + " (median).";
   }
   if (s.criterion.empty()) what += " Achieves no predicate that is false at its entry in every demonstration.";
@@ -137,7 +143,8 @@ void DescribeSkill(const TaskSignals& sig, const std::vector<data::DemoEpisode>&
     s.handoff_event = "release";
     h += "after releasing " + obj + ", at the first step from which " +
          (s.criterion.empty() ? std::string("the grasp predicate is off")
-                              : Quoted(s.criterion) + " hold until the next grasp");
+                              : Quoted(s.criterion) + (s.criterion.size() == 1 ? " holds" : " hold") +
+                                    " until the next grasp");
   } else if (pieces[0][k + 1].flags & kPieceReorient) {
     s.handoff_event = "reorientation_onset";
     h += "while holding " + obj + ", when it starts turning (above " + FormatDouble(opt.events.rotation_speed) +

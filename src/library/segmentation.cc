@@ -313,13 +313,17 @@ json SummarizeSegmentation(const json& sub) {
   const size_t k_count = skills.size();
   std::vector<std::vector<int>> core(k_count), supervised(k_count), shared(k_count);
   std::vector<std::vector<int>> handoff_shared(k_count > 0 ? k_count - 1 : 0);
+  std::vector<json> shared_rows(handoff_shared.size(), json::array());
   for (const auto& d : sub["demos"]) {
     const std::vector<SkillRange> r = RangesOf(d);
     for (size_t k = 0; k < k_count; ++k) {
       core[k].push_back(r[k].core_stop - r[k].core_start);
       supervised[k].push_back(r[k].stop - r[k].start);
       shared[k].push_back((r[k].core_start - r[k].start) + (r[k].stop - r[k].core_stop));
-      if (k + 1 < k_count) handoff_shared[k].push_back(r[k].stop - r[k + 1].start);
+      if (k + 1 < k_count) {
+        handoff_shared[k].push_back(r[k].stop - r[k + 1].start);
+        shared_rows[k].push_back({r[k + 1].start, r[k].stop});
+      }
     }
   }
   auto stats = [](const std::vector<int>& v) {
@@ -342,7 +346,10 @@ json SummarizeSegmentation(const json& sub) {
   }
   json handoffs = json::array();
   for (size_t k = 0; k + 1 < k_count; ++k)
-    handoffs.push_back({{"from", skills[k]["name"]}, {"to", skills[k + 1]["name"]}, {"shared_steps", stats(handoff_shared[k])}});
+    handoffs.push_back({{"from", skills[k]["name"]},
+                        {"to", skills[k + 1]["name"]},
+                        {"shared_steps", stats(handoff_shared[k])},
+                        {"shared", shared_rows[k]}});
   return {{"skills", out_skills}, {"handoffs", handoffs}};
 }
 

@@ -17,7 +17,8 @@ using nlohmann::json;
 
 bool Pred(const data::DemoEpisode& ep, int row, int q) { return ep.predicates.Row(row)[q] > 0.5; }
 
-double Round4(double x) { return std::round(x * 1e4) / 1e4; }
+// Four decimals, and never -0 ("-0.0" in JSON reads like a sign that is not there).
+double Round4(double x) { return std::round(x * 1e4) / 1e4 + 0.0; }
 
 // The first row in [lo, hi) from which every predicate of `qs` holds through hi - 1
 // (lo when `qs` is empty; hi - 1 when they hold only there).

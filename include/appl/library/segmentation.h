@@ -97,7 +97,8 @@ void RequireValidSegmentation(const nlohmann::json& submission, const Submission
                               const std::string& source);
 
 /// Per skill, over the demos: core durations, supervised rows (range lengths) and shared
-/// rows (range rows that lie in a neighbour's core), and per handoff the shared steps.
+/// rows (range rows that lie in a neighbour's core); per handoff the shared steps and,
+/// per demo, the shared rows [successor's range start, predecessor's range stop).
 /// Requires a valid submission.
 nlohmann::json SummarizeSegmentation(const nlohmann::json& submission);
 /// The summary as a fixed-width text table.

@@ -2,6 +2,8 @@
 // crafted submission, fails with a message naming the field, the value and the rule.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 
 #include "appl/core/atomic_file.h"
@@ -205,6 +207,7 @@ TEST(SegmentationCheckTest, SummaryCountsCoresSupervisedAndSharedSteps) {
   // Handoff drawer_open -> red_to_pad: [22, 38) and [30, 50).
   EXPECT_EQ(s["handoffs"][0]["shared_steps"]["min"], 16);
   EXPECT_EQ(s["handoffs"][0]["shared_steps"]["max"], 20);
+  EXPECT_EQ(s["handoffs"][0]["shared"], json::parse("[[22, 38], [30, 50]]"));
   EXPECT_NE(SummaryTable(Valid()).find("red_to_pad"), std::string::npos);
 }
 
