@@ -113,24 +113,19 @@ std::vector<Piece> PiecesOf(const TaskSignals& sig, const DemoEvents& ev, const 
     cur.object = cy.object;
     cur.flags |= kPieceGrasp;
     int last = cy.grasp_on;  // the latest boundary inside this cycle (or its grasp)
+    // Ends the current piece at `step` inside the grasp and starts the next one there.
+    const auto split = [&](int step) {
+      cur.end_in_grasp = true;
+      cur.fixed_end = step;
+      out.push_back(cur);
+      cur = Piece();
+      cur.object = cy.object;
+      last = step;
+    };
     for (const auto& [r0, r1] : ReorientationPhases(sig, ev, cy.object, cy.grasp_on, cy.grasp_off, opt)) {
-      if (r0 - last >= opt.min_skill_steps) {
-        cur.end_in_grasp = true;
-        cur.fixed_end = r0;
-        out.push_back(cur);
-        cur = Piece();
-        cur.object = cy.object;
-        last = r0;
-      }
+      if (r0 - last >= opt.min_skill_steps) split(r0);
       cur.flags |= kPieceReorient;
-      if (cy.grasp_off - r1 >= opt.min_skill_steps && r1 - last >= opt.min_skill_steps) {
-        cur.end_in_grasp = true;
-        cur.fixed_end = r1;
-        out.push_back(cur);
-        cur = Piece();
-        cur.object = cy.object;
-        last = r1;
-      }
+      if (cy.grasp_off - r1 >= opt.min_skill_steps && r1 - last >= opt.min_skill_steps) split(r1);
     }
     if (cy.grasp_off >= ev.steps) break;  // held to the end: later cycles cannot exist
     cur.flags |= kPieceRelease;

@@ -138,6 +138,11 @@ Segmentation SegmentEpisodes(const tasks::TaskSpec& spec, const std::vector<data
   std::vector<std::vector<int>> start(n_demos, std::vector<int>(n_skills + 1, 0));
   for (int d = 0; d < n_demos; ++d) start[d][n_skills] = eps[d].steps();
   for (int b = 0; b + 1 < n_skills; ++b) {
+    for (int d = 1; d < n_demos; ++d)
+      APPL_CHECK(pieces[d][b].end_in_grasp == pieces[0][b].end_in_grasp, "demo_", eps[d].index,
+                 ": the handoff after skill ", b + 1, (pieces[d][b].end_in_grasp ? " lies inside" : " follows"),
+                 " a grasp, in demo_", eps[0].index, " it ", (pieces[0][b].end_in_grasp ? "lies inside" : "follows"),
+                 " one; the embedded segmenter needs demonstrations that agree");
     if (pieces[0][b].end_in_grasp) {
       for (int d = 0; d < n_demos; ++d) start[d][b + 1] = pieces[d][b].fixed_end;
     } else {
