@@ -7,6 +7,7 @@
 #include "appl/core/error.h"
 #include "appl/library/events.h"
 #include "appl/tasks/registry.h"
+#include "recorded.h"
 #include "synthetic.h"
 
 namespace appl::library {
@@ -95,6 +96,56 @@ TEST(EventsTest, AnEpisodeWithoutPredicatesIsRefused) {
     FAIL() << "expected appl::Error";
   } catch (const Error& err) {
     EXPECT_NE(std::string(err.what()).find("demo_3: predicates have shape (0, 0)"), std::string::npos) << err.what();
+  }
+}
+
+// ---- recorded demonstrations --------------------------------------------------------
+
+// The first step of an event (kind, subject) in a demo, or -1.
+int FirstStep(const DemoEvents& ev, EventKind kind, const std::string& subject) {
+  for (const auto& e : ev.events)
+    if (e.kind == kind && e.subject == subject) return e.step;
+  return -1;
+}
+
+// Drawer exchange as its planner demonstrates it: the handle is grasped and the drawer
+// pulled open, the red block taken from the drawer to the pad, the blue block from the
+// table into the drawer.  The events must show exactly that order in all 12 demos.
+TEST(EventsRecordedTest, DrawerExchangeDemosShowTheirGraspsMotionsAndSubGoalsInOrder) {
+  const data::DemoReader reader(testing::RecordedDemos("drawer-exchange").string());
+  const TaskSignals sig(reader.task().spec());
+  ASSERT_EQ(reader.info().num_demos, 12);
+  for (int k = 0; k < reader.info().num_demos; ++k) {
+    const data::DemoEpisode ep = reader.Read(k);
+    const DemoEvents ev = ExtractEvents(sig, ep);
+    SCOPED_TRACE("demo_" + std::to_string(k));
+    ASSERT_EQ(ev.steps, ep.steps());
+    for (size_t i = 1; i < ev.events.size(); ++i) EXPECT_LE(ev.events[i - 1].step, ev.events[i].step);
+    // Contact only ever begins while the gripper command closes.
+    for (const auto& e : ev.events)
+      if (e.kind == EventKind::kGraspOn) EXPECT_TRUE(ev.closing[e.step]) << e.subject << " at " << e.step;
+    const int handle = FirstStep(ev, EventKind::kGraspOn, "handle");
+    const int red = FirstStep(ev, EventKind::kGraspOn, "red");
+    const int blue = FirstStep(ev, EventKind::kGraspOn, "blue");
+    ASSERT_GE(handle, 0);
+    EXPECT_LT(handle, red);
+    EXPECT_LT(red, blue);
+    EXPECT_LE(FirstStep(ev, EventKind::kGripperClose, "gripper"), handle);
+    // The drawer moves while its handle is held, and opens before the red block is taken.
+    const int drawer = FirstStep(ev, EventKind::kArticulationOnset, "drawer_disp");
+    EXPECT_GT(drawer, handle);
+    EXPECT_LT(drawer, FirstStep(ev, EventKind::kGraspOff, "handle"));
+    const int opened = FirstStep(ev, EventKind::kPredicateOn, "drawer_open");
+    EXPECT_GT(opened, drawer);
+    EXPECT_LT(opened, red);
+    // Each block starts moving once it is held and reaches its goal after the release.
+    EXPECT_GE(FirstStep(ev, EventKind::kMotionOnset, "red_pos"), red);
+    EXPECT_GE(FirstStep(ev, EventKind::kMotionOnset, "blue_pos"), blue);
+    EXPECT_GT(FirstStep(ev, EventKind::kPredicateOn, "red_on_pad"), FirstStep(ev, EventKind::kGraspOff, "red") - 1);
+    EXPECT_GT(FirstStep(ev, EventKind::kPredicateOn, "blue_in_drawer"), blue);
+    // The episode ends with the task done; nothing the tracker follows is the TCP.
+    EXPECT_TRUE(ev.predicates[reader.task().spec().PredicateIndex("success")].back());
+    EXPECT_EQ(FirstStep(ev, EventKind::kMotionOnset, "tcp_pos"), -1);
   }
 }
 

@@ -6,15 +6,17 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
-#include <thread>
+#include <map>
+#include <set>
 
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
-#include "appl/core/parallel.h"
 #include "appl/library/segmenter.h"
-#include "appl/tasks/episode.h"
 #include "appl/tasks/registry.h"
+#include "appl/test_config.h"
+#include "recorded.h"
 #include "synthetic.h"
 
 namespace appl::library {
@@ -163,22 +165,38 @@ TEST(SegmenterTest, BadOptionsAreRefused) {
   EXPECT_THROW(o.Validate(), Error);
 }
 
-// ---- recorded demonstrations --------------------------------------------------------
-
-// The task's planner on its first 12 demonstration layouts, written like appl demos.
-fs::path Record(const std::string& task_name) {
-  const tasks::Task& task = tasks::FindTask(task_name);
-  const auto layouts = task.DemoLayoutJson(12);
-  std::vector<tasks::EpisodeRecord> eps(layouts.size());
-  ParallelFor(static_cast<int>(layouts.size()), std::max(1u, std::thread::hardware_concurrency()), [&](int i) {
-    auto env = task.MakeEnv(layouts[i]);
-    auto planner = task.MakeScripted();
-    eps[i] = tasks::RunEpisode(*env, *planner, tasks::DemoRecording());
-  });
-  const fs::path p = fs::temp_directory_path() / ("appl_library_" + task_name + "_" + std::to_string(::getpid()) + ".h5");
-  data::WriteDemos(p, task, eps, "library_test");
-  return p;
+// The embedded segmenter reads everything from the task's description: no source file of
+// the module spells a long-horizon task's name, or a predicate or field name that only
+// some of the tasks have.
+TEST(SegmenterTest, NoTaskSpecificNameAppearsInTheModulesCode) {
+  std::map<std::string, int> tasks_with;  // quoted name -> how many tasks have it
+  const auto names = tasks::TaskNames(tasks::Suite::kLongHorizon);
+  for (const auto& t : names) {
+    const tasks::TaskSpec& s = Spec(t);
+    std::set<std::string> own = {t};
+    std::string snake = t;
+    std::replace(snake.begin(), snake.end(), '-', '_');
+    own.insert(snake);
+    for (const auto& p : s.predicates) own.insert(p.name);
+    for (const auto& m : s.metrics) own.insert(m.name);
+    for (const auto& f : s.schema.fields()) own.insert(f.name);
+    for (const auto& n : own) ++tasks_with[n];
+  }
+  ASSERT_EQ(names.size(), 5u);
+  std::vector<fs::path> files;
+  for (const char* dir : {"src/library", "include/appl/library"})
+    for (const auto& e : fs::directory_iterator(fs::path(APPL_SOURCE_DIR) / dir))
+      if (e.is_regular_file()) files.push_back(e.path());
+  ASSERT_GE(files.size(), 8u);
+  for (const auto& f : files) {
+    const std::string text = ReadFile(f);
+    for (const auto& [name, count] : tasks_with)
+      if (count < static_cast<int>(names.size()))
+        EXPECT_EQ(text.find("\"" + name + "\""), std::string::npos) << f.filename() << " names \"" << name << "\"";
+  }
 }
+
+// ---- recorded demonstrations --------------------------------------------------------
 
 struct RecordedCase {
   std::string task;
@@ -189,7 +207,7 @@ class SegmenterRecordedTest : public ::testing::TestWithParam<RecordedCase> {};
 
 TEST_P(SegmenterRecordedTest, TwelveDemosShareOneSkillSequenceCoveredWithOverlapAndTheOutputIsDeterministic) {
   const RecordedCase& c = GetParam();
-  const fs::path file = Record(c.task);
+  const fs::path file = testing::RecordedDemos(c.task);
   const fs::path dir = fs::temp_directory_path() / ("appl_library_out_" + c.task + "_" + std::to_string(::getpid()));
   const SubmissionContext ctx = ContextOfDemoFile(file.string());
   const Segmentation s = SegmentDemoFile(file.string(), c.task);
@@ -222,7 +240,6 @@ TEST_P(SegmenterRecordedTest, TwelveDemosShareOneSkillSequenceCoveredWithOverlap
   WriteSegmentation(dir / "b.json", SegmentDemoFile(file.string(), c.task).ToJson(), ctx);
   EXPECT_EQ(ReadFile(dir / "a.json"), ReadFile(dir / "b.json"));
   fs::remove_all(dir);
-  fs::remove(file);
 }
 
 INSTANTIATE_TEST_SUITE_P(Tasks, SegmenterRecordedTest,
