@@ -54,8 +54,8 @@ Cues CuesAt(const tasks::TaskSpec& spec, const std::vector<data::DemoEpisode>& e
   return c;
 }
 
-// Every prefix of a field name that ends before an underscore ("drawer", "drawer_tray"
-// of "drawer_tray_pos"): the places a predicate may name as a destination.
+// Every prefix of a field name that ends before an underscore ("a" and "a_b" of
+// "a_b_pos"): the places a predicate may name as a destination.
 std::set<std::string> Places(const ObservationSchema& schema) {
   std::set<std::string> out;
   for (const auto& f : schema.fields())
