@@ -101,10 +101,10 @@ TEST(EventsTest, AnEpisodeWithoutPredicatesIsRefused) {
 
 // ---- recorded demonstrations --------------------------------------------------------
 
-// The first step of an event (kind, subject) in a demo, or -1.
-int FirstStep(const DemoEvents& ev, EventKind kind, const std::string& subject) {
+// The first step at or after `from` of an event (kind, subject) in a demo, or -1.
+int FirstStep(const DemoEvents& ev, EventKind kind, const std::string& subject, int from = 0) {
   for (const auto& e : ev.events)
-    if (e.kind == kind && e.subject == subject) return e.step;
+    if (e.kind == kind && e.subject == subject && e.step >= from) return e.step;
   return -1;
 }
 
@@ -138,8 +138,13 @@ TEST(EventsRecordedTest, DrawerExchangeDemosShowTheirGraspsMotionsAndSubGoalsInO
     const int opened = FirstStep(ev, EventKind::kPredicateOn, "drawer_open");
     EXPECT_GT(opened, drawer);
     EXPECT_LT(opened, red);
-    // Each block starts moving once it is held and reaches its goal after the release.
-    EXPECT_GE(FirstStep(ev, EventKind::kMotionOnset, "red_pos"), red);
+    // The red block rides out with the drawer, then moves again once it is held; the
+    // blue block rests on the table until it is held.  Each reaches its goal after its
+    // release.
+    EXPECT_LT(FirstStep(ev, EventKind::kMotionOnset, "red_pos"), red);
+    const int red_moves = FirstStep(ev, EventKind::kMotionOnset, "red_pos", red);
+    EXPECT_GE(red_moves, red);
+    EXPECT_LT(red_moves, FirstStep(ev, EventKind::kGraspOff, "red"));
     EXPECT_GE(FirstStep(ev, EventKind::kMotionOnset, "blue_pos"), blue);
     EXPECT_GT(FirstStep(ev, EventKind::kPredicateOn, "red_on_pad"), FirstStep(ev, EventKind::kGraspOff, "red") - 1);
     EXPECT_GT(FirstStep(ev, EventKind::kPredicateOn, "blue_in_drawer"), blue);
