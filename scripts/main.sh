@@ -5,11 +5,13 @@
 # that they replay bit-exactly and succeed when replayed through the shared IK; then train
 # a plain diffusion policy (recipe quick) on 5 drawer-open demonstrations and evaluate it
 # on the 50 development states; and compose drawer-exchange from planner sub-goal calls
-# through the executor on its 8 motion-OOD cases (examples/calls/drawer-exchange.json).
+# through the executor on its 8 motion-OOD cases (examples/calls/drawer-exchange.json),
+# after segmenting its demonstrations into skills (the construction agent's first step).
 #   scripts/main.sh                         every task
 #   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
 # Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
-#          runs/policies/drawer-open-quick-d5/ (a policy package), runs/exec/*.json (traces).
+#          runs/policies/drawer-open-quick-d5/ (a policy package), runs/exec/*.json (traces),
+#          runs/library/drawer-exchange/{segmentation,events}.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -38,6 +40,9 @@ if [[ -f runs/demos/drawer-open.h5 ]]; then
   "$APPL" rollout --policy runs/policies/drawer-open-quick-d5 --split dev --quiet
 fi
 if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
+  echo "== library: segment drawer-exchange's 12 demonstrations into skills (embedded backend)"
+  "$APPL" library segment --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
+    --out runs/library/drawer-exchange --quiet
   echo "== executor: drawer-exchange composed from planner calls on its motion cases"
   mkdir -p runs/exec
   for k in 0 1 2 3 4 5 6 7; do
@@ -46,4 +51,5 @@ if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
   done
 fi
 echo "done: demonstrations in runs/demos/, filmstrips in runs/render/<task>/filmstrip.png,"
-echo "      a policy in runs/policies/drawer-open-quick-d5, executor traces in runs/exec/"
+echo "      a policy in runs/policies/drawer-open-quick-d5, executor traces in runs/exec/,"
+echo "      drawer-exchange's skills in runs/library/drawer-exchange/segmentation.json"
