@@ -19,11 +19,14 @@ endif()
 configure_file(llm_prompt.cc.in ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc @ONLY)
 
 appl_add_module(agent
-  SOURCES tools.cc selection.cc session.cc designer.cc training_evaluator.cc
+  SOURCES tools.cc selection.cc session.cc designer.cc training_evaluator.cc machine.cc
           llm_client.cc llm_parse.cc llm_designer.cc backend.cc ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc
   DEPS appl_policy appl_data appl_prior appl_tasks)
 # valijson is header-only and used only inside the module's sources; libcurl likewise.
 target_link_libraries(appl_agent PRIVATE valijson CURL::libcurl)
+# machine.cc asks oneDNN (the library appl_policy and LibTorch run on) which ISA it uses.
+target_include_directories(appl_agent SYSTEM PRIVATE ${DNNL_INCLUDE_DIR})
+target_link_libraries(appl_agent PRIVATE ${DNNL_LIBRARY})
 # appl_policy passes -fopenmp on to whatever links it, which invalidates the shared core
 # header; reuse the policy module's precompiled header instead.
 if(APPL_PCH)

@@ -1,8 +1,10 @@
 #include "appl/agent/selection.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "appl/core/error.h"
+#include "appl/core/strings.h"
 #include "appl/tasks/layout.h"
 
 namespace appl::agent {
@@ -33,68 +35,107 @@ bool Eligible(const SelectionEntry& e) {
          e.parameters >= 0;
 }
 
-// < 0: a is preferred, > 0: b is preferred; `why` names the deciding criterion.
-int Compare(const SelectionEntry& a, const SelectionEntry& b, std::string* why) {
-  const double sa = a.score(), sb = b.score();
-  if (std::fabs(sa - sb) > kScoreTieTolerance) {
-    *why = "score";
-    return sa > sb ? -1 : 1;
-  }
-  if (a.latency_ms != b.latency_ms) {
-    *why = "latency";
-    return a.latency_ms < b.latency_ms ? -1 : 1;
-  }
-  if (a.parameters != b.parameters) {
-    *why = "parameters";
-    return a.parameters < b.parameters ? -1 : 1;
-  }
-  *why = "id";
-  return a.id < b.id ? -1 : (a.id > b.id ? 1 : 0);
+// The rule applied in stages; each stage narrows the set of indices still in the running.
+struct Decision {
+  int winner = -1;
+  std::string decided_by = "none";
+  std::vector<int> eligible, score_tied, latency_tied, parameter_tied;
+  double best_score = 0, fastest_ms = 0;
+};
+
+Decision Decide(const std::vector<SelectionEntry>& entries) {
+  Decision d;
+  for (size_t i = 0; i < entries.size(); ++i)
+    if (Eligible(entries[i])) d.eligible.push_back(static_cast<int>(i));
+  if (d.eligible.empty()) return d;
+  d.best_score = entries[d.eligible[0]].score();
+  for (int i : d.eligible) d.best_score = std::max(d.best_score, entries[i].score());
+  for (int i : d.eligible)
+    if (d.best_score - entries[i].score() <= kScoreTieTolerance) d.score_tied.push_back(i);
+  d.fastest_ms = entries[d.score_tied[0]].latency_ms;
+  for (int i : d.score_tied) d.fastest_ms = std::min(d.fastest_ms, entries[i].latency_ms);
+  const double bound = (1.0 + kLatencyTolerance) * d.fastest_ms;
+  for (int i : d.score_tied)
+    if (entries[i].latency_ms <= bound) d.latency_tied.push_back(i);
+  int64_t fewest = entries[d.latency_tied[0]].parameters;
+  for (int i : d.latency_tied) fewest = std::min(fewest, entries[i].parameters);
+  for (int i : d.latency_tied)
+    if (entries[i].parameters == fewest) d.parameter_tied.push_back(i);
+  d.winner = d.parameter_tied[0];
+  for (int i : d.parameter_tied)
+    if (entries[i].id < entries[d.winner].id) d.winner = i;
+  if (d.eligible.size() == 1)
+    d.decided_by = "only-eligible";
+  else if (d.score_tied.size() == 1)
+    d.decided_by = "score";
+  else if (d.latency_tied.size() == 1)
+    d.decided_by = "latency";
+  else if (d.parameter_tied.size() == 1)
+    d.decided_by = "parameters";
+  else
+    d.decided_by = "id";
+  return d;
 }
 
-// Index of the winner and the criterion that separated it from the runner-up.
-int Winner(const std::vector<SelectionEntry>& entries, std::string* why) {
-  int best = -1;
-  for (size_t i = 0; i < entries.size(); ++i) {
-    if (!Eligible(entries[i])) continue;
-    std::string unused;
-    if (best < 0 || Compare(entries[i], entries[best], &unused) < 0) best = static_cast<int>(i);
-  }
-  if (best < 0) {
-    *why = "none";
-    return -1;
-  }
-  // The deciding criterion is the one that separates the winner from its closest rival.
-  int rival = -1;
-  std::string rival_why;
-  static const std::map<std::string, int> kDepth = {{"score", 0}, {"latency", 1}, {"parameters", 2}, {"id", 3}};
-  for (size_t i = 0; i < entries.size(); ++i) {
-    if (static_cast<int>(i) == best || !Eligible(entries[i])) continue;
-    std::string w;
-    Compare(entries[best], entries[i], &w);
-    if (rival < 0 || kDepth.at(w) > kDepth.at(rival_why)) {
-      rival = static_cast<int>(i);
-      rival_why = w;
-    }
-  }
-  *why = rival < 0 ? "only-eligible" : rival_why;
-  return best;
+std::string Ids(const std::vector<SelectionEntry>& entries, const std::vector<int>& idx) {
+  std::vector<std::string> ids;
+  for (int i : idx) ids.push_back(entries[i].id);
+  std::sort(ids.begin(), ids.end());
+  return Join(ids, ", ");
+}
+
+std::string Listed(const std::vector<SelectionEntry>& entries, const std::vector<int>& idx,
+                   std::string (*value)(const SelectionEntry&)) {
+  std::vector<int> sorted = idx;
+  std::sort(sorted.begin(), sorted.end(), [&](int a, int b) { return entries[a].id < entries[b].id; });
+  std::vector<std::string> parts;
+  for (int i : sorted) parts.push_back(entries[i].id + " " + value(entries[i]));
+  return Join(parts, ", ");
+}
+
+std::string Ms(const SelectionEntry& e) { return FormatFixed(e.latency_ms, 2) + " ms"; }
+std::string Params(const SelectionEntry& e) { return std::to_string(e.parameters); }
+
+// One sentence that says what decided, with the numbers the rule compared.
+std::string Sentence(const std::vector<SelectionEntry>& entries, const Decision& d) {
+  if (d.winner < 0) return "no candidate is eligible: the selection is null";
+  const std::string w = entries[d.winner].id;
+  const std::string score = FormatFixed(d.best_score, 3);
+  if (d.decided_by == "only-eligible") return w + " is the only eligible candidate";
+  if (d.decided_by == "score") return w + " has the highest dev score (" + score + ")";
+  const std::string tie = Ids(entries, d.score_tied) + " tie on the dev score (" + score + ")";
+  const std::string band = "within " + FormatFixed(1.0 + kLatencyTolerance, 1) + "x the fastest (" +
+                           FormatFixed(d.fastest_ms, 2) + " ms)";
+  if (d.decided_by == "latency")
+    return tie + "; only " + w + "'s latency is " + band + " (" + Listed(entries, d.score_tied, Ms) + ")";
+  const std::string lat = "; their latencies count as equal, " + band + " (" + Listed(entries, d.latency_tied, Ms) + ")";
+  if (d.decided_by == "parameters")
+    return tie + lat + "; " + w + " has the fewest parameters (" + Listed(entries, d.latency_tied, Params) + ")";
+  return tie + lat + "; the parameters tie too (" + Params(entries[d.winner]) + "): the smallest id, " + w + ", wins";
 }
 
 }  // namespace
 
 std::optional<std::string> SelectCandidate(const std::vector<SelectionEntry>& entries) {
-  std::string why;
-  const int w = Winner(entries, &why);
-  if (w < 0) return std::nullopt;
-  return entries[w].id;
+  const Decision d = Decide(entries);
+  if (d.winner < 0) return std::nullopt;
+  return entries[d.winner].id;
 }
 
 nlohmann::json ExplainSelection(const std::vector<SelectionEntry>& entries) {
-  std::string why;
-  const int w = Winner(entries, &why);
+  const Decision d = Decide(entries);
+  const auto in = [](const std::vector<int>& v, size_t i) {
+    return std::find(v.begin(), v.end(), static_cast<int>(i)) != v.end();
+  };
+  const auto ids = [&](const std::vector<int>& v) {
+    std::vector<std::string> out;
+    for (int i : v) out.push_back(entries[i].id);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
   nlohmann::json list = nlohmann::json::array();
-  for (const auto& e : entries) {
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const SelectionEntry& e = entries[i];
     list.push_back({{"id", e.id},
                     {"eligible", Eligible(e)},
                     {"valid", e.valid},
@@ -102,11 +143,46 @@ nlohmann::json ExplainSelection(const std::vector<SelectionEntry>& entries) {
                     {"dev_c", e.dev_c},
                     {"dev_e", e.dev_e},
                     {"latency_ms", e.latency_ms},
-                    {"parameters", e.parameters}});
+                    {"parameters", e.parameters},
+                    {"score_tied", in(d.score_tied, i)},
+                    {"latency_tied", in(d.latency_tied, i)}});
   }
-  return {{"selected", w < 0 ? nlohmann::json(nullptr) : nlohmann::json(entries[w].id)},
-          {"decided_by", why},
+  return {{"version", kSelectionRuleVersion},
+          {"latency_tolerance", kLatencyTolerance},
+          {"selected", d.winner < 0 ? nlohmann::json(nullptr) : nlohmann::json(entries[d.winner].id)},
+          {"decided_by", d.decided_by},
+          {"decision", Sentence(entries, d)},
+          {"score_tied", ids(d.score_tied)},
+          {"latency_tied", ids(d.latency_tied)},
           {"candidates", list}};
+}
+
+std::vector<SelectionEntry> EntriesFromExplanation(const nlohmann::json& explanation) {
+  APPL_CHECK(explanation.is_object() && explanation.contains("candidates") && explanation.at("candidates").is_array(),
+             "selection record: expected an object with a 'candidates' list");
+  std::vector<SelectionEntry> out;
+  const auto& list = explanation.at("candidates");
+  for (size_t k = 0; k < list.size(); ++k) {
+    const auto& c = list[k];
+    const std::string where = "selection record: candidates/" + std::to_string(k);
+    for (const char* f : {"id", "valid", "dev_c", "dev_e", "latency_ms", "parameters"})
+      APPL_CHECK(c.contains(f), where, "/", f, ": missing");
+    SelectionEntry e;
+    e.id = c.at("id").get<std::string>();
+    e.valid = c.at("valid").get<bool>();
+    e.dev_c = c.at("dev_c").get<double>();
+    e.dev_e = c.at("dev_e").get<double>();
+    e.latency_ms = c.at("latency_ms").get<double>();
+    e.parameters = c.at("parameters").get<int64_t>();
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::string SelectionRuleText() {
+  return "maximize 0.5 dev_c + 0.5 dev_e (equal cell weights); ties: lower latency (latencies within " +
+         FormatFixed(1.0 + kLatencyTolerance, 1) +
+         "x the fastest tied candidate's count as equal), then fewer parameters, then the smaller id";
 }
 
 }  // namespace appl::agent

@@ -617,7 +617,7 @@ struct DesignSession::State {
     const int pool = cand[3].frozen() ? 4 : 3;
     return {{"split", "dev"},
             {"models", models},
-            {"rule", "maximize 0.5 dev_c + 0.5 dev_e (equal cell weights); ties: lower latency, fewer parameters, smaller id"},
+            {"rule", SelectionRuleText()},
             {"rule_selection", ExplainSelection(Entries(fb, pool))}};
   }
 

@@ -83,6 +83,28 @@ DevResult DevResultFromJson(const json& j) {
   return r;
 }
 
+StoredDevResult ReadStoredDevResult(const fs::path& entry) {
+  const fs::path path = entry / "result.json";
+  std::error_code ec;
+  APPL_CHECK(fs::is_regular_file(path, ec), "training evaluator: '", path.string(), "' does not exist");
+  json j;
+  try {
+    j = json::parse(ReadFile(path));
+  } catch (const json::exception& e) {
+    throw Error("training evaluator: '" + path.string() + "' is not JSON (" + e.what() + ")");
+  }
+  StoredDevResult s;
+  try {
+    s.key = j.at("key").get<std::string>();
+    s.model = j.value("model", "");
+    s.result = DevResultFromJson(j.at("result"));
+  } catch (const json::exception& e) {
+    throw Error("training evaluator: '" + path.string() + "': " + e.what());
+  }
+  if (j.contains("machine")) s.machine = MachineInfo::FromJson(j.at("machine"));
+  return s;
+}
+
 TrainingEvaluator::TrainingEvaluator(TrainingEvaluatorOptions options) : options_(std::move(options)) {
   APPL_CHECK(!options_.cache_dir.empty(), "training evaluator: cache_dir is required");
   std::error_code ec;
@@ -124,10 +146,9 @@ DevResult TrainingEvaluator::EvaluateDev(const ModelRequest& m) {
   const fs::path result_path = p.dir / "result.json";
   std::error_code ec;
   const auto stored_result = [&]() {
-    const json stored = json::parse(ReadFile(result_path));
-    APPL_CHECK(stored.at("key").get<std::string>() == p.key, "training evaluator: '", result_path.string(),
-               "' belongs to another key");
-    return DevResultFromJson(stored.at("result"));
+    const StoredDevResult stored = ReadStoredDevResult(p.dir);
+    APPL_CHECK(stored.key == p.key, "training evaluator: '", result_path.string(), "' belongs to another key");
+    return stored.result;
   };
   if (fs::exists(result_path, ec)) return stored_result();
   // Another process sharing the cache may be training this entry: wait for it, then use
@@ -185,7 +206,12 @@ DevResult TrainingEvaluator::EvaluateDev(const ModelRequest& m) {
   r.parameters = policy.manifest().parameters;
   ++evaluations_;
 
-  WriteFileAtomic(result_path, json{{"key", p.key}, {"model", m.id}, {"result", DevResultToJson(r)}}.dump(2) + "\n");
+  WriteFileAtomic(result_path, json{{"key", p.key},
+                                    {"model", m.id},
+                                    {"result", DevResultToJson(r)},
+                                    {"machine", CurrentMachine().ToJson()}}
+                                    .dump(2) +
+                                    "\n");
   return r;
 }
 

@@ -2,7 +2,7 @@
 # evaluation, resumable caches, a worker pool), the paired stratified bootstrap, and the
 # report (tables, intervals, plot).
 appl_add_module(eval
-  SOURCES bootstrap.cc exp1.cc exp1_report.cc
+  SOURCES bootstrap.cc exp1.cc exp1_condition.cc exp1_report.cc
   DEPS appl_agent)
 if(APPL_PCH)
   set_target_properties(appl_eval PROPERTIES PRECOMPILE_HEADERS_REUSE_FROM appl_policy)

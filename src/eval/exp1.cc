@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "appl/agent/designer.h"
+#include "appl/agent/machine.h"
 #include "appl/agent/training_evaluator.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
@@ -20,6 +21,7 @@
 #include "appl/core/parallel.h"
 #include "appl/core/strings.h"
 #include "appl/data/demos.h"
+#include "appl/eval/exp1_condition.h"
 #include "appl/policy/policy.h"
 #include "appl/policy/rollout.h"
 #include "appl/policy/trainer.h"
@@ -32,7 +34,6 @@ using nlohmann::json;
 
 namespace {
 constexpr const char* kConfigFormat = "appl-exp1-config";
-constexpr const char* kConditionFormat = "appl-exp1-condition";
 constexpr const char* kTestFormat = "appl-exp1-test";
 constexpr const char* kTestSplit = "test";
 constexpr const char* kModelIds[] = {"B0", "B1", "A1", "A2", "A3", "A4"};
@@ -113,7 +114,8 @@ json TestEvaluation(const Exp1Options& o, const std::string& training_key, const
     if (oc.success) c["successes"] = c["successes"].get<int>() + 1;
   }
   const json result = {{"format", kTestFormat}, {"version", 1},   {"key", key},
-                       {"inputs", key_json},    {"cells", cells}, {"episodes", episodes}};
+                       {"inputs", key_json},    {"cells", cells}, {"episodes", episodes},
+                       {"machine", agent::CurrentMachine().ToJson()}};
   WriteFileAtomic(path, result.dump(1) + "\n");
   ++*evaluations;
   return result;
@@ -179,7 +181,7 @@ Exp1Condition RunCondition(const Exp1Options& o, const std::string& task_name, i
   std::error_code ec;
   if (fs::exists(dir / "condition.json", ec)) {
     c.cached = true;
-    c.record = json::parse(ReadFile(dir / "condition.json"));
+    c.record = UpgradeConditionRecord(json::parse(ReadFile(dir / "condition.json")));
     return c;
   }
   // A session that did not finish is started over; what it trained is in the cache.
@@ -233,17 +235,19 @@ Exp1Condition RunCondition(const Exp1Options& o, const std::string& task_name, i
       continue;
     }
     const fs::path entry = trainer.CacheEntry(req->second);
-    const json dev = json::parse(ReadFile(entry / "result.json"));
-    const std::string key = dev.at("key").get<std::string>();
-    const json test = TestEvaluation(o, key, entry / "package", task, id, &test_evaluations);
+    const agent::StoredDevResult dev = agent::ReadStoredDevResult(entry);
+    const json test = TestEvaluation(o, dev.key, entry / "package", task, id, &test_evaluations);
     m["valid"] = true;
     m["program_sha256"] = req->second.program_sha256;
-    m["training_key"] = key;
+    m["training_key"] = dev.key;
     m["package"] = fs::relative(entry / "package", o.out).string();
-    m["parameters"] = dev.at("result").at("parameters");
-    m["latency_ms"] = dev.at("result").at("latency_ms");
-    m["dev"] = dev.at("result").at("cells");
+    m["parameters"] = dev.result.parameters;
+    m["latency_ms"] = dev.result.latency_ms;
+    m["dev"] = agent::DevResultToJson(dev.result).at("cells");
     m["test"] = {{"key", test.at("key")}, {"cells", test.at("cells")}, {"episodes", test.at("episodes")}};
+    // Entries and test files written before the machine was recorded have none.
+    m["machine"] = {{"dev", dev.machine ? dev.machine->ToJson() : json(nullptr)},
+                    {"test", test.value("machine", json(nullptr))}};
     models[id] = m;
   }
   const json& sel = state.at("selections");
@@ -252,7 +256,8 @@ Exp1Condition RunCondition(const Exp1Options& o, const std::string& task_name, i
   };
   c.seconds = Seconds(t0);
   c.record = {{"format", kConditionFormat},
-              {"version", 1},
+              {"version", kConditionVersion},
+              {"machine", agent::CurrentMachine().ToJson()},
               {"task", task_name},
               {"n", n},
               {"demos", demos.string()},

@@ -6,11 +6,13 @@
 #include <map>
 #include <sstream>
 
+#include "appl/agent/machine.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/eval/bootstrap.h"
 #include "appl/eval/exp1.h"
+#include "appl/eval/exp1_condition.h"
 
 namespace appl::eval {
 namespace fs = std::filesystem;
@@ -84,6 +86,25 @@ json IntervalJson(const Interval& i) { return {{"estimate", i.estimate}, {"lo", 
 std::string WithInterval(const json& i) {
   return Pct(i.at("estimate").get<double>()) + " [" + Pct(i.at("lo").get<double>()) + ", " +
          Pct(i.at("hi").get<double>()) + "]";
+}
+
+// The distinct machines that measured a condition (its own record, every model's dev and
+// test results), as one line each; empty when none was recorded (version-1 records).
+std::vector<std::string> Machines(const json& condition) {
+  std::vector<std::string> out;
+  const auto add = [&](const json& m) {
+    if (!m.is_object()) return;
+    const std::string text = agent::MachineInfo::FromJson(m).Summary();
+    if (std::find(out.begin(), out.end(), text) == out.end()) out.push_back(text);
+  };
+  add(condition.value("machine", json(nullptr)));
+  for (const auto& [id, m] : condition.at("models").items()) {
+    const json machine = m.value("machine", json(nullptr));
+    if (!machine.is_object()) continue;
+    add(machine.value("dev", json(nullptr)));
+    add(machine.value("test", json(nullptr)));
+  }
+  return out;
 }
 
 std::string SvgEscape(const std::string& s) {
@@ -174,15 +195,28 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
   APPL_CHECK(config.value("format", "") == "appl-exp1-config", "exp1 report: '", (out / "config.json").string(),
              "' is not an exp1 configuration");
 
-  // The finished conditions; they must form a full grid.
+  // The finished conditions; they must form a full grid.  A condition without its
+  // condition.json is taken from results.json when that holds it: the committed form of a
+  // run (docs/results/) keeps only config.json and results.json.
+  std::map<std::pair<std::string, int>, json> stored;
+  if (fs::is_regular_file(out / "results.json", ec)) {
+    const json previous = json::parse(ReadFile(out / "results.json"));
+    for (const auto& c : previous.value("conditions", json::array()))
+      stored[{c.at("task").get<std::string>(), c.at("n").get<int>()}] = c;
+  }
   std::vector<std::string> tasks;
   std::vector<int> ns;
   std::map<std::pair<std::string, int>, json> conditions;
   for (const auto& t : config.at("tasks"))
     for (const auto& n : config.at("ns")) {
-      const fs::path p = ConditionDir(out, t.get<std::string>(), n.get<int>()) / "condition.json";
-      if (!fs::exists(p, ec)) continue;
-      conditions[{t, n}] = json::parse(ReadFile(p));
+      const std::pair<std::string, int> key = {t.get<std::string>(), n.get<int>()};
+      const fs::path p = ConditionDir(out, key.first, key.second) / "condition.json";
+      if (fs::exists(p, ec))
+        conditions[key] = UpgradeConditionRecord(json::parse(ReadFile(p)));
+      else if (stored.count(key))
+        conditions[key] = UpgradeConditionRecord(stored.at(key));
+      else
+        continue;
       if (std::find(tasks.begin(), tasks.end(), t) == tasks.end()) tasks.push_back(t);
       if (std::find(ns.begin(), ns.end(), n.get<int>()) == ns.end()) ns.push_back(n);
     }
@@ -424,12 +458,52 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
           std::string f = m.value("family", json(nullptr)).is_string() ? m.at("family").get<std::string>() : "";
           return id.get<std::string>() + (f.empty() ? "" : " (" + f + ")");
         };
+        const auto by = [&](const char* s) {
+          const json& sel = c.value("selections", json::object());
+          if (!sel.contains(s) || !sel.at(s).contains("rule")) return std::string("-");
+          return sel.at(s).at("rule").value("decided_by", std::string("-"));
+        };
         const json& w = c.at("work");
-        rows.push_back({t, std::to_string(n), sys("q3"), sys("q4"),
-                        FormatFixed(w.at("seconds").get<double>() / 60.0, 1), std::to_string(w.at("trainings").get<int>())});
+        const std::vector<std::string> machines = Machines(c);
+        rows.push_back({t, std::to_string(n), sys("q3"), by("q3"), sys("q4"), by("q4"),
+                        FormatFixed(w.at("seconds").get<double>() / 60.0, 1), std::to_string(w.at("trainings").get<int>()),
+                        machines.empty() ? "not recorded" : Join(machines, "; ")});
       }
-    md << MdTable({"Task", "N", "q3", "q4", "minutes", "trainings"}, rows);
-    md << "\nMinutes are the wall time of the run that did the condition's work (cached steps cost nothing).\n";
+    md << MdTable({"Task", "N", "q3", "q3 decided by", "q4", "q4 decided by", "minutes", "trainings", "machine"}, rows);
+    md << "\nMinutes are the wall time of the run that did the condition's work (cached steps cost nothing). "
+          "Machine: CPU, the ISA of ATen's / oneDNN's kernels and the intra-op threads of every process that "
+          "measured the condition (results are bitwise repeatable only on the same; see docs/results/README.md).\n";
+    std::vector<std::string> ties, rederived;
+    for (const auto& t : tasks)
+      for (int n : ns) {
+        const json& sel = conditions.at({t, n}).value("selections", json::object());
+        for (const char* q : {"q3", "q4"}) {
+          if (!sel.contains(q) || !sel.at(q).contains("rule")) continue;
+          const json& rule = sel.at(q).at("rule");
+          const std::string name = t + " N=" + std::to_string(n) + " " + q;
+          if (rule.value("decided_by", "") != "score" && rule.contains("decision"))
+            ties.push_back(name + ": " + rule.at("decision").get<std::string>());
+          if (sel.at(q).contains("previous")) {
+            const json& p = sel.at(q).at("previous");
+            const auto text = [](const json& j) { return j.is_string() ? j.get<std::string>() : j.dump(); };
+            rederived.push_back(name + ": " + text(p.value("candidate", json(nullptr))) + " (rule " +
+                                text(p.value("rule_version", json(1))) + ", decided by " +
+                                text(p.value("decided_by", json(nullptr))) + ") -> " +
+                                text(sel.at(q).at("candidate")) + " (rule " + text(rule.value("version", json(1))) +
+                                ", decided by " + text(rule.value("decided_by", json(nullptr))) + ")");
+          }
+        }
+      }
+    if (!ties.empty()) {
+      md << "\n### Selections decided by a tie-break\n\n";
+      for (const auto& x : ties) md << "- " << x << "\n";
+    }
+    if (!rederived.empty()) {
+      md << "\n### Selections re-derived from recorded dev results\n\n"
+            "These conditions were recorded under an earlier selection rule; q3 and q4 are recomputed from the "
+            "recorded dev scores, latencies and parameters (no model retrained):\n\n";
+      for (const auto& x : rederived) md << "- " << x << "\n";
+    }
     std::vector<std::string> notes;
     for (const auto& t : tasks)
       for (int n : ns) {

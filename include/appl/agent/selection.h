@@ -1,9 +1,16 @@
 // The frozen selection rule of Exp. 1, as a pure function.
 //
 //   score = 0.5 · dev_C + 0.5 · dev_E     (each split's success weights its cells equally)
-//   highest score wins; ties (scores within 1e-12) go to the lower inference latency,
-//   then to fewer parameters, then to the smaller candidate id ("A1" < "A2").
+//   highest score wins (scores within 1e-12 are a tie);
+//   among the tied, the lower inference latency wins, where every latency within
+//   kLatencyTolerance of the fastest tied candidate's counts as equal;
+//   among those, fewer parameters win, then the smaller candidate id ("A1" < "A2").
 //   Invalid candidates are ineligible; with none eligible the selection is null.
+//
+// Why a tolerance (docs/agent.md, "Development feedback and selection"): the candidates of
+// one condition share the recipe, so their true inference costs differ by a few percent,
+// while a measured latency moves by a factor of two with machine load and CPU.  Within the
+// tolerance the parameter count, which is exact, decides.
 //
 // IID success is never part of the score and test results are never an input.
 #pragma once
@@ -36,7 +43,7 @@ struct SelectionEntry {
   bool valid = true;         ///< false: submitted invalid (never trained)
   double dev_c = 0;          ///< development success on C cells, in [0, 1]
   double dev_e = 0;          ///< development success on E cells, in [0, 1]
-  double latency_ms = 0;     ///< inference latency of one policy call
+  double latency_ms = 0;     ///< measured inference latency of one policy call
   int64_t parameters = 0;    ///< learned parameters of the complete system
 
   double score() const { return 0.5 * dev_c + 0.5 * dev_e; }
@@ -46,12 +53,38 @@ struct SelectionEntry {
 /// difference is far larger).
 inline constexpr double kScoreTieTolerance = 1e-12;
 
+/// Relative latency tolerance: among the candidates tied on score, a latency at most
+/// (1 + kLatencyTolerance) × the fastest one's counts as equal to it.  2.0 (a factor of 3)
+/// exceeds the largest spread measured between models of one architecture (a factor of
+/// 2.12, the same two models on one loaded machine; docs/agent.md).
+inline constexpr double kLatencyTolerance = 2.0;
+
+/// The version of the rule recorded with every explanation.  1: exact latency comparison
+/// (records written before the tolerance; they carry no version field); 2: the tolerance.
+inline constexpr int kSelectionRuleVersion = 2;
+
 /// The selected id, or nullopt when no entry is eligible.  Entries that are invalid or
-/// whose score, latency or parameter count is not finite / negative are ineligible.
+/// whose score, latency or parameter count is not finite / negative are ineligible.  The
+/// result does not depend on the order of the entries.
 std::optional<std::string> SelectCandidate(const std::vector<SelectionEntry>& entries);
 
-/// Why the rule chose what it chose: every entry with its score and eligibility, and the
-/// deciding criterion ("score", "latency", "parameters", "id", "only-eligible", "none").
+/// Why the rule chose what it chose:
+///   selected           the id or null
+///   decided_by         "score" (the only best score), "latency" (the only candidate within
+///                      the tolerance of the fastest tied one), "parameters" (latencies tied
+///                      within the tolerance, the fewest parameters), "id" (parameters tied
+///                      too), "only-eligible" or "none"
+///   decision           one sentence saying the same with the numbers
+///   version, latency_tolerance, score_tied, latency_tied (ids), candidates (every entry
+///   with its score, eligibility and whether it tied on score and on latency)
 nlohmann::json ExplainSelection(const std::vector<SelectionEntry>& entries);
+
+/// The rule's inputs as recorded in an explanation's "candidates" (what ExplainSelection
+/// writes, in any rule version), so that a recorded selection can be recomputed.
+/// Throws appl::Error naming the entry and field when one is missing.
+std::vector<SelectionEntry> EntriesFromExplanation(const nlohmann::json& explanation);
+
+/// One line for people: the rule as the session states it to a designer.
+std::string SelectionRuleText();
 
 }  // namespace appl::agent

@@ -7,7 +7,8 @@
 //
 //   cache_dir/<key>/request.json   what the key was computed from (for people)
 //   cache_dir/<key>/package/       the policy package (policy::Train's out_dir)
-//   cache_dir/<key>/result.json    the DevResult, written last (atomically)
+//   cache_dir/<key>/result.json    the DevResult and the machine that measured it
+//                                  (MachineInfo), written last (atomically)
 //
 // where key = SHA-256 of (task, program hash, SHA-256 of the program's canonical JSON,
 // data hash of D_N, N, the recipe's JSON, rollout seed, dev layouts per cell).  A request
@@ -19,9 +20,11 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "appl/agent/evaluator.h"
+#include "appl/agent/machine.h"
 #include "appl/policy/recipe.h"
 
 namespace appl::agent {
@@ -73,5 +76,15 @@ std::string TrainingCacheKey(const std::string& task, const std::string& program
 
 nlohmann::json DevResultToJson(const DevResult& r);
 DevResult DevResultFromJson(const nlohmann::json& j);
+
+/// A cache entry's result.json.
+struct StoredDevResult {
+  std::string key;
+  std::string model;
+  DevResult result;
+  std::optional<MachineInfo> machine;  ///< absent in entries written before it was recorded
+};
+/// Reads `entry`/result.json; throws appl::Error when it is missing or malformed.
+StoredDevResult ReadStoredDevResult(const std::filesystem::path& entry);
 
 }  // namespace appl::agent
