@@ -1,19 +1,18 @@
 // appl design — one Exp. 1 design session (task × N) with the embedded or the LLM
 // designer (live or replayed) and the real training evaluator.
 #include <algorithm>
+#include <climits>
 #include <cstdio>
 #include <filesystem>
-#include <iterator>
 #include <string>
 
 #include "appl/agent/backend.h"
+#include "appl/agent/options.h"
 #include "appl/agent/session.h"
 #include "appl/agent/training_evaluator.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
-#include "appl/data/demos.h"
-#include "appl/tasks/registry.h"
 #include "common.h"
 
 namespace appl::cli {
@@ -21,44 +20,35 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string Rate(const json& entry, const char* key) {
-  if (!entry.is_object() || !entry.value("valid", false) || !entry.contains(key)) return "-";
-  return FormatFixed(entry.at(key).get<double>(), 3);
+// A development rate of a model's feedback, or "-" when it has none.
+std::string Rate(const agent::SessionSummary& state, const std::string& id, double agent::ModelFeedback::*rate) {
+  const auto it = state.feedback.find(id);
+  return it == state.feedback.end() || !it->second.valid ? "-" : FormatFixed(it->second.*rate, 3);
 }
 
-std::string Selection(const json& s) {
-  if (!s.is_object() || !s.contains("candidate")) return "(not recorded)";
-  const json& c = s.at("candidate");
-  std::string out = c.is_null() ? "null (no eligible candidate)" : c.get<std::string>();
-  if (s.contains("rule") && s.at("rule").contains("decided_by"))
-    out += " (decided by " + s.at("rule").at("decided_by").get<std::string>() + ")";
-  return out;
+std::string Selection(const agent::SessionSummary& state, const char* slot) {
+  const agent::SelectionRecord* s = state.selection(slot);
+  if (s == nullptr) return "(not recorded)";
+  return (s->candidate ? *s->candidate : "null (no eligible candidate)") + " (decided by " + s->rule.decided_by + ")";
+}
+
+// An int flag, clamped so that an out-of-range value reaches Validate() as out of range.
+int IntFlag(const Args& args, const char* name) {
+  return static_cast<int>(std::clamp<int64_t>(args.GetInt(name), INT_MIN, INT_MAX));
 }
 
 int Run(const Args& args) {
-  const std::string task = args.Get("task");
-  tasks::FindSingleSkillTask(task);  // throws naming the known tasks
-  const int64_t n = args.GetInt("n");
-  APPL_CHECK(std::find(std::begin(agent::kSessionNs), std::end(agent::kSessionNs), n) != std::end(agent::kSessionNs),
-             "--n ", n, ": expected 2, 5, 10 or 20 (the nested demonstration sets of Exp. 1)");
   const agent::DesignerBackendOptions backend = DesignerBackendFromArgs(args);
-  const fs::path demos = args.Get("demos");
-  std::error_code ec;
-  APPL_CHECK(fs::is_regular_file(demos, ec), "--demos '", demos.string(), "': does not exist or is not a file");
-  {
-    const data::DemoReader reader(demos);
-    APPL_CHECK(!reader.long_horizon() && reader.info().task == task, "--demos '", demos.string(),
-               "': holds demonstrations of '", reader.info().task, "', not of --task '", task, "'");
-    APPL_CHECK(reader.info().num_demos >= n, "--demos '", demos.string(), "': holds ", reader.info().num_demos,
-               " demonstrations, fewer than --n ", n);
-  }
-  const fs::path out = args.Get("out");
-  APPL_CHECK(!fs::exists(out / "session.json") && !fs::exists(out / "transcript.jsonl"), "--out '", out.string(),
-             "': already holds a session (choose a fresh directory)");
-  const fs::path priors = args.Get("priors");
-  for (const char* b : {"B0", "B1"})
-    APPL_CHECK(fs::exists(priors / task / (std::string(b) + ".json")), "--priors '", priors.string(), "': ",
-               (priors / task / (std::string(b) + ".json")).string(), " is missing (the baselines B0 and B1)");
+  agent::SessionOptions so;
+  so.task = args.Get("task");
+  so.n = IntFlag(args, "n");
+  so.demos = args.Get("demos");
+  so.priors = args.Get("priors");
+  so.out_dir = args.Get("out");
+  so.designer = backend.SessionDesignerName();
+  // The library's checks, reported with the flags' names.
+  agent::ValidateAsFlags([&] { so.Validate(); },
+                         {{"n", "--n"}, {"demos", "--demos"}, {"priors", "--priors"}, {"out_dir", "--out"}});
 
   policy::Recipe recipe = policy::Recipe::Preset(args.Get("recipe"));
   for (const auto& o : args.GetAll("set")) recipe.Override(o);
@@ -66,30 +56,23 @@ int Run(const Args& args) {
   APPL_CHECK(seed >= 0, "--seed ", seed, ": expected an integer >= 0");
 
   agent::TrainingEvaluatorOptions eo;
-  eo.demos = demos;
-  eo.cache_dir = args.Has("cache") ? fs::path(args.Get("cache")) : out / "cache";
+  eo.demos = so.demos;
+  eo.cache_dir = args.Has("cache") ? fs::path(args.Get("cache")) : so.out_dir / "cache";
   eo.recipe = recipe;
   eo.threads = args.Get("threads") == "auto" ? 0 : ThreadsFlag(args);
   eo.rollout_seed = static_cast<uint64_t>(seed);
   eo.progress = !args.Has("quiet");
+  agent::ValidateAsFlags([&] { eo.Validate(); }, {{"demos", "--demos"}, {"cache_dir", "--cache"}, {"threads", "--threads"}});
   agent::TrainingEvaluator evaluator(eo);
-
-  agent::SessionOptions so;
-  so.task = task;
-  so.n = static_cast<int>(n);
-  so.demos = demos;
-  so.priors = priors;
-  so.out_dir = out;
   so.evaluator = &evaluator;
-  so.designer = backend.SessionDesignerName();
   agent::DesignSession session(so);
   const agent::DesignerSummary run = agent::RunDesigner(session, backend);
-  const json state = session.StateJson();
+  const agent::SessionSummary state = session.Summary();
+  const fs::path& out = so.out_dir;
+  const std::string& task = so.task;
 
-  const json& fb = state.at("feedback");
-  const json& cands = state.at("candidates");
-  std::printf("design session %s, N = %lld, recipe %s: %s\n", task.c_str(), static_cast<long long>(n),
-              recipe.name.c_str(), out.string().c_str());
+  std::printf("design session %s, N = %d, recipe %s: %s\n", task.c_str(), so.n, recipe.name.c_str(),
+              out.string().c_str());
   std::printf("%s %s %s %s %s %s %s %s\n", Pad("model", 5).c_str(), Pad("family", 32).c_str(),
               Pad("check", 24).c_str(), Pad("iid", 6).c_str(), Pad("c", 6).c_str(), Pad("e", 6).c_str(),
               Pad("score", 6).c_str(), "title");
@@ -102,26 +85,25 @@ int Run(const Args& args) {
         const json d = json::parse(ReadFile(design));
         if (d.is_object() && d.contains("title") && d.at("title").is_string()) title = d.at("title").get<std::string>();
       }
-      if (cands.contains(id)) {
-        const json& c = cands.at(id);
-        check = c.at("status").get<std::string>() + ", " + std::to_string(c.at("checks_used").get<int>()) + " check" +
-                (c.at("checks_used").get<int>() == 1 ? "" : "s");
+      if (state.candidates.count(id)) {
+        const agent::CandidateSummary& c = state.candidates.at(id);
+        check = c.status + ", " + std::to_string(c.checks_used) + " check" + (c.checks_used == 1 ? "" : "s");
       } else {
         family = "-";
         check = "not written";
       }
     } else {
-      title = (priors / task / (std::string(id) + ".json")).string();
+      title = (so.priors / task / (std::string(id) + ".json")).string();
     }
-    const json entry = fb.contains(id) ? fb.at(id) : json(nullptr);
     // The frozen rule's score: 0.5 dev_c + 0.5 dev_e (= ood).
     std::printf("%s %s %s %s %s %s %s %s\n", Pad(id, 5).c_str(), Pad(family, 32).c_str(), Pad(check, 24).c_str(),
-                Pad(Rate(entry, "iid"), 6).c_str(), Pad(Rate(entry, "c"), 6).c_str(), Pad(Rate(entry, "e"), 6).c_str(),
-                Pad(Rate(entry, "ood"), 6).c_str(), title.c_str());
+                Pad(Rate(state, id, &agent::ModelFeedback::iid), 6).c_str(),
+                Pad(Rate(state, id, &agent::ModelFeedback::c), 6).c_str(),
+                Pad(Rate(state, id, &agent::ModelFeedback::e), 6).c_str(),
+                Pad(Rate(state, id, &agent::ModelFeedback::ood), 6).c_str(), title.c_str());
   }
-  const json& sel = state.at("selections");
-  std::printf("q3: %s\n", Selection(sel.contains("q3") ? sel.at("q3") : json(nullptr)).c_str());
-  std::printf("q4: %s\n", Selection(sel.contains("q4") ? sel.at("q4") : json(nullptr)).c_str());
+  std::printf("q3: %s\n", Selection(state, "q3").c_str());
+  std::printf("q4: %s\n", Selection(state, "q4").c_str());
   std::printf("%d trainings, %d evaluations (cache %s); transcript %s\n", evaluator.trainings(),
               evaluator.evaluations(), eo.cache_dir.string().c_str(), session.transcript_path().string().c_str());
   if (run.agent == "llm")
@@ -131,8 +113,8 @@ int Run(const Args& args) {
                 static_cast<long long>(run.output_tokens), FormatFixed(run.usd, 4).c_str(), run.stop_reason.c_str(), run.llm_transcript.string().c_str(),
                 backend.replay.empty() ? "" : (" (replayed from " + backend.replay.string() + ")").c_str());
   if (run.refusals > 0) std::printf("warning: %d tool calls were refused (see the transcript)\n", run.refusals);
-  APPL_CHECK(state.at("phase") == "complete", "appl design: the session ended in phase '",
-             state.at("phase").get<std::string>(), "', not 'complete' (designer stopped: ", run.stop_reason,
+  APPL_CHECK(state.complete(), "appl design: the session ended in phase '", agent::PhaseName(state.phase),
+             "', not 'complete' (designer stopped: ", run.stop_reason,
              run.stop_detail.empty() ? "" : ": " + run.stop_detail, "; see ", session.transcript_path().string(), ")");
   return 0;
 }

@@ -1,10 +1,12 @@
 // appl exp1 — the Exp. 1 protocol over tasks x N, and `appl exp1 report DIR`.
+#include <algorithm>
+#include <climits>
 #include <cstdio>
 #include <filesystem>
-#include <map>
 #include <string>
 
 #include "appl/agent/backend.h"
+#include "appl/agent/options.h"
 #include "appl/agent/selection.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
@@ -17,21 +19,21 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+// An int flag, clamped so that an out-of-range value reaches Validate() as out of range.
+int IntFlag(const Args& args, const char* name) {
+  return static_cast<int>(std::clamp<int64_t>(args.GetInt(name), INT_MIN, INT_MAX));
+}
+
 eval::Exp1ReportOptions ReportOptions(const Args& args) {
   eval::Exp1ReportOptions r;
-  const int64_t resamples = args.GetInt("resamples");
-  APPL_CHECK(resamples >= 100 && resamples <= 1000000, "--resamples ", resamples,
-             ": expected an integer in [100, 1000000]");
-  r.resamples = static_cast<int>(resamples);
+  r.resamples = IntFlag(args, "resamples");
+  agent::ValidateAsFlags([&] { r.Validate(); }, {{"resamples", "--resamples"}});
   return r;
 }
 
 // Test OOD success of one model: mean of C and E, each weighting its cells equally.
-double TestOod(const json& model) {
-  std::map<std::string, agent::CellOutcome> cells;
-  for (const auto& [name, c] : model.at("test").at("cells").items())
-    cells[name] = {c.at("successes").get<int>(), c.at("episodes").get<int>()};
-  return 0.5 * (agent::GroupSuccess(cells, "c") + agent::GroupSuccess(cells, "e"));
+double TestOod(const eval::Exp1ModelRecord& model) {
+  return 0.5 * (agent::GroupSuccess(model.test.cells, "c") + agent::GroupSuccess(model.test.cells, "e"));
 }
 
 void PrintReport(const eval::Exp1Report& report, const fs::path& out) {
@@ -73,21 +75,24 @@ int Run(const Args& args) {
   o.demos_dir = args.Get("demos");
   if (args.Has("cache")) o.cache_dir = args.Get("cache");
   o.priors = args.Get("priors");
-  const int64_t jobs = args.GetInt("jobs");
-  APPL_CHECK(jobs >= 1 && jobs <= 64, "--jobs ", jobs, ": expected an integer in [1, 64]");
-  o.jobs = static_cast<int>(jobs);
+  o.jobs = IntFlag(args, "jobs");
   o.threads = args.Get("threads") == "auto" ? 0 : ThreadsFlag(args);
   const int64_t seed = args.GetInt("seed");
   APPL_CHECK(seed >= 0, "--seed ", seed, ": expected an integer >= 0");
   o.seed = static_cast<uint64_t>(seed);
-  for (const char* f : {"dev-per-cell", "test-per-cell"}) {
-    const int64_t k = args.GetInt(f);
-    APPL_CHECK(k >= 0 && k <= 1000, "--", f, " ", k, ": expected an integer in [0, 1000] (0 = every state)");
-    if (k > 0) command += std::string(" --") + f + " " + std::to_string(k);
-  }
-  o.dev_layouts_per_cell = static_cast<int>(args.GetInt("dev-per-cell"));
-  o.test_layouts_per_cell = static_cast<int>(args.GetInt("test-per-cell"));
+  o.dev_layouts_per_cell = IntFlag(args, "dev-per-cell");
+  o.test_layouts_per_cell = IntFlag(args, "test-per-cell");
   o.progress = !args.Has("quiet");
+  // The library's checks, reported with the flags' names (RunExp1 repeats them).
+  agent::ValidateAsFlags([&] { o.Validate(); }, {{"out", "--out"},
+                                                 {"priors", "--priors"},
+                                                 {"jobs", "--jobs"},
+                                                 {"threads", "--threads"},
+                                                 {"dev_layouts_per_cell", "--dev-per-cell"},
+                                                 {"test_layouts_per_cell", "--test-per-cell"}});
+  for (const auto& [flag, k] : {std::pair<const char*, int>{"dev-per-cell", o.dev_layouts_per_cell},
+                                {"test-per-cell", o.test_layouts_per_cell}})
+    if (k > 0) command += std::string(" --") + flag + " " + std::to_string(k);
 
   // Who designs: the embedded designer, or a model (live, or replayed per session from
   // <replay>/<task>/n<N>/session/llm.jsonl of an earlier run).
@@ -135,18 +140,12 @@ int Run(const Args& args) {
   std::printf("%s %s %s %s %s\n", Pad("condition", 24).c_str(), Pad("q3", 4).c_str(), Pad("q4", 4).c_str(),
               Pad("minutes", 8).c_str(), "test OOD % (B0 B1 q1 q3 q4)");
   for (const auto& c : s.conditions) {
-    const json& sys = c.record.at("systems");
     std::string ood;
     for (const char* k : eval::kExp1Systems) {
-      const json& id = sys.at(k);
-      std::string v = "-";
-      if (id.is_string()) {
-        const json& m = c.record.at("models").at(id.get<std::string>());
-        if (m.value("valid", false)) v = FormatFixed(100.0 * TestOod(m), 1);
-      }
-      ood += Pad(v, 6);
+      const eval::Exp1ModelRecord* m = c.condition.SystemModel(k);
+      ood += Pad(m != nullptr ? FormatFixed(100.0 * TestOod(*m), 1) : "-", 6);
     }
-    const auto name = [&](const char* q) { return sys.at(q).is_string() ? sys.at(q).get<std::string>() : "null"; };
+    const auto name = [&](const char* q) { return c.condition.systems.at(q).value_or("null"); };
     std::printf("%s %s %s %s %s\n", Pad(c.task + " N=" + std::to_string(c.n), 24).c_str(), Pad(name("q3"), 4).c_str(),
                 Pad(name("q4"), 4).c_str(),
                 Pad(c.cached ? "cached" : FormatFixed(c.seconds / 60.0, 1), 8).c_str(), ood.c_str());

@@ -19,7 +19,8 @@ endif()
 configure_file(llm_prompt.cc.in ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc @ONLY)
 
 appl_add_module(agent
-  SOURCES tools.cc selection.cc session.cc designer.cc training_evaluator.cc machine.cc
+  SOURCES tools.cc selection.cc options.cc session.cc session_phase.cc session_tools.cc session_feedback.cc
+          session_transcript.cc task_facts.cc designer.cc training_evaluator.cc machine.cc
           llm_client.cc llm_parse.cc llm_designer.cc backend.cc ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc
   DEPS appl_policy appl_data appl_prior appl_tasks)
 # valijson is header-only and used only inside the module's sources; libcurl likewise.
@@ -35,5 +36,5 @@ endif()
 
 appl_add_test(agent_test LABEL unit PCH_FROM appl_policy
   SOURCES test/tools_test.cc test/selection_test.cc test/session_test.cc test/designer_test.cc
-          test/training_evaluator_test.cc test/llm_test.cc
+          test/training_evaluator_test.cc test/llm_test.cc test/session_parts_test.cc
   DEPS appl_agent)

@@ -50,14 +50,17 @@ std::string Facts(const DesignSession& session) {
          " interface checks in all.\nStart with read_bundle. Use only the tools; the session ends when q4 is recorded.";
 }
 
-std::string NextStep(const std::string& phase) {
-  if (phase == "initial")
-    return "write, check and submit A1, A2 and A3 in that order (or freeze a slot with submit_invalid)";
-  if (phase == "awaiting-feedback") return "call get_dev_feedback";
-  if (phase == "revision")
-    return "record q3 with record_selection (the rule's choice), then write, check and submit A4 with parents";
-  if (phase == "awaiting-a4-feedback") return "call get_dev_feedback again to add A4";
-  if (phase == "final") return "record q4 with record_selection (the rule's choice)";
+std::string NextStep(SessionPhase phase) {
+  switch (phase) {
+    case SessionPhase::kInitial:
+      return "write, check and submit A1, A2 and A3 in that order (or freeze a slot with submit_invalid)";
+    case SessionPhase::kAwaitingFeedback: return "call get_dev_feedback";
+    case SessionPhase::kRevision:
+      return "record q3 with record_selection (the rule's choice), then write, check and submit A4 with parents";
+    case SessionPhase::kAwaitingA4Feedback: return "call get_dev_feedback again to add A4";
+    case SessionPhase::kFinal: return "record q4 with record_selection (the rule's choice)";
+    case SessionPhase::kComplete: break;
+  }
   return "nothing: the session is complete";
 }
 
@@ -111,8 +114,8 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
   int idle = 0;
   bool stop = false;
 
-  while (!stop && session.phase() != "complete") {
-    const std::string state = "\n\n## Session state\nphase: " + session.phase() + "; next: " + NextStep(session.phase());
+  while (!stop && session.current_phase() != SessionPhase::kComplete) {
+    const std::string state = "\n\n## Session state\nphase: " + session.phase() + "; next: " + NextStep(session.current_phase());
     const std::vector<json> messages =
         AssembleContext(DesignerPrompt(), facts, notebook + state, turns, opt.context_turns, opt.max_context_chars);
     ChatReply reply;
@@ -147,7 +150,7 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
       }
       std::string nudge = "No tool was called";
       if (reply.finish_reason == "length") nudge += " (your reply was cut at max_tokens; be shorter)";
-      nudge += ". The session is in phase '" + session.phase() + "'; next: " + NextStep(session.phase()) +
+      nudge += ". The session is in phase '" + session.phase() + "'; next: " + NextStep(session.current_phase()) +
                ". Act by calling a tool.";
       turn.replies.push_back({{"role", "user"}, {"content", nudge}});
       turns.push_back(std::move(turn));

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "appl/agent/json_read.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/tasks/layout.h"
@@ -30,21 +31,23 @@ double GroupSuccess(const std::map<std::string, CellOutcome>& cells, const std::
 
 namespace {
 
+using nlohmann::json;
+
 bool Eligible(const SelectionEntry& e) {
   return e.valid && std::isfinite(e.score()) && std::isfinite(e.latency_ms) && e.latency_ms >= 0 &&
          e.parameters >= 0;
 }
 
-// The rule applied in stages; each stage narrows the set of indices still in the running.
-struct Decision {
+// The rule applied in stages; each stage narrows the indices still in the running.
+struct Stages {
   int winner = -1;
   std::string decided_by = "none";
   std::vector<int> eligible, score_tied, latency_tied, parameter_tied;
   double best_score = 0, fastest_ms = 0;
 };
 
-Decision Decide(const std::vector<SelectionEntry>& entries) {
-  Decision d;
+Stages Run(const std::vector<SelectionEntry>& entries) {
+  Stages d;
   for (size_t i = 0; i < entries.size(); ++i)
     if (Eligible(entries[i])) d.eligible.push_back(static_cast<int>(i));
   if (d.eligible.empty()) return d;
@@ -77,11 +80,11 @@ Decision Decide(const std::vector<SelectionEntry>& entries) {
   return d;
 }
 
-std::string Ids(const std::vector<SelectionEntry>& entries, const std::vector<int>& idx) {
+std::vector<std::string> SortedIds(const std::vector<SelectionEntry>& entries, const std::vector<int>& idx) {
   std::vector<std::string> ids;
   for (int i : idx) ids.push_back(entries[i].id);
   std::sort(ids.begin(), ids.end());
-  return Join(ids, ", ");
+  return ids;
 }
 
 std::string Listed(const std::vector<SelectionEntry>& entries, const std::vector<int>& idx,
@@ -97,13 +100,13 @@ std::string Ms(const SelectionEntry& e) { return FormatFixed(e.latency_ms, 2) + 
 std::string Params(const SelectionEntry& e) { return std::to_string(e.parameters); }
 
 // One sentence that says what decided, with the numbers the rule compared.
-std::string Sentence(const std::vector<SelectionEntry>& entries, const Decision& d) {
+std::string Sentence(const std::vector<SelectionEntry>& entries, const Stages& d) {
   if (d.winner < 0) return "no candidate is eligible: the selection is null";
   const std::string w = entries[d.winner].id;
   const std::string score = FormatFixed(d.best_score, 3);
   if (d.decided_by == "only-eligible") return w + " is the only eligible candidate";
   if (d.decided_by == "score") return w + " has the highest dev score (" + score + ")";
-  const std::string tie = Ids(entries, d.score_tied) + " tie on the dev score (" + score + ")";
+  const std::string tie = Join(SortedIds(entries, d.score_tied), ", ") + " tie on the dev score (" + score + ")";
   const std::string band = "within " + FormatFixed(1.0 + kLatencyTolerance, 1) + "x the fastest (" +
                            FormatFixed(d.fastest_ms, 2) + " ms)";
   if (d.decided_by == "latency")
@@ -116,64 +119,118 @@ std::string Sentence(const std::vector<SelectionEntry>& entries, const Decision&
 
 }  // namespace
 
-std::optional<std::string> SelectCandidate(const std::vector<SelectionEntry>& entries) {
-  const Decision d = Decide(entries);
-  if (d.winner < 0) return std::nullopt;
-  return entries[d.winner].id;
-}
-
-nlohmann::json ExplainSelection(const std::vector<SelectionEntry>& entries) {
-  const Decision d = Decide(entries);
+SelectionDecision DecideSelection(const std::vector<SelectionEntry>& entries) {
+  const Stages d = Run(entries);
   const auto in = [](const std::vector<int>& v, size_t i) {
     return std::find(v.begin(), v.end(), static_cast<int>(i)) != v.end();
   };
-  const auto ids = [&](const std::vector<int>& v) {
-    std::vector<std::string> out;
-    for (int i : v) out.push_back(entries[i].id);
-    std::sort(out.begin(), out.end());
-    return out;
-  };
-  nlohmann::json list = nlohmann::json::array();
-  for (size_t i = 0; i < entries.size(); ++i) {
-    const SelectionEntry& e = entries[i];
+  SelectionDecision out;
+  if (d.winner >= 0) out.selected = entries[d.winner].id;
+  out.decided_by = d.decided_by;
+  out.decision = Sentence(entries, d);
+  out.score_tied = SortedIds(entries, d.score_tied);
+  out.latency_tied = SortedIds(entries, d.latency_tied);
+  for (size_t i = 0; i < entries.size(); ++i)
+    out.candidates.push_back({entries[i], Eligible(entries[i]), in(d.score_tied, i), in(d.latency_tied, i)});
+  return out;
+}
+
+std::optional<std::string> SelectCandidate(const std::vector<SelectionEntry>& entries) {
+  return DecideSelection(entries).selected;
+}
+
+json ExplainSelection(const std::vector<SelectionEntry>& entries) { return DecideSelection(entries).ToJson(); }
+
+json SelectionDecision::ToJson() const {
+  json list = json::array();
+  for (const auto& c : candidates) {
+    const SelectionEntry& e = c.entry;
     list.push_back({{"id", e.id},
-                    {"eligible", Eligible(e)},
+                    {"eligible", c.eligible},
                     {"valid", e.valid},
-                    {"score", Eligible(e) ? nlohmann::json(e.score()) : nlohmann::json(nullptr)},
+                    {"score", c.eligible ? json(e.score()) : json(nullptr)},
                     {"dev_c", e.dev_c},
                     {"dev_e", e.dev_e},
                     {"latency_ms", e.latency_ms},
                     {"parameters", e.parameters},
-                    {"score_tied", in(d.score_tied, i)},
-                    {"latency_tied", in(d.latency_tied, i)}});
+                    {"score_tied", c.score_tied},
+                    {"latency_tied", c.latency_tied}});
   }
-  return {{"version", kSelectionRuleVersion},
-          {"latency_tolerance", kLatencyTolerance},
-          {"selected", d.winner < 0 ? nlohmann::json(nullptr) : nlohmann::json(entries[d.winner].id)},
-          {"decided_by", d.decided_by},
-          {"decision", Sentence(entries, d)},
-          {"score_tied", ids(d.score_tied)},
-          {"latency_tied", ids(d.latency_tied)},
+  return {{"version", version},
+          {"latency_tolerance", latency_tolerance},
+          {"selected", OptionalStringJson(selected)},
+          {"decided_by", decided_by},
+          {"decision", decision},
+          {"score_tied", score_tied},
+          {"latency_tied", latency_tied},
           {"candidates", list}};
 }
 
-std::vector<SelectionEntry> EntriesFromExplanation(const nlohmann::json& explanation) {
+SelectionDecision SelectionDecision::FromJson(const json& j) {
+  const std::string where = "selection rule";
+  SelectionDecision d;
+  d.version = ReadField<int>(j, where, "version");
+  APPL_CHECK(d.version == kSelectionRuleVersion, where, "/version: ", d.version, " (this build reads version ",
+             kSelectionRuleVersion, "; older records are re-derived from their candidates)");
+  d.latency_tolerance = ReadField<double>(j, where, "latency_tolerance");
+  d.selected = ReadOptionalString(JsonField(j, where, "selected"), where + "/selected");
+  d.decided_by = ReadField<std::string>(j, where, "decided_by");
+  d.decision = ReadField<std::string>(j, where, "decision");
+  d.score_tied = ReadField<std::vector<std::string>>(j, where, "score_tied");
+  d.latency_tied = ReadField<std::vector<std::string>>(j, where, "latency_tied");
+  const std::vector<SelectionEntry> entries = EntriesFromExplanation(j);
+  const json& list = j.at("candidates");
+  for (size_t k = 0; k < entries.size(); ++k) {
+    const std::string at = where + "/candidates/" + std::to_string(k);
+    d.candidates.push_back({entries[k], ReadField<bool>(list[k], at, "eligible"),
+                            ReadField<bool>(list[k], at, "score_tied"), ReadField<bool>(list[k], at, "latency_tied")});
+  }
+  return d;
+}
+
+json SelectionRecord::ToJson() const {
+  json j = {{"candidate", OptionalStringJson(candidate)}, {"rationale", rationale}, {"rule", rule.ToJson()}};
+  if (previous)
+    j["previous"] = {{"rule_version", previous->rule_version},
+                     {"candidate", OptionalStringJson(previous->candidate)},
+                     {"decided_by", previous->decided_by},
+                     {"rationale", previous->rationale}};
+  return j;
+}
+
+SelectionRecord SelectionRecord::FromJson(const json& j) {
+  const std::string where = "selection";
+  SelectionRecord r;
+  r.candidate = ReadOptionalString(JsonField(j, where, "candidate"), where + "/candidate");
+  r.rationale = ReadField<std::string>(j, where, "rationale");
+  r.rule = SelectionDecision::FromJson(JsonField(j, where, "rule"));
+  if (j.contains("previous")) {
+    const json& p = j.at("previous");
+    const std::string at = where + "/previous";
+    PreviousSelection prev;
+    prev.rule_version = ReadField<int>(p, at, "rule_version");
+    prev.candidate = ReadOptionalString(JsonField(p, at, "candidate"), at + "/candidate");
+    prev.decided_by = ReadField<std::string>(p, at, "decided_by");
+    prev.rationale = ReadField<std::string>(p, at, "rationale");
+    r.previous = prev;
+  }
+  return r;
+}
+
+std::vector<SelectionEntry> EntriesFromExplanation(const json& explanation) {
   APPL_CHECK(explanation.is_object() && explanation.contains("candidates") && explanation.at("candidates").is_array(),
              "selection record: expected an object with a 'candidates' list");
   std::vector<SelectionEntry> out;
   const auto& list = explanation.at("candidates");
   for (size_t k = 0; k < list.size(); ++k) {
-    const auto& c = list[k];
     const std::string where = "selection record: candidates/" + std::to_string(k);
-    for (const char* f : {"id", "valid", "dev_c", "dev_e", "latency_ms", "parameters"})
-      APPL_CHECK(c.contains(f), where, "/", f, ": missing");
     SelectionEntry e;
-    e.id = c.at("id").get<std::string>();
-    e.valid = c.at("valid").get<bool>();
-    e.dev_c = c.at("dev_c").get<double>();
-    e.dev_e = c.at("dev_e").get<double>();
-    e.latency_ms = c.at("latency_ms").get<double>();
-    e.parameters = c.at("parameters").get<int64_t>();
+    e.id = ReadField<std::string>(list[k], where, "id");
+    e.valid = ReadField<bool>(list[k], where, "valid");
+    e.dev_c = ReadField<double>(list[k], where, "dev_c");
+    e.dev_e = ReadField<double>(list[k], where, "dev_e");
+    e.latency_ms = ReadField<double>(list[k], where, "latency_ms");
+    e.parameters = ReadField<int64_t>(list[k], where, "parameters");
     out.push_back(std::move(e));
   }
   return out;

@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "appl/agent/options.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/file_lock.h"
@@ -105,16 +106,20 @@ StoredDevResult ReadStoredDevResult(const fs::path& entry) {
   return s;
 }
 
-TrainingEvaluator::TrainingEvaluator(TrainingEvaluatorOptions options) : options_(std::move(options)) {
-  APPL_CHECK(!options_.cache_dir.empty(), "training evaluator: cache_dir is required");
+void TrainingEvaluatorOptions::Validate() const {
+  const char* owner = "training evaluator";
   std::error_code ec;
-  APPL_CHECK(fs::is_regular_file(options_.demos, ec), "training evaluator: demos '", options_.demos.string(),
-             "' is not a file");
-  APPL_CHECK(options_.dev_layouts_per_cell >= 0, "training evaluator: dev_layouts_per_cell = ",
-             options_.dev_layouts_per_cell, " must be >= 0");
-  APPL_CHECK(options_.latency_calls >= 1, "training evaluator: latency_calls = ", options_.latency_calls,
-             " must be >= 1");
-  options_.recipe.Validate();
+  RequireOption(!cache_dir.empty(), owner, "cache_dir", "''", "is required");
+  RequireOption(fs::is_regular_file(demos, ec), owner, "demos", "'" + demos.string() + "'", "is not a file");
+  RequireOption(threads >= 0, owner, "threads", std::to_string(threads), "expected >= 0 (0 = all hardware threads)");
+  RequireOption(dev_layouts_per_cell >= 0, owner, "dev_layouts_per_cell", std::to_string(dev_layouts_per_cell),
+                "expected >= 0 (0 = every dev state)");
+  RequireOption(latency_calls >= 1, owner, "latency_calls", std::to_string(latency_calls), "expected >= 1");
+  recipe.Validate();
+}
+
+TrainingEvaluator::TrainingEvaluator(TrainingEvaluatorOptions options) : options_(std::move(options)) {
+  options_.Validate();
 }
 
 namespace {

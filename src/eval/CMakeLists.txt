@@ -9,5 +9,5 @@ if(APPL_PCH)
 endif()
 
 appl_add_test(eval_test LABEL unit PCH_FROM appl_policy
-  SOURCES test/bootstrap_test.cc test/exp1_report_test.cc test/exp1_test.cc
+  SOURCES test/bootstrap_test.cc test/exp1_report_test.cc test/exp1_test.cc test/exp1_condition_test.cc
   DEPS appl_eval)

@@ -12,6 +12,7 @@
 
 #include "appl/agent/designer.h"
 #include "appl/agent/machine.h"
+#include "appl/agent/options.h"
 #include "appl/agent/training_evaluator.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
@@ -21,7 +22,6 @@
 #include "appl/core/parallel.h"
 #include "appl/core/strings.h"
 #include "appl/data/demos.h"
-#include "appl/eval/exp1_condition.h"
 #include "appl/policy/policy.h"
 #include "appl/policy/rollout.h"
 #include "appl/policy/trainer.h"
@@ -30,6 +30,7 @@
 
 namespace appl::eval {
 namespace fs = std::filesystem;
+using agent::RequireOption;
 using nlohmann::json;
 
 namespace {
@@ -69,9 +70,24 @@ class RecordingEvaluator : public agent::Evaluator {
   std::map<std::string, agent::ModelRequest> requests_;
 };
 
+// A model's test rollouts and the machine that ran them (nullopt in older files).
+struct TestResult {
+  Exp1TestRecord record;
+  std::optional<agent::MachineInfo> machine;
+};
+
+TestResult ReadTestFile(const fs::path& path, const std::string& key) {
+  const json j = json::parse(ReadFile(path));
+  APPL_CHECK(j.value("key", "") == key, "'", path.string(), "' belongs to another key");
+  TestResult t;
+  t.record = Exp1TestRecord::FromJson(j, path.string());
+  if (j.contains("machine")) t.machine = agent::MachineInfo::FromJson(j.at("machine"));
+  return t;
+}
+
 // Rolls one trained package out on the test states (cached under out/tests/).
-json TestEvaluation(const Exp1Options& o, const std::string& training_key, const fs::path& package,
-                    const tasks::SingleSkillTask& task, const std::string& model_id, int* evaluations) {
+TestResult TestEvaluation(const Exp1Options& o, const std::string& training_key, const fs::path& package,
+                          const tasks::SingleSkillTask& task, const std::string& model_id, int* evaluations) {
   const json key_json = {{"training_key", training_key},
                          {"split", kTestSplit},
                          {"seed", o.seed},
@@ -79,14 +95,9 @@ json TestEvaluation(const Exp1Options& o, const std::string& training_key, const
   const std::string key = Sha256Hex(key_json.dump());
   const fs::path path = o.out / "tests" / (key + ".json");
   std::error_code ec;
-  const auto stored = [&]() {
-    json j = json::parse(ReadFile(path));
-    APPL_CHECK(j.value("key", "") == key, "'", path.string(), "' belongs to another key");
-    return j;
-  };
-  if (fs::exists(path, ec)) return stored();
+  if (fs::exists(path, ec)) return ReadTestFile(path, key);
   const FileLock lock(o.out / "tests" / (key + ".lock"));
-  if (fs::exists(path, ec)) return stored();
+  if (fs::exists(path, ec)) return ReadTestFile(path, key);
 
   policy::ConfigureTorch(o.threads);
   const policy::Policy policy = policy::Policy::Load(package);
@@ -97,28 +108,25 @@ json TestEvaluation(const Exp1Options& o, const std::string& training_key, const
   if (o.progress)
     bar = std::make_unique<ProgressBar>(task.name() + " " + model_id + " test", static_cast<int64_t>(layouts.size()));
   const auto outcomes = policy::RolloutLayouts(policy, task, layouts, ro, bar.get());
-  json episodes = json::array();
-  json cells = json::object();
+  TestResult t;
+  t.record.key = key;
   for (const auto& oc : outcomes) {
     const std::string cell(tasks::CellName(oc.layout.cell));
-    episodes.push_back({{"index", oc.layout.index},
-                        {"cell", cell},
-                        {"seed", oc.layout.seed},
-                        {"success", oc.success},
-                        {"success_step", oc.success_step},
-                        {"steps", oc.steps},
-                        {"warnings", oc.warnings}});
-    json& c = cells[cell];
-    if (c.is_null()) c = {{"successes", 0}, {"episodes", 0}};
-    c["episodes"] = c["episodes"].get<int>() + 1;
-    if (oc.success) c["successes"] = c["successes"].get<int>() + 1;
+    t.record.episodes.push_back(
+        {oc.layout.index, cell, oc.layout.seed, oc.success, oc.success_step, oc.steps, oc.warnings});
+    agent::CellOutcome& c = t.record.cells[cell];
+    ++c.episodes;
+    if (oc.success) ++c.successes;
   }
-  const json result = {{"format", kTestFormat}, {"version", 1},   {"key", key},
-                       {"inputs", key_json},    {"cells", cells}, {"episodes", episodes},
-                       {"machine", agent::CurrentMachine().ToJson()}};
-  WriteFileAtomic(path, result.dump(1) + "\n");
+  t.machine = agent::CurrentMachine();
+  json file = t.record.ToJson();
+  file["format"] = kTestFormat;
+  file["version"] = 1;
+  file["inputs"] = key_json;
+  file["machine"] = t.machine->ToJson();
+  WriteFileAtomic(path, file.dump(1) + "\n");
   ++*evaluations;
-  return result;
+  return t;
 }
 
 json ReadJsonOr(const fs::path& path, json fallback) {
@@ -181,7 +189,8 @@ Exp1Condition RunCondition(const Exp1Options& o, const std::string& task_name, i
   std::error_code ec;
   if (fs::exists(dir / "condition.json", ec)) {
     c.cached = true;
-    c.record = UpgradeConditionRecord(json::parse(ReadFile(dir / "condition.json")));
+    c.condition = Exp1ConditionRecord::FromJson(json::parse(ReadFile(dir / "condition.json")));
+    c.record = c.condition.ToJson();
     return c;
   }
   // A session that did not finish is started over; what it trained is in the cache.
@@ -209,69 +218,60 @@ Exp1Condition RunCondition(const Exp1Options& o, const std::string& task_name, i
   so.designer = o.agent;
   agent::DesignSession session(so);
   const DesignerReport report = o.designer(session);
-  const json state = session.StateJson();
-  APPL_CHECK(state.at("phase") == "complete", "the design session ended in phase '",
-             state.at("phase").get<std::string>(), "', not 'complete' (see ", session.transcript_path().string(), ")");
+  const agent::SessionSummary state = session.Summary();
+  APPL_CHECK(state.complete(), "the design session ended in phase '", agent::PhaseName(state.phase),
+             "', not 'complete' (see ", session.transcript_path().string(), ")");
 
   const tasks::SingleSkillTask& task = tasks::FindSingleSkillTask(task_name);
   int test_evaluations = 0;
-  json models = json::object();
-  const json& candidates = state.at("candidates");
+  Exp1ConditionRecord& r = c.condition;
   for (const char* id : kModelIds) {
-    json m = {{"id", id}};
-    const bool baseline = id[0] == 'B';
-    if (baseline) {
-      m["family"] = "baseline";
-      m["title"] = (o.priors / task_name / (std::string(id) + ".json")).string();
+    Exp1ModelRecord m;
+    m.id = id;
+    if (id[0] == 'B') {
+      m.family = "baseline";
+      m.title = (o.priors / task_name / (std::string(id) + ".json")).string();
     } else {
-      m["family"] = report.family.count(id) ? json(report.family.at(id)) : json(nullptr);
-      m["title"] = Title(session_dir, id);
-      m["status"] = candidates.contains(id) ? candidates.at(id).value("status", "missing") : "missing";
+      if (report.family.count(id)) m.family = report.family.at(id);
+      m.title = Title(session_dir, id);
+      m.status = state.candidates.count(id) ? state.candidates.at(id).status : "missing";
     }
     const auto req = evaluator.requests().find(id);
-    if (req == evaluator.requests().end()) {
-      m["valid"] = false;  // submitted invalid, or never written: never trained
-      models[id] = m;
-      continue;
+    if (req != evaluator.requests().end()) {  // otherwise submitted invalid, or never written: never trained
+      const fs::path entry = trainer.CacheEntry(req->second);
+      const agent::StoredDevResult dev = agent::ReadStoredDevResult(entry);
+      TestResult test = TestEvaluation(o, dev.key, entry / "package", task, id, &test_evaluations);
+      m.valid = true;
+      m.program_sha256 = req->second.program_sha256;
+      m.training_key = dev.key;
+      m.package = fs::relative(entry / "package", o.out).string();
+      m.parameters = dev.result.parameters;
+      m.latency_ms = dev.result.latency_ms;
+      m.dev = dev.result.cells;
+      m.test = std::move(test.record);
+      m.dev_machine = dev.machine;  // entries and test files written before it was recorded have none
+      m.test_machine = test.machine;
     }
-    const fs::path entry = trainer.CacheEntry(req->second);
-    const agent::StoredDevResult dev = agent::ReadStoredDevResult(entry);
-    const json test = TestEvaluation(o, dev.key, entry / "package", task, id, &test_evaluations);
-    m["valid"] = true;
-    m["program_sha256"] = req->second.program_sha256;
-    m["training_key"] = dev.key;
-    m["package"] = fs::relative(entry / "package", o.out).string();
-    m["parameters"] = dev.result.parameters;
-    m["latency_ms"] = dev.result.latency_ms;
-    m["dev"] = agent::DevResultToJson(dev.result).at("cells");
-    m["test"] = {{"key", test.at("key")}, {"cells", test.at("cells")}, {"episodes", test.at("episodes")}};
-    // Entries and test files written before the machine was recorded have none.
-    m["machine"] = {{"dev", dev.machine ? dev.machine->ToJson() : json(nullptr)},
-                    {"test", test.value("machine", json(nullptr))}};
-    models[id] = m;
+    r.models[id] = std::move(m);
   }
-  const json& sel = state.at("selections");
-  const auto picked = [&](const char* q) {
-    return sel.contains(q) && sel.at(q).contains("candidate") ? sel.at(q).at("candidate") : json(nullptr);
-  };
   c.seconds = Seconds(t0);
-  c.record = {{"format", kConditionFormat},
-              {"version", kConditionVersion},
-              {"machine", agent::CurrentMachine().ToJson()},
-              {"task", task_name},
-              {"n", n},
-              {"demos", demos.string()},
-              {"data_sha256", state.at("data_sha256")},
-              {"designer", o.agent},
-              {"session", fs::relative(session_dir, o.out).string()},
-              {"systems", {{"B0", "B0"}, {"B1", "B1"}, {"q1", "A1"}, {"q3", picked("q3")}, {"q4", picked("q4")}}},
-              {"selections", sel},
-              {"models", models},
-              {"designer_report", {{"refusals", report.refusals}, {"extra", report.extra}}},
-              {"work", {{"seconds", c.seconds},
-                        {"trainings", trainer.trainings()},
-                        {"dev_evaluations", trainer.evaluations()},
-                        {"test_evaluations", test_evaluations}}}};
+  r.task = task_name;
+  r.n = n;
+  r.demos = demos.string();
+  r.data_sha256 = state.data_sha256;
+  r.designer = o.agent;
+  r.session = fs::relative(session_dir, o.out).string();
+  r.machine = agent::CurrentMachine();
+  r.selections = state.selections;
+  const auto picked = [&](const char* q) {
+    const agent::SelectionRecord* s = state.selection(q);
+    return s ? s->candidate : std::nullopt;
+  };
+  r.systems = {{"B0", "B0"}, {"B1", "B1"}, {"q1", "A1"}, {"q3", picked("q3")}, {"q4", picked("q4")}};
+  r.refusals = report.refusals;
+  r.designer_extra = report.extra;
+  r.work = {c.seconds, trainer.trainings(), trainer.evaluations(), test_evaluations};
+  c.record = r.ToJson();
   WriteFileAtomic(dir / "condition.json", c.record.dump(1) + "\n");
   return c;
 }
@@ -352,29 +352,45 @@ json Exp1Config(const Exp1Options& o) {
           {"baselines", baselines}};
 }
 
+void Exp1Options::Validate() const {
+  const char* owner = "exp1";
+  RequireOption(!tasks.empty(), owner, "tasks", "[]", "expected at least one task");
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    tasks::FindSingleSkillTask(tasks[i]);  // throws naming the known single-skill tasks
+    RequireOption(std::find(tasks.begin(), tasks.begin() + i, tasks[i]) == tasks.begin() + i, owner, "tasks",
+                  "'" + tasks[i] + "'", "is given twice");
+  }
+  RequireOption(!ns.empty(), owner, "ns", "[]", "expected at least one N");
+  for (size_t i = 0; i < ns.size(); ++i) {
+    RequireOption(std::find(std::begin(agent::kSessionNs), std::end(agent::kSessionNs), ns[i]) !=
+                      std::end(agent::kSessionNs),
+                  owner, "ns", std::to_string(ns[i]), "expected 2, 5, 10 or 20 (the nested demonstration sets of Exp. 1)");
+    RequireOption(std::find(ns.begin(), ns.begin() + i, ns[i]) == ns.begin() + i, owner, "ns", std::to_string(ns[i]),
+                  "is given twice");
+  }
+  FindExp1Preset(preset);
+  recipe.Validate();
+  RequireOption(!out.empty(), owner, "out", "''", "is required");
+  RequireOption(jobs >= 1 && jobs <= 64, owner, "jobs", std::to_string(jobs), "expected an integer in [1, 64]");
+  RequireOption(threads >= 0, owner, "threads", std::to_string(threads), "expected >= 0 (0 = all hardware threads)");
+  RequireOption(record_demos >= 1, owner, "record_demos", std::to_string(record_demos), "expected >= 1");
+  RequireOption(dev_layouts_per_cell >= 0 && dev_layouts_per_cell <= 1000, owner, "dev_layouts_per_cell",
+                std::to_string(dev_layouts_per_cell), "expected an integer in [0, 1000] (0 = every state)");
+  RequireOption(test_layouts_per_cell >= 0 && test_layouts_per_cell <= 1000, owner, "test_layouts_per_cell",
+                std::to_string(test_layouts_per_cell), "expected an integer in [0, 1000] (0 = every state)");
+  RequireOption(static_cast<bool>(designer), owner, "designer", "(none)", "a designer function is required");
+  for (const auto& t : tasks)
+    for (const char* b : {"B0", "B1"}) {
+      const fs::path p = priors / t / (std::string(b) + ".json");
+      std::error_code ec;
+      RequireOption(fs::is_regular_file(p, ec), owner, "priors", "'" + priors.string() + "'",
+                    p.string() + " is missing (the baselines B0 and B1)");
+    }
+}
+
 Exp1Summary RunExp1(const Exp1Options& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  APPL_CHECK(!o.tasks.empty(), "exp1: no tasks");
-  APPL_CHECK(!o.ns.empty(), "exp1: no N");
-  APPL_CHECK(!o.out.empty(), "exp1: --out is required");
-  APPL_CHECK(o.jobs >= 1 && o.jobs <= 64, "exp1: --jobs ", o.jobs, ": expected an integer in [1, 64]");
-  APPL_CHECK(o.record_demos >= 1, "exp1: record_demos = ", o.record_demos, " must be >= 1");
-  APPL_CHECK(o.dev_layouts_per_cell >= 0 && o.test_layouts_per_cell >= 0, "exp1: layouts per cell must be >= 0");
-  APPL_CHECK(static_cast<bool>(o.designer), "exp1: no designer");
-  FindExp1Preset(o.preset);
-  o.recipe.Validate();
-  for (const auto& t : o.tasks) {
-    tasks::FindSingleSkillTask(t);
-    for (const char* b : {"B0", "B1"}) {
-      const fs::path p = o.priors / t / (std::string(b) + ".json");
-      std::error_code ec;
-      APPL_CHECK(fs::is_regular_file(p, ec), "exp1: --priors '", o.priors.string(), "': ", p.string(),
-                 " is missing (the baselines B0 and B1)");
-    }
-  }
-  for (int n : o.ns)
-    APPL_CHECK(std::find(std::begin(agent::kSessionNs), std::end(agent::kSessionNs), n) != std::end(agent::kSessionNs),
-               "exp1: N = ", n, ": expected 2, 5, 10 or 20");
+  o.Validate();
 
   // The run's identity: everything but the task and N lists must match a previous run in
   // the same directory; those two are merged, so a rerun can add conditions.

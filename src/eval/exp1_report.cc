@@ -6,13 +6,13 @@
 #include <map>
 #include <sstream>
 
-#include "appl/agent/machine.h"
+#include "appl/agent/json_read.h"
+#include "appl/agent/options.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/eval/bootstrap.h"
 #include "appl/eval/exp1.h"
-#include "appl/eval/exp1_condition.h"
 
 namespace appl::eval {
 namespace fs = std::filesystem;
@@ -34,19 +34,10 @@ const char* SystemLabel(const std::string& s) {
 }
 
 // The state list of a model's test episodes: [(index, cell)].
-std::vector<std::pair<int, std::string>> States(const json& model) {
+std::vector<std::pair<int, std::string>> States(const Exp1ModelRecord& model) {
   std::vector<std::pair<int, std::string>> out;
-  for (const auto& e : model.at("test").at("episodes"))
-    out.emplace_back(e.at("index").get<int>(), e.at("cell").get<std::string>());
+  for (const auto& e : model.test.episodes) out.emplace_back(e.index, e.cell);
   return out;
-}
-
-// The model a system points to in a condition, or null (no model: scores 0).
-const json* SystemModel(const json& condition, const std::string& system) {
-  const json& id = condition.at("systems").at(system);
-  if (id.is_null()) return nullptr;
-  const json& m = condition.at("models").at(id.get<std::string>());
-  return m.value("valid", false) ? &m : nullptr;
 }
 
 std::string MdTable(const std::vector<std::string>& header, const std::vector<std::vector<std::string>>& rows) {
@@ -86,25 +77,6 @@ json IntervalJson(const Interval& i) { return {{"estimate", i.estimate}, {"lo", 
 std::string WithInterval(const json& i) {
   return Pct(i.at("estimate").get<double>()) + " [" + Pct(i.at("lo").get<double>()) + ", " +
          Pct(i.at("hi").get<double>()) + "]";
-}
-
-// The distinct machines that measured a condition (its own record, every model's dev and
-// test results), as one line each; empty when none was recorded (version-1 records).
-std::vector<std::string> Machines(const json& condition) {
-  std::vector<std::string> out;
-  const auto add = [&](const json& m) {
-    if (!m.is_object()) return;
-    const std::string text = agent::MachineInfo::FromJson(m).Summary();
-    if (std::find(out.begin(), out.end(), text) == out.end()) out.push_back(text);
-  };
-  add(condition.value("machine", json(nullptr)));
-  for (const auto& [id, m] : condition.at("models").items()) {
-    const json machine = m.value("machine", json(nullptr));
-    if (!machine.is_object()) continue;
-    add(machine.value("dev", json(nullptr)));
-    add(machine.value("test", json(nullptr)));
-  }
-  return out;
 }
 
 std::string SvgEscape(const std::string& s) {
@@ -186,7 +158,14 @@ std::string OodPlotSvg(const std::vector<std::string>& tasks, const std::vector<
   return os.str();
 }
 
+void Exp1ReportOptions::Validate() const {
+  agent::RequireOption(resamples >= 100 && resamples <= 1000000, "exp1 report", "resamples", std::to_string(resamples),
+                       "expected an integer in [100, 1000000]");
+  agent::RequireOption(level > 0 && level < 1, "exp1 report", "level", FormatDouble(level), "expected a number in (0, 1)");
+}
+
 Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options) {
+  options.Validate();
   std::error_code ec;
   APPL_CHECK(fs::is_regular_file(out / "config.json", ec), "exp1 report: '", out.string(),
              "' holds no config.json (is it the --out directory of appl exp1?)");
@@ -206,15 +185,15 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
   }
   std::vector<std::string> tasks;
   std::vector<int> ns;
-  std::map<std::pair<std::string, int>, json> conditions;
+  std::map<std::pair<std::string, int>, Exp1ConditionRecord> conditions;
   for (const auto& t : config.at("tasks"))
     for (const auto& n : config.at("ns")) {
       const std::pair<std::string, int> key = {t.get<std::string>(), n.get<int>()};
       const fs::path p = ConditionDir(out, key.first, key.second) / "condition.json";
       if (fs::exists(p, ec))
-        conditions[key] = UpgradeConditionRecord(json::parse(ReadFile(p)));
+        conditions[key] = Exp1ConditionRecord::FromJson(json::parse(ReadFile(p)));
       else if (stored.count(key))
-        conditions[key] = UpgradeConditionRecord(stored.at(key));
+        conditions[key] = Exp1ConditionRecord::FromJson(stored.at(key));
       else
         continue;
       if (std::find(tasks.begin(), tasks.end(), t) == tasks.end()) tasks.push_back(t);
@@ -238,8 +217,8 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
     task.task = t;
     std::vector<std::pair<int, std::string>> states;
     for (int n : ns)
-      for (const auto& [id, m] : conditions.at({t, n}).at("models").items()) {
-        if (!m.value("valid", false)) continue;
+      for (const auto& [id, m] : conditions.at({t, n}).models) {
+        if (!m.valid) continue;
         const auto s = States(m);
         if (states.empty()) states = s;
         APPL_CHECK(s == states, "exp1 report: task '", t, "': model ", id, " at N=", n,
@@ -253,14 +232,13 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
     }
     test_states[t] = list;
     for (int n : ns) {
-      const json& c = conditions.at({t, n});
+      const Exp1ConditionRecord& c = conditions.at({t, n});
       for (const char* s : kExp1Systems) {
         std::vector<uint8_t> y(states.size(), 0);
-        if (const json* m = SystemModel(c, s)) {
-          const json& eps = m->at("test").at("episodes");
-          for (size_t i = 0; i < y.size(); ++i) y[i] = eps.at(i).at("success").get<bool>() ? 1 : 0;
+        if (const Exp1ModelRecord* m = c.SystemModel(s)) {
+          for (size_t i = 0; i < y.size(); ++i) y[i] = m->test.episodes.at(i).success ? 1 : 0;
         } else {
-          absent.push_back({{"task", t}, {"n", n}, {"system", s}, {"model", c.at("systems").at(s)}});
+          absent.push_back({{"task", t}, {"n", n}, {"system", s}, {"model", agent::OptionalStringJson(c.systems.at(s))}});
         }
         task.series[SeriesId(s, n)] = std::move(y);
       }
@@ -391,8 +369,8 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
       for (const char* s : kExp1Systems)
         for (int n : ns) {
           const json& e = per_task[t][s][std::to_string(n)];
-          const json& model = conditions.at({t, n}).at("systems").at(s);
-          csv.push_back({t, s, std::to_string(n), model.is_null() ? "" : model.get<std::string>(),
+          const std::optional<std::string>& model = conditions.at({t, n}).systems.at(s);
+          csv.push_back({t, s, std::to_string(n), model.value_or(""),
                          FormatFixed(100 * e["iid"].get<double>(), 4), FormatFixed(100 * e["c"].get<double>(), 4),
                          FormatFixed(100 * e["e"].get<double>(), 4), FormatFixed(100 * e["ood"].get<double>(), 4),
                          FormatFixed(100 * e["ood_interval"]["lo"].get<double>(), 4),
@@ -448,52 +426,41 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
     md << "\n![OOD success vs N](ood_vs_n.svg)\n";
     md << "\n## Selections and timings\n\n";
     std::vector<std::vector<std::string>> rows;
+    std::vector<std::string> ties, rederived;
     for (const auto& t : tasks)
       for (int n : ns) {
-        const json& c = conditions.at({t, n});
+        const Exp1ConditionRecord& c = conditions.at({t, n});
         const auto sys = [&](const char* s) {
-          const json& id = c.at("systems").at(s);
-          if (id.is_null()) return std::string("null");
-          const json& m = c.at("models").at(id.get<std::string>());
-          std::string f = m.value("family", json(nullptr)).is_string() ? m.at("family").get<std::string>() : "";
-          return id.get<std::string>() + (f.empty() ? "" : " (" + f + ")");
+          const std::optional<std::string>& id = c.systems.at(s);
+          if (!id) return std::string("null");
+          const auto m = c.models.find(*id);
+          const std::string f = m != c.models.end() && m->second.family ? *m->second.family : "";
+          return *id + (f.empty() ? "" : " (" + f + ")");
         };
         const auto by = [&](const char* s) {
-          const json& sel = c.value("selections", json::object());
-          if (!sel.contains(s) || !sel.at(s).contains("rule")) return std::string("-");
-          return sel.at(s).at("rule").value("decided_by", std::string("-"));
+          const auto sel = c.selections.find(s);
+          return sel == c.selections.end() ? std::string("-") : sel->second.rule.decided_by;
         };
-        const json& w = c.at("work");
-        const std::vector<std::string> machines = Machines(c);
+        std::vector<std::string> machines;
+        for (const auto& m : c.Machines()) machines.push_back(m.Summary());
         rows.push_back({t, std::to_string(n), sys("q3"), by("q3"), sys("q4"), by("q4"),
-                        FormatFixed(w.at("seconds").get<double>() / 60.0, 1), std::to_string(w.at("trainings").get<int>()),
+                        FormatFixed(c.work.seconds / 60.0, 1), std::to_string(c.work.trainings),
                         machines.empty() ? "not recorded" : Join(machines, "; ")});
+        for (const auto& [slot, sel] : c.selections) {
+          const std::string name = t + " N=" + std::to_string(n) + " " + slot;
+          const auto id = [](const std::optional<std::string>& x) { return x.value_or("null"); };
+          if (sel.rule.decided_by != "score") ties.push_back(name + ": " + sel.rule.decision);
+          if (sel.previous)
+            rederived.push_back(name + ": " + id(sel.previous->candidate) + " (rule " +
+                                std::to_string(sel.previous->rule_version) + ", decided by " +
+                                sel.previous->decided_by + ") -> " + id(sel.candidate) + " (rule " +
+                                std::to_string(sel.rule.version) + ", decided by " + sel.rule.decided_by + ")");
+        }
       }
     md << MdTable({"Task", "N", "q3", "q3 decided by", "q4", "q4 decided by", "minutes", "trainings", "machine"}, rows);
     md << "\nMinutes are the wall time of the run that did the condition's work (cached steps cost nothing). "
           "Machine: CPU, the ISA of ATen's / oneDNN's kernels and the intra-op threads of every process that "
           "measured the condition (results are bitwise repeatable only on the same; see docs/results/README.md).\n";
-    std::vector<std::string> ties, rederived;
-    for (const auto& t : tasks)
-      for (int n : ns) {
-        const json& sel = conditions.at({t, n}).value("selections", json::object());
-        for (const char* q : {"q3", "q4"}) {
-          if (!sel.contains(q) || !sel.at(q).contains("rule")) continue;
-          const json& rule = sel.at(q).at("rule");
-          const std::string name = t + " N=" + std::to_string(n) + " " + q;
-          if (rule.value("decided_by", "") != "score" && rule.contains("decision"))
-            ties.push_back(name + ": " + rule.at("decision").get<std::string>());
-          if (sel.at(q).contains("previous")) {
-            const json& p = sel.at(q).at("previous");
-            const auto text = [](const json& j) { return j.is_string() ? j.get<std::string>() : j.dump(); };
-            rederived.push_back(name + ": " + text(p.value("candidate", json(nullptr))) + " (rule " +
-                                text(p.value("rule_version", json(1))) + ", decided by " +
-                                text(p.value("decided_by", json(nullptr))) + ") -> " +
-                                text(sel.at(q).at("candidate")) + " (rule " + text(rule.value("version", json(1))) +
-                                ", decided by " + text(rule.value("decided_by", json(nullptr))) + ")");
-          }
-        }
-      }
     if (!ties.empty()) {
       md << "\n### Selections decided by a tie-break\n\n";
       for (const auto& x : ties) md << "- " << x << "\n";
@@ -526,7 +493,7 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
 
   json conds = json::array();
   for (const auto& t : tasks)
-    for (int n : ns) conds.push_back(conditions.at({t, n}));
+    for (int n : ns) conds.push_back(conditions.at({t, n}).ToJson());
   report.results = {{"format", kResultsFormat},
                     {"version", 1},
                     {"config", config},

@@ -63,20 +63,45 @@ inline constexpr double kLatencyTolerance = 2.0;
 /// (records written before the tolerance; they carry no version field); 2: the tolerance.
 inline constexpr int kSelectionRuleVersion = 2;
 
-/// The selected id, or nullopt when no entry is eligible.  Entries that are invalid or
-/// whose score, latency or parameter count is not finite / negative are ineligible.  The
-/// result does not depend on the order of the entries.
+/// One candidate as the rule judged it.
+struct CandidateVerdict {
+  SelectionEntry entry;
+  bool eligible = false;
+  bool score_tied = false;    ///< its score ties the best eligible score
+  bool latency_tied = false;  ///< ... and its latency is within the tolerance of the fastest of those
+};
+
+/// The rule's outcome and its reasons.
+struct SelectionDecision {
+  int version = kSelectionRuleVersion;
+  double latency_tolerance = kLatencyTolerance;
+  std::optional<std::string> selected;  ///< nullopt: no candidate is eligible
+  /// "score" (the only best score), "latency" (the only candidate within the tolerance of
+  /// the fastest tied one), "parameters" (latencies tied within the tolerance, the fewest
+  /// parameters), "id" (parameters tied too), "only-eligible" or "none".
+  std::string decided_by = "none";
+  std::string decision;                  ///< one sentence saying the same with the numbers
+  std::vector<std::string> score_tied;   ///< ids, sorted
+  std::vector<std::string> latency_tied; ///< ids, sorted
+  std::vector<CandidateVerdict> candidates;  ///< in the order given
+
+  /// {version, latency_tolerance, selected, decided_by, decision, score_tied, latency_tied,
+  ///  candidates: [{id, eligible, valid, score (null when ineligible), dev_c, dev_e,
+  ///  latency_ms, parameters, score_tied, latency_tied}]}
+  nlohmann::json ToJson() const;
+  /// Reads what ToJson writes (rule version 2).  Throws appl::Error naming the field.
+  static SelectionDecision FromJson(const nlohmann::json& j);
+};
+
+/// Applies the rule.  Entries that are invalid or whose score, latency or parameter count
+/// is not finite / negative are ineligible.  The result does not depend on the order of
+/// the entries.
+SelectionDecision DecideSelection(const std::vector<SelectionEntry>& entries);
+
+/// The selected id, or nullopt when no entry is eligible (DecideSelection(...).selected).
 std::optional<std::string> SelectCandidate(const std::vector<SelectionEntry>& entries);
 
-/// Why the rule chose what it chose:
-///   selected           the id or null
-///   decided_by         "score" (the only best score), "latency" (the only candidate within
-///                      the tolerance of the fastest tied one), "parameters" (latencies tied
-///                      within the tolerance, the fewest parameters), "id" (parameters tied
-///                      too), "only-eligible" or "none"
-///   decision           one sentence saying the same with the numbers
-///   version, latency_tolerance, score_tied, latency_tied (ids), candidates (every entry
-///   with its score, eligibility and whether it tied on score and on latency)
+/// DecideSelection(entries).ToJson().
 nlohmann::json ExplainSelection(const std::vector<SelectionEntry>& entries);
 
 /// The rule's inputs as recorded in an explanation's "candidates" (what ExplainSelection
@@ -86,5 +111,26 @@ std::vector<SelectionEntry> EntriesFromExplanation(const nlohmann::json& explana
 
 /// One line for people: the rule as the session states it to a designer.
 std::string SelectionRuleText();
+
+/// A selection recorded earlier under another rule version, kept when it is re-derived.
+struct PreviousSelection {
+  int rule_version = 1;
+  std::optional<std::string> candidate;
+  std::string decided_by;
+  std::string rationale;
+};
+
+/// A recorded selection (session.json's and condition.json's `selections/<slot>`).
+struct SelectionRecord {
+  std::optional<std::string> candidate;  ///< the rule's choice (nullopt: null)
+  std::string rationale;
+  SelectionDecision rule;
+  std::optional<PreviousSelection> previous;  ///< set when re-derived from an older record
+
+  /// {candidate, rationale, rule[, previous {rule_version, candidate, decided_by, rationale}]}
+  nlohmann::json ToJson() const;
+  /// Reads a record of the current rule version; throws appl::Error naming the field.
+  static SelectionRecord FromJson(const nlohmann::json& j);
+};
 
 }  // namespace appl::agent

@@ -17,7 +17,11 @@
 // its arguments, result, wall time and cost; ReplayTranscript re-executes a transcript
 // against a fresh session and compares every result.  Artifacts are written atomically
 // under the output directory: candidates/<id>/{prior.json, design.json, check.json},
-// session.json.
+// session.json (SessionSummary::ToJson).
+//
+// Inside, the session is three parts: the tool handlers and the state they keep
+// (session_tools.h, private), the phase machine (session_phase.h) and the transcript
+// (session_transcript.h, private).
 #pragma once
 
 #include <cstdint>
@@ -32,6 +36,8 @@
 #include <nlohmann/json.hpp>
 
 #include "appl/agent/evaluator.h"
+#include "appl/agent/selection.h"
+#include "appl/agent/session_phase.h"
 #include "appl/agent/tools.h"
 #include "appl/policy/recipe.h"
 
@@ -58,6 +64,63 @@ struct SessionOptions {
   std::string designer = "external";  ///< who acts: "embedded", a model name, ...
   int max_rows_per_call = 100;        ///< read_demo_steps limit
   int max_checks_per_candidate = 3;   ///< a first check and two repairs
+
+  /// Throws OptionError (options.h, owner "session") naming the field, the value and the
+  /// constraint: an unknown task (appl::Error from the registry), n not in {2, 5, 10, 20},
+  /// a demos file that is missing, holds another task's or fewer than n demonstrations,
+  /// missing baselines, an empty out_dir or one that already holds a session, limits < 1,
+  /// an invalid check recipe.  The evaluator is not required here (only by feedback).
+  void Validate() const;
+};
+
+/// One model's development feedback as the session delivered it.
+struct ModelFeedback {
+  std::string id;
+  bool valid = false;
+  std::string reason;                        ///< invalid slots: why they were frozen invalid
+  std::map<std::string, CellOutcome> cells;  ///< valid: every dev cell
+  double iid = 0, c = 0, e = 0, ood = 0;     ///< group successes (equal cell weights), ood = (c + e) / 2
+  double latency_ms = 0;
+  int64_t parameters = 0;
+
+  /// From an evaluator's result; throws appl::Error when a dev cell is missing.
+  static ModelFeedback FromDev(const std::string& id, const DevResult& r);
+  static ModelFeedback Invalid(const std::string& id, const std::string& reason);
+  /// {id, valid, cells {cell: {successes, episodes, rate}}, iid, c, e, ood, latency_ms,
+  /// parameters}, or {id, valid: false, reason}.
+  nlohmann::json ToJson() const;
+};
+
+/// One candidate slot in the session's summary.
+struct CandidateSummary {
+  std::string status;  ///< "draft", "submitted" or "invalid"
+  int version = 0;
+  bool compiled = false;
+  int checks_used = 0, checks_left = 0;
+  std::optional<std::string> prior_sha256, design_sha256;  ///< once files are written
+  std::optional<std::string> program_sha256;                ///< once a version compiled
+  std::string reason;                                       ///< invalid: why
+  bool frozen = false;
+  nlohmann::json ToJson() const;
+};
+
+/// The session's outcome and state (what session.json holds).
+struct SessionSummary {
+  std::string task;
+  int n = 0;
+  std::string designer;
+  std::string data_sha256;
+  std::vector<std::string> demos;                      ///< the ids of D_N
+  SessionPhase phase = SessionPhase::kInitial;
+  std::map<std::string, CandidateSummary> candidates;  ///< written slots only
+  std::map<std::string, ModelFeedback> feedback;       ///< B0, B1, A1..A4 as delivered
+  std::map<std::string, SelectionRecord> selections;   ///< "q3", "q4"
+  int calls = 0;
+
+  bool complete() const { return phase == SessionPhase::kComplete; }
+  /// The selection recorded for `slot`, or nullptr.
+  const SelectionRecord* selection(const std::string& slot) const;
+  nlohmann::json ToJson() const;
 };
 
 /// Token and money cost of one call (zero for designers that are not language models).
@@ -89,10 +152,13 @@ class DesignSession {
   nlohmann::json DescribeTools() const;
   const Toolbox& toolbox() const;
 
-  /// "initial", "awaiting-feedback", "revision", "awaiting-a4-feedback", "final" or
-  /// "complete" (docs/agent.md).
+  /// PhaseName(current_phase()): "initial", "awaiting-feedback", "revision",
+  /// "awaiting-a4-feedback", "final" or "complete" (docs/agent.md).
   std::string phase() const;
-  /// The session's state as written to session.json.
+  SessionPhase current_phase() const;
+  /// The session's state and outcome.
+  SessionSummary Summary() const;
+  /// Summary().ToJson(): the session's state as written to session.json.
   nlohmann::json StateJson() const;
   const SessionOptions& options() const;
   std::filesystem::path transcript_path() const;

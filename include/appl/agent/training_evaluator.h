@@ -40,12 +40,16 @@ struct TrainingEvaluatorOptions {
   int dev_layouts_per_cell = 0;
   int latency_calls = 5;            ///< timed PredictChunk calls (batch 1); the median is reported
   bool progress = false;            ///< progress bars on stderr
+
+  /// Throws OptionError (options.h, owner "training evaluator") for a missing demos file,
+  /// an empty cache_dir, threads < 0, dev_layouts_per_cell < 0, latency_calls < 1, and
+  /// appl::Error for an invalid recipe.
+  void Validate() const;
 };
 
 class TrainingEvaluator : public Evaluator {
  public:
-  /// Throws appl::Error for a missing demos path, an empty cache_dir, an invalid recipe,
-  /// dev_layouts_per_cell < 0 or latency_calls < 1.
+  /// Throws what options.Validate() throws.
   explicit TrainingEvaluator(TrainingEvaluatorOptions options);
 
   /// Throws appl::Error for an unknown task, a request whose task differs from the demo

@@ -32,6 +32,7 @@
 #include <nlohmann/json.hpp>
 
 #include "appl/agent/session.h"
+#include "appl/eval/exp1_condition.h"
 #include "appl/policy/recipe.h"
 
 namespace appl::eval {
@@ -84,15 +85,23 @@ struct Exp1Options {
   DesignerFn designer = RunEmbeddedDesigner;
   bool progress = true;                    ///< progress bars and per-job lines on stderr
   std::string command;                     ///< the invoking command line, kept in config.json
+
+  /// Throws OptionError (agent/options.h, owner "exp1") naming the field, the value and the
+  /// constraint: no tasks or an unknown or repeated one, N outside {2, 5, 10, 20} or
+  /// repeated, an empty out, jobs outside [1, 64], threads < 0, record_demos < 1, layouts
+  /// per cell outside [0, 1000], no designer, missing baselines under priors; and
+  /// appl::Error for an unknown preset or an invalid recipe.
+  void Validate() const;
 };
 
-/// One finished condition (the content of condition.json).
+/// One finished condition.
 struct Exp1Condition {
   std::string task;
   int n = 0;
-  double seconds = 0;     ///< wall time of this run's work on it (0 when it was already done)
-  bool cached = false;    ///< condition.json existed
-  nlohmann::json record;  ///< condition.json
+  double seconds = 0;            ///< wall time of this run's work on it (0 when it was already done)
+  bool cached = false;           ///< condition.json existed
+  Exp1ConditionRecord condition; ///< what condition.json holds
+  nlohmann::json record;         ///< condition.ToJson(), as written to condition.json
 };
 
 struct Exp1Summary {
@@ -101,10 +110,10 @@ struct Exp1Summary {
   double seconds = 0;
 };
 
-/// Validates the options (tasks, Ns, preset, recipe, priors, demos; refuses an `out`
-/// whose config.json was written by a run with other options), records missing
-/// demonstrations, runs every condition not done yet and returns.  A failing condition
-/// does not stop the others: it is listed in failures.  Throws appl::Error for bad options.
+/// Validates the options (options.Validate(); refuses an `out` whose config.json was
+/// written by a run with other options), records missing demonstrations, runs every
+/// condition not done yet and returns.  A failing condition does not stop the others: it
+/// is listed in failures.  Throws appl::Error for bad options.
 Exp1Summary RunExp1(const Exp1Options& options);
 
 /// The configuration a run is identified by (what config.json holds).

@@ -32,6 +32,10 @@ struct Exp1ReportOptions {
   uint64_t seed = 0;
   double level = 0.95;
   std::string command;  ///< quoted in report.md; empty: the command kept in config.json
+
+  /// Throws OptionError (agent/options.h, owner "exp1 report"): resamples outside
+  /// [100, 1000000], level outside (0, 1).
+  void Validate() const;
 };
 
 struct Exp1Report {
@@ -40,8 +44,9 @@ struct Exp1Report {
   std::string main_markdown;                ///< tables/main.md
 };
 
-/// Reads out/config.json and every condition.json of its tasks × Ns and writes the files
-/// above (atomically).  Throws appl::Error when config.json is missing, no condition is
+/// Reads out/config.json and every condition.json of its tasks × Ns (a condition without
+/// one is taken from out/results.json when that holds it: the committed form of a run)
+/// and writes the files above (atomically).  Throws appl::Error when config.json is missing, no condition is
 /// finished, the finished conditions do not form a full grid of tasks × Ns (naming the
 /// missing ones), or the models of a task were tested on different states.
 Exp1Report WriteExp1Report(const std::filesystem::path& out, const Exp1ReportOptions& options = {});
