@@ -74,7 +74,6 @@ void SessionOptions::Validate() const {
 SessionData SessionData::Load(const SessionOptions& o) {
   SessionData s;
   s.task = &tasks::FindSingleSkillTask(o.task);
-  s.facts = FactsOf(*s.task);
   const data::DemoReader reader(o.demos);
   for (int k = 0; k < o.n; ++k) s.demos.push_back(reader.Read(k));
   s.data = policy::LoadTrainingSet(o.demos, o.n);

@@ -158,7 +158,6 @@ const data::DemoEpisode& SessionTools::RequireDemo(const std::string& field, con
 
 json SessionTools::ReadBundle(const json&) {
   const tasks::TaskInfo& info = data_.task->info();
-  const TaskFacts& facts = data_.facts;
   json demo_list = json::array();
   json lengths = json::array();
   std::vector<const data::h5::Matrix*> obs, acts;
@@ -188,17 +187,17 @@ json SessionTools::ReadBundle(const json&) {
         {"c", "LH, HL: each factor inside a demonstrated interval, recombined"},
         {"e", "ELL, ELH, EHL, EHH: both factors in the extrapolation intervals"}}},
       {"observation_schema", info.schema.ToJson()},
-      {"action_schema", facts.action_schema->ToJson()},
+      {"action_schema", info.action_schema->ToJson()},
       {"control",
-       {{"rate_hz", Number(facts.control_hz)},
-        {"action", facts.action_description},
+       {{"rate_hz", Number(info.control_hz)},
+        {"action", info.action_description},
         {"n_obs_steps", r.n_obs_steps},
         {"horizon", r.horizon},
         {"n_action_steps", r.n_action_steps},
         {"episode_end", "first success, or the step cap"}}},
       {"demonstrations", {{"n", opt_.n}, {"ids", demo_list}, {"episode_lengths", lengths}}},
       {"statistics", {{"observation", FieldStats(info.schema, obs)},
-                      {"action", FieldStats(*facts.action_schema, acts)}}},
+                      {"action", FieldStats(*info.action_schema, acts)}}},
       {"baselines", data_.baselines},
       {"rules",
        {{"parameter_budget", "at most 3 x the parameters of B0 under the same recipe"},
@@ -324,7 +323,7 @@ json SessionTools::WriteCandidate(const json& a) {
   std::optional<prior::Program> program;
   json diagnostics = json::array();
   try {
-    program = prior::Program::Compile(program_json, schema, *data_.facts.action_schema, id);
+    program = prior::Program::Compile(program_json, schema, *data_.task->info().action_schema, id);
   } catch (const prior::ProgramError& e) {
     diagnostics = e.ToJson();
     if (diagnostics.is_object() && diagnostics.contains("diagnostics")) diagnostics = diagnostics["diagnostics"];

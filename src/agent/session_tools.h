@@ -15,14 +15,13 @@
 #include "appl/data/demos.h"
 #include "appl/policy/dataset.h"
 #include "appl/prior/program.h"
-#include "task_facts.h"
+#include "appl/tasks/single_skill.h"
 
 namespace appl::agent {
 
 /// What a session is about, loaded once and never changed: the task, D_N and the baselines.
 struct SessionData {
   const tasks::SingleSkillTask* task = nullptr;
-  TaskFacts facts;
   policy::TrainingSet data;
   std::vector<data::DemoEpisode> demos;             ///< the first n episodes only
   nlohmann::json baselines = nlohmann::json::object();  ///< B0, B1 programs

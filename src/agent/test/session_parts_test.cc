@@ -1,6 +1,6 @@
 // The design session's parts on their own: the phase machine (phases follow from the
 // recorded progress; the ordering guards refuse with the documented rule ids), options
-// errors in library and flag terms, the task facts the bundle states, and the typed
+// errors in library and flag terms, and the typed
 // session summary against what session.json holds.
 #include <gtest/gtest.h>
 
@@ -9,7 +9,6 @@
 #include "appl/agent/session_phase.h"
 #include "appl/tasks/registry.h"
 #include "appl/testing/expect_throws.h"
-#include "../task_facts.h"
 
 namespace appl::agent {
 namespace {
@@ -106,14 +105,6 @@ TEST(SessionOptionsTest, ValidateNamesTheField) {
   }
   o.task = "no-such-task";
   EXPECT_THROW(o.Validate(), Error);
-}
-
-TEST(TaskFactsTest, TheGrippersControlConventions) {
-  const TaskFacts f = FactsOf(tasks::FindSingleSkillTask("drawer-open"));
-  EXPECT_DOUBLE_EQ(f.control_hz, 80.0);
-  ASSERT_NE(f.action_schema, nullptr);
-  EXPECT_EQ(f.action_schema, &tasks::SingleSkillActionSchema());
-  EXPECT_NE(f.action_description.find("up to 1 cm per axis per step"), std::string::npos) << f.action_description;
 }
 
 TEST(SessionSummaryTest, ToJsonIsTheSessionJsonLayout) {
