@@ -20,7 +20,7 @@ configure_file(llm_prompt.cc.in ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc @ONLY)
 
 appl_add_module(agent
   SOURCES tools.cc selection.cc options.cc session.cc session_phase.cc session_tools.cc session_feedback.cc
-          session_transcript.cc designer.cc training_evaluator.cc machine.cc
+          session_transcript.cc designer.cc designer_analysis.cc training_evaluator.cc machine.cc
           llm_client.cc llm_parse.cc llm_designer.cc backend.cc ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc
   DEPS appl_policy appl_data appl_prior appl_tasks)
 # valijson is header-only and used only inside the module's sources; libcurl likewise.
