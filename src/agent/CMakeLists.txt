@@ -36,5 +36,5 @@ endif()
 
 appl_add_test(agent_test LABEL unit PCH_FROM appl_policy
   SOURCES test/tools_test.cc test/selection_test.cc test/session_test.cc test/designer_test.cc
-          test/training_evaluator_test.cc test/llm_test.cc test/session_parts_test.cc
+          test/training_evaluator_test.cc test/llm_test.cc test/llm_parse_test.cc test/session_parts_test.cc
   DEPS appl_agent)

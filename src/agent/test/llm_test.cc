@@ -4,14 +4,11 @@
 // whole design session (A1-A3, feedback, q3, A4, q4), the tolerant reader (arguments as
 // object or string, missing ids, legacy and embedded calls), retries on 429/5xx and
 // timeouts, the request budget, malformed and schema-violating arguments, repeated
-// failures, context assembly, record and replay (equal artifacts; divergence named),
-// and that the key never reaches a file.
+// failures, record and replay (equal artifacts; divergence named), and that the key never
+// reaches a file.  The server and the reply builders are in llm_wire.h; the tests that
+// need no server are in llm_parse_test.cc.
 #include <gtest/gtest.h>
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -36,175 +33,23 @@
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
 #include "appl/testing/agent_fixtures.h"
+#include "llm_wire.h"
 
 namespace appl::agent {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using llm_testing::Call;
+using llm_testing::Completion;
+using llm_testing::Received;
+using llm_testing::Reply;
+using llm_testing::Scripted;
+using llm_testing::ScriptServer;
+using llm_testing::Text;
 
 const fs::path kPriors = fs::path(APPL_SOURCE_DIR) / "priors";
 const char* kTask = "drawer-open";
 const char* kKey = "sk-appl-test-3f9c2e7d51a0";
-
-// ---------------------------------------------------------------- the scripted server
-
-struct Scripted {
-  Scripted(int status, std::string body, double delay_s = 0, std::vector<std::string> headers = {})
-      : status(status), body(std::move(body)), delay_s(delay_s), headers(std::move(headers)) {}
-  int status;
-  std::string body;
-  double delay_s;                     // wait this long before answering
-  std::vector<std::string> headers;   // extra response headers
-};
-
-struct Received {
-  std::string method, path;
-  std::map<std::string, std::string> headers;  // lower-case names
-  std::string body;
-  json Json() const { return json::parse(body); }
-};
-
-class ScriptServer {
- public:
-  explicit ScriptServer(std::vector<Scripted> script) : script_(script.begin(), script.end()) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    EXPECT_GE(fd_, 0);
-    int one = 1;
-    ::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    addr.sin_port = 0;  // ephemeral
-    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-    EXPECT_EQ(::listen(fd_, 16), 0);
-    socklen_t len = sizeof addr;
-    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-    port_ = ntohs(addr.sin_port);
-    loop_ = std::thread([this] { Loop(); });
-  }
-  ~ScriptServer() {
-    stop_ = true;
-    loop_.join();
-    for (auto& w : workers_) w.join();
-    ::close(fd_);
-  }
-
-  std::string base_url() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
-  std::vector<Received> received() {
-    std::lock_guard<std::mutex> lock(mu_);
-    return received_;
-  }
-  size_t left() {
-    std::lock_guard<std::mutex> lock(mu_);
-    return script_.size();
-  }
-
- private:
-  void Loop() {
-    while (!stop_) {
-      pollfd p{fd_, POLLIN, 0};
-      if (::poll(&p, 1, 20) <= 0) continue;
-      const int c = ::accept(fd_, nullptr, nullptr);
-      if (c < 0) continue;
-      workers_.emplace_back([this, c] { Serve(c); });
-    }
-  }
-
-  void Serve(int c) {
-    timeval tv{2, 0};
-    ::setsockopt(c, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-    std::string data;
-    char buf[65536];
-    size_t header_end = std::string::npos;
-    size_t content_length = 0;
-    Received r;
-    while (true) {
-      const ssize_t n = ::recv(c, buf, sizeof buf, 0);
-      if (n <= 0) {
-        ::close(c);
-        return;
-      }
-      data.append(buf, static_cast<size_t>(n));
-      if (header_end == std::string::npos && (header_end = data.find("\r\n\r\n")) != std::string::npos) {
-        std::istringstream head(data.substr(0, header_end));
-        std::string line;
-        std::getline(head, line);
-        std::istringstream first(line);
-        first >> r.method >> r.path;
-        while (std::getline(head, line)) {
-          if (!line.empty() && line.back() == '\r') line.pop_back();
-          const size_t colon = line.find(':');
-          if (colon == std::string::npos) continue;
-          std::string name = line.substr(0, colon), value = line.substr(colon + 1);
-          for (auto& ch : name) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-          while (!value.empty() && value.front() == ' ') value.erase(value.begin());
-          r.headers[name] = value;
-        }
-        if (r.headers.count("content-length")) content_length = std::stoul(r.headers["content-length"]);
-      }
-      if (header_end != std::string::npos && data.size() >= header_end + 4 + content_length) break;
-    }
-    r.body = data.substr(header_end + 4, content_length);
-    Scripted reply{500, R"({"error": {"message": "the test script is exhausted"}})"};
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      received_.push_back(r);
-      if (!script_.empty()) {
-        reply = script_.front();
-        script_.pop_front();
-      }
-    }
-    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(reply.delay_s);
-    while (!stop_ && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    std::string out = "HTTP/1.1 " + std::to_string(reply.status) + (reply.status == 200 ? " OK" : " Error") +
-                      "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(reply.body.size()) +
-                      "\r\nConnection: close\r\n";
-    for (const auto& h : reply.headers) out += h + "\r\n";
-    out += "\r\n" + reply.body;
-    ::send(c, out.data(), out.size(), MSG_NOSIGNAL);
-    ::shutdown(c, SHUT_RDWR);
-    ::close(c);
-  }
-
-  int fd_ = -1;
-  int port_ = 0;
-  std::atomic<bool> stop_{false};
-  std::thread loop_;
-  std::vector<std::thread> workers_;
-  std::mutex mu_;
-  std::deque<Scripted> script_;
-  std::vector<Received> received_;
-};
-
-// ------------------------------------------------------- Chat Completions wire format
-
-json Completion(json message, const std::string& finish = "tool_calls", int prompt_tokens = 1000,
-                int completion_tokens = 50) {
-  return {{"id", "chatcmpl-test"},
-          {"object", "chat.completion"},
-          {"created", 1765000000},
-          {"model", "test-model"},
-          {"choices", {{{"index", 0}, {"message", std::move(message)}, {"finish_reason", finish}}}},
-          {"usage",
-           {{"prompt_tokens", prompt_tokens},
-            {"completion_tokens", completion_tokens},
-            {"total_tokens", prompt_tokens + completion_tokens}}}};
-}
-
-// A tool call; arguments sent as a JSON string (the standard) unless `as_object`.
-json Call(const std::string& id, const std::string& name, const json& args, bool as_object = false) {
-  json c = {{"type", "function"}, {"function", {{"name", name}, {"arguments", as_object ? args : json(args.dump())}}}};
-  if (!id.empty()) c["id"] = id;
-  return c;
-}
-
-Scripted Reply(std::vector<json> calls, const std::string& finish = "tool_calls") {
-  return {200, Completion({{"role", "assistant"}, {"content", nullptr}, {"tool_calls", calls}}, finish).dump()};
-}
-
-Scripted Text(const std::string& content, const std::string& finish = "stop") {
-  return {200, Completion({{"role", "assistant"}, {"content", content}}, finish).dump()};
-}
 
 // --------------------------------------------------------------- the session's inputs
 
@@ -849,161 +694,6 @@ TEST_F(LlmTest, ServersWithoutNativeToolCallsAndIdleReplies) {
   const std::string nudge = got[2].Json().at("messages").back().at("content").get<std::string>();
   EXPECT_NE(nudge.find("cut at max_tokens"), std::string::npos) << nudge;
   EXPECT_NE(nudge.find("phase 'initial'"), std::string::npos) << nudge;
-}
-
-TEST(LlmParse, ToleratesServerDeviations) {
-  // Arguments as an object, no id, finish_reason "stop".
-  json body = Completion({{"role", "assistant"},
-                          {"tool_calls", {{{"type", "function"}, {"function", {{"name", "submit"}, {"arguments", {{"candidate", "A1"}}}}}}}}},
-                         "stop");
-  ChatReply r = ParseChatReply(body, 4);
-  ASSERT_EQ(r.tool_calls.size(), 1u);
-  EXPECT_EQ(r.tool_calls[0].id, "call_4_0");
-  EXPECT_TRUE(r.tool_calls[0].id_synthesized);
-  EXPECT_TRUE(r.tool_calls[0].arguments_were_object);
-  EXPECT_EQ(*r.tool_calls[0].arguments, (json{{"candidate", "A1"}}));
-  EXPECT_EQ(r.tool_calls[0].arguments_text, R"({"candidate":"A1"})");
-  EXPECT_EQ(r.finish_reason, "stop");
-  EXPECT_EQ(r.prompt_tokens, 1000);
-  // The legacy single function_call.
-  r = ParseChatReply(Completion({{"role", "assistant"},
-                                 {"content", nullptr},
-                                 {"function_call", {{"name", "read_bundle"}, {"arguments", ""}}}},
-                                "function_call"),
-                     0);
-  ASSERT_EQ(r.tool_calls.size(), 1u);
-  EXPECT_EQ(r.tool_calls[0].name, "read_bundle");
-  EXPECT_EQ(*r.tool_calls[0].arguments, json::object());
-  // Broken JSON arguments are reported, not guessed.
-  r = ParseChatReply(Completion({{"role", "assistant"},
-                                 {"tool_calls", {{{"id", "x"}, {"function", {{"name", "submit"}, {"arguments", "{\"candidate\": A1}"}}}}}}}),
-                     0);
-  ASSERT_EQ(r.tool_calls.size(), 1u);
-  EXPECT_FALSE(r.tool_calls[0].arguments.has_value());
-  EXPECT_FALSE(r.tool_calls[0].parse_error.empty());
-  // Content parts and embedded calls: a list in a fenced block, "parameters" as the key.
-  r = ParseChatReply(
-      Completion({{"role", "assistant"},
-                  {"content",
-                   {{{"type", "text"},
-                     {"text", "Plan:\n```json\n[{\"name\": \"read_bundle\", \"parameters\": {}}, {\"name\": \"submit\", "
-                              "\"arguments\": \"{\\\"candidate\\\": \\\"A1\\\"}\"}]\n```\n"}}}}},
-                 "stop"),
-      2);
-  EXPECT_TRUE(r.embedded_calls);
-  ASSERT_EQ(r.tool_calls.size(), 2u);
-  EXPECT_EQ(r.tool_calls[0].name, "read_bundle");
-  EXPECT_EQ(r.tool_calls[1].id, "call_2_1");
-  EXPECT_EQ(*r.tool_calls[1].arguments, (json{{"candidate", "A1"}}));
-  // A bare JSON object as the whole content, in the {"tool_calls": [...]} form.
-  EXPECT_EQ(ExtractEmbeddedToolCalls(R"({"tool_calls": [{"function": {"name": "session_status", "arguments": {}}}]})", 0)
-                .size(),
-            1u);
-  // Chat templates that print calls as text: Hermes/Qwen tags, Mistral's marker.
-  const auto tagged = ExtractEmbeddedToolCalls(
-      "<tool_call>\n{\"name\": \"read_bundle\", \"arguments\": {}}\n</tool_call>\n"
-      "<tool_call>\n{\"name\": \"submit\", \"arguments\": {\"candidate\": \"A2\"}}\n</tool_call>",
-      3);
-  ASSERT_EQ(tagged.size(), 2u);
-  EXPECT_EQ(tagged[1].name, "submit");
-  EXPECT_EQ(tagged[1].id, "call_3_1");
-  EXPECT_EQ(*tagged[1].arguments, (json{{"candidate", "A2"}}));
-  const auto mistral =
-      ExtractEmbeddedToolCalls("[TOOL_CALLS] [{\"name\": \"session_status\", \"arguments\": {}}]", 0);
-  ASSERT_EQ(mistral.size(), 1u);
-  EXPECT_EQ(mistral[0].name, "session_status");
-  // Prose is not a call.
-  EXPECT_TRUE(ExtractEmbeddedToolCalls("The handle moves {roughly} with the cabinet.", 0).empty());
-  r = ParseChatReply(Completion({{"role", "assistant"}, {"content", "no tools today"}}, "stop"), 0);
-  EXPECT_TRUE(r.tool_calls.empty());
-  EXPECT_FALSE(r.embedded_calls);
-  // A body without choices is an error naming the field.
-  try {
-    ParseChatReply(json{{"object", "chat.completion"}}, 0);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("'choices'"), std::string::npos) << e.what();
-  }
-}
-
-TEST(LlmContext, KeepsPromptNotebookAndWholeRecentTurns) {
-  std::vector<ChatTurn> turns;
-  for (int i = 0; i < 6; ++i) {
-    ChatTurn t;
-    t.assistant = {{"role", "assistant"},
-                   {"content", nullptr},
-                   {"tool_calls", {{{"id", "a" + std::to_string(i)}, {"type", "function"}, {"function", {{"name", "x"}, {"arguments", "{}"}}}},
-                                   {{"id", "b" + std::to_string(i)}, {"type", "function"}, {"function", {{"name", "y"}, {"arguments", "{}"}}}}}}};
-    t.replies = {{{"role", "tool"}, {"tool_call_id", "a" + std::to_string(i)}, {"content", std::string(100, 'r')}},
-                 {{"role", "tool"}, {"tool_call_id", "b" + std::to_string(i)}, {"content", "ok"}}};
-    turns.push_back(t);
-  }
-  int dropped = -1;
-  std::vector<json> m = AssembleContext("SYSTEM", "FACTS", "NOTES", turns, 4, 1000000, &dropped);
-  EXPECT_EQ(dropped, 2);
-  ASSERT_EQ(m.size(), 2u + 4 * 3);
-  EXPECT_EQ(m[0].at("content"), "SYSTEM");
-  const std::string user = m[1].at("content").get<std::string>();
-  EXPECT_NE(user.find("FACTS"), std::string::npos);
-  EXPECT_NE(user.find("NOTES"), std::string::npos);
-  EXPECT_NE(user.find("2 earlier turns were left out"), std::string::npos);
-  EXPECT_EQ(m[2].at("tool_calls")[0].at("id"), "a2");
-  ExpectPaired(json(m));
-  // A character cap drops whole turns too, but never the newest.
-  const size_t one = turns[0].Chars();
-  m = AssembleContext("SYSTEM", "FACTS", "NOTES", turns, 10, 20 + 2 * one, &dropped);
-  EXPECT_EQ(dropped, 4);
-  ExpectPaired(json(m));
-  m = AssembleContext("SYSTEM", "FACTS", "", turns, 10, 1, &dropped);
-  EXPECT_EQ(dropped, 5);
-  EXPECT_EQ(m.size(), 2u + 3);
-  EXPECT_EQ(m[2].at("tool_calls")[0].at("id"), "a5");
-}
-
-TEST(LlmKey, FromFileOrEnvironment) {
-  const fs::path dir = fs::temp_directory_path() / ("appl_llm_key_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  WriteFileAtomic(dir / "key", std::string("  ") + kKey + "\n");
-  EXPECT_EQ(ReadApiKey(dir / "key"), kKey);
-  WriteFileAtomic(dir / "empty", "\n");
-  try {
-    ReadApiKey(dir / "empty");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("is empty"), std::string::npos);
-  }
-  EXPECT_THROW(ReadApiKey(dir / "missing"), Error);
-  ::setenv("APPL_LLM_API_KEY", "env-key-1", 1);
-  EXPECT_EQ(ReadApiKey({}), "env-key-1");
-  ::unsetenv("APPL_LLM_API_KEY");
-  fs::remove_all(dir);
-}
-
-TEST(LlmBackend, OptionsAreValidated) {
-  DesignerBackendOptions b;
-  EXPECT_NO_THROW(b.Validate());
-  EXPECT_EQ(b.SessionDesignerName(), "embedded");
-  b.agent = "oracle";
-  EXPECT_THROW(b.Validate(), Error);
-  b.agent = "llm";
-  try {
-    b.Validate();
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--llm-model"), std::string::npos);
-  }
-  b.llm.model = "m";
-  EXPECT_NO_THROW(b.Validate());
-  EXPECT_EQ(b.SessionDesignerName(), "llm:m");
-  b.llm.temperature = 3;
-  EXPECT_THROW(b.Validate(), Error);
-  b.llm.temperature = 0;
-  b.llm.base_url = "ftp://x";
-  EXPECT_THROW(b.Validate(), Error);
-  b.llm.base_url = "http://localhost:8080/v1";
-  b.agent = "embedded";
-  b.replay = "x.jsonl";
-  EXPECT_THROW(b.Validate(), Error);
 }
 
 }  // namespace
