@@ -454,7 +454,8 @@ Exp1Report WriteExp1Report(const fs::path& out, const Exp1ReportOptions& options
             rederived.push_back(name + ": " + id(sel.previous->candidate) + " (rule " +
                                 std::to_string(sel.previous->rule_version) + ", decided by " +
                                 sel.previous->decided_by + ") -> " + id(sel.candidate) + " (rule " +
-                                std::to_string(sel.rule.version) + ", decided by " + sel.rule.decided_by + ")");
+                                std::to_string(sel.rule.version) + ", decided by " + sel.rule.decided_by + ")" +
+                                (sel.previous->candidate != sel.candidate ? ": changed" : ": unchanged"));
         }
       }
     md << MdTable({"Task", "N", "q3", "q3 decided by", "q4", "q4 decided by", "minutes", "trainings", "machine"}, rows);
