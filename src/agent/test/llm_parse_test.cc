@@ -18,6 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using llm_testing::Completion;
+using llm_testing::ExpectPaired;
 
 const char* kKey = "sk-appl-test-3f9c2e7d51a0";
 

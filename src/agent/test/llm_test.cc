@@ -41,6 +41,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using llm_testing::Call;
 using llm_testing::Completion;
+using llm_testing::ExpectPaired;
 using llm_testing::Received;
 using llm_testing::Reply;
 using llm_testing::Scripted;
@@ -121,26 +122,6 @@ std::vector<Scripted> FullScript() {
   s.push_back(Reply({Call("call_o", "get_dev_feedback", json::object())}));
   s.push_back(Reply({Call("call_p", "record_selection", {{"slot", "q4"}, {"candidate", "A4"}})}));
   return s;
-}
-
-// Every assistant message with tool calls is followed by exactly its tool messages.
-void ExpectPaired(const json& messages) {
-  for (size_t i = 0; i < messages.size(); ++i) {
-    const json& m = messages[i];
-    if (m.at("role") == "tool") {
-      ADD_FAILURE() << "a tool message without its assistant message at " << i;
-    }
-    if (m.at("role") != "assistant" || !m.contains("tool_calls")) continue;
-    const json& calls = m.at("tool_calls");
-    for (size_t k = 0; k < calls.size(); ++k) {
-      ASSERT_LT(i + 1 + k, messages.size()) << "tool results missing after message " << i;
-      const json& t = messages[i + 1 + k];
-      EXPECT_EQ(t.at("role"), "tool");
-      EXPECT_EQ(t.at("tool_call_id"), calls[k].at("id"));
-      EXPECT_TRUE(calls[k].at("function").at("arguments").is_string()) << "arguments go back as a JSON string";
-    }
-    i += calls.size();
-  }
 }
 
 std::string WithoutWall(const std::string& text) {

@@ -1,6 +1,7 @@
 // Test support for the LLM designer's tests: a local Chat Completions server that answers
 // with scripted responses (POSIX sockets on 127.0.0.1, an ephemeral port, one thread per
-// connection), and builders for replies in the wire format of the real services.
+// connection), builders for replies in the wire format of the real services, and a check
+// that every tool call of a request is followed by its result.
 #pragma once
 
 #include <arpa/inet.h>
@@ -183,6 +184,26 @@ inline Scripted Reply(std::vector<json> calls, const std::string& finish = "tool
 
 inline Scripted Text(const std::string& content, const std::string& finish = "stop") {
   return {200, Completion({{"role", "assistant"}, {"content", content}}, finish).dump()};
+}
+
+// Every assistant message with tool calls is followed by exactly its tool messages.
+inline void ExpectPaired(const json& messages) {
+  for (size_t i = 0; i < messages.size(); ++i) {
+    const json& m = messages[i];
+    if (m.at("role") == "tool") {
+      ADD_FAILURE() << "a tool message without its assistant message at " << i;
+    }
+    if (m.at("role") != "assistant" || !m.contains("tool_calls")) continue;
+    const json& calls = m.at("tool_calls");
+    for (size_t k = 0; k < calls.size(); ++k) {
+      ASSERT_LT(i + 1 + k, messages.size()) << "tool results missing after message " << i;
+      const json& t = messages[i + 1 + k];
+      EXPECT_EQ(t.at("role"), "tool");
+      EXPECT_EQ(t.at("tool_call_id"), calls[k].at("id"));
+      EXPECT_TRUE(calls[k].at("function").at("arguments").is_string()) << "arguments go back as a JSON string";
+    }
+    i += calls.size();
+  }
 }
 
 }  // namespace appl::agent::llm_testing
