@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "appl/agent/options.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/file_lock.h"
@@ -83,16 +84,42 @@ DevResult DevResultFromJson(const json& j) {
   return r;
 }
 
-TrainingEvaluator::TrainingEvaluator(TrainingEvaluatorOptions options) : options_(std::move(options)) {
-  APPL_CHECK(!options_.cache_dir.empty(), "training evaluator: cache_dir is required");
+StoredDevResult ReadStoredDevResult(const fs::path& entry) {
+  const fs::path path = entry / "result.json";
   std::error_code ec;
-  APPL_CHECK(fs::is_regular_file(options_.demos, ec), "training evaluator: demos '", options_.demos.string(),
-             "' is not a file");
-  APPL_CHECK(options_.dev_layouts_per_cell >= 0, "training evaluator: dev_layouts_per_cell = ",
-             options_.dev_layouts_per_cell, " must be >= 0");
-  APPL_CHECK(options_.latency_calls >= 1, "training evaluator: latency_calls = ", options_.latency_calls,
-             " must be >= 1");
-  options_.recipe.Validate();
+  APPL_CHECK(fs::is_regular_file(path, ec), "training evaluator: '", path.string(), "' does not exist");
+  json j;
+  try {
+    j = json::parse(ReadFile(path));
+  } catch (const json::exception& e) {
+    throw Error("training evaluator: '" + path.string() + "' is not JSON (" + e.what() + ")");
+  }
+  StoredDevResult s;
+  try {
+    s.key = j.at("key").get<std::string>();
+    s.model = j.value("model", "");
+    s.result = DevResultFromJson(j.at("result"));
+  } catch (const json::exception& e) {
+    throw Error("training evaluator: '" + path.string() + "': " + e.what());
+  }
+  if (j.contains("machine")) s.machine = MachineInfo::FromJson(j.at("machine"));
+  return s;
+}
+
+void TrainingEvaluatorOptions::Validate() const {
+  const char* owner = "training evaluator";
+  std::error_code ec;
+  RequireOption(!cache_dir.empty(), owner, "cache_dir", "''", "is required");
+  RequireOption(fs::is_regular_file(demos, ec), owner, "demos", "'" + demos.string() + "'", "is not a file");
+  RequireOption(threads >= 0, owner, "threads", std::to_string(threads), "expected >= 0 (0 = all hardware threads)");
+  RequireOption(dev_layouts_per_cell >= 0, owner, "dev_layouts_per_cell", std::to_string(dev_layouts_per_cell),
+                "expected >= 0 (0 = every dev state)");
+  RequireOption(latency_calls >= 1, owner, "latency_calls", std::to_string(latency_calls), "expected >= 1");
+  recipe.Validate();
+}
+
+TrainingEvaluator::TrainingEvaluator(TrainingEvaluatorOptions options) : options_(std::move(options)) {
+  options_.Validate();
 }
 
 namespace {
@@ -124,10 +151,9 @@ DevResult TrainingEvaluator::EvaluateDev(const ModelRequest& m) {
   const fs::path result_path = p.dir / "result.json";
   std::error_code ec;
   const auto stored_result = [&]() {
-    const json stored = json::parse(ReadFile(result_path));
-    APPL_CHECK(stored.at("key").get<std::string>() == p.key, "training evaluator: '", result_path.string(),
-               "' belongs to another key");
-    return DevResultFromJson(stored.at("result"));
+    const StoredDevResult stored = ReadStoredDevResult(p.dir);
+    APPL_CHECK(stored.key == p.key, "training evaluator: '", result_path.string(), "' belongs to another key");
+    return stored.result;
   };
   if (fs::exists(result_path, ec)) return stored_result();
   // Another process sharing the cache may be training this entry: wait for it, then use
@@ -185,7 +211,12 @@ DevResult TrainingEvaluator::EvaluateDev(const ModelRequest& m) {
   r.parameters = policy.manifest().parameters;
   ++evaluations_;
 
-  WriteFileAtomic(result_path, json{{"key", p.key}, {"model", m.id}, {"result", DevResultToJson(r)}}.dump(2) + "\n");
+  WriteFileAtomic(result_path, json{{"key", p.key},
+                                    {"model", m.id},
+                                    {"result", DevResultToJson(r)},
+                                    {"machine", CurrentMachine().ToJson()}}
+                                    .dump(2) +
+                                    "\n");
   return r;
 }
 
