@@ -6,6 +6,7 @@
 #include "appl/core/strings.h"
 #include "appl/data/demos.h"
 #include "appl/core/atomic_file.h"
+#include "appl/library/skill_data.h"
 #include "appl/policy/trainer.h"
 #include "common.h"
 
@@ -16,12 +17,24 @@ int Run(const Args& args) {
   policy::Recipe recipe = policy::Recipe::Preset(args.Get("recipe"));
   for (const auto& o : args.GetAll("set")) recipe.Override(o);
   if (args.Has("updates")) recipe.Override("updates=" + args.Get("updates"));
-  int n_demos = 0;
-  {
-    data::DemoReader reader(args.Get("data"));
-    n_demos = args.Has("demos") ? static_cast<int>(args.GetInt("demos")) : reader.info().num_demos;
+  APPL_CHECK(args.Has("segmentation") == args.Has("skill"),
+             "appl train: --segmentation and --skill go together (a skill's segment of the demonstrations)");
+  policy::TrainingSet set;
+  if (args.Has("skill")) {
+    // The skill's segments, each led by the n_obs_steps - 1 rows a policy called there
+    // remembers (docs/library.md).
+    library::SkillDataOptions so;
+    so.context_rows = recipe.n_obs_steps - 1;
+    so.n_demos = args.Has("demos") ? static_cast<int>(args.GetInt("demos")) : -1;
+    set = library::LoadSkillTrainingSet(args.Get("data"), args.Get("segmentation"), args.Get("skill"), so);
+  } else {
+    int n_demos = 0;
+    {
+      data::DemoReader reader(args.Get("data"));
+      n_demos = args.Has("demos") ? static_cast<int>(args.GetInt("demos")) : reader.info().num_demos;
+    }
+    set = policy::LoadTrainingSet(args.Get("data"), n_demos);
   }
-  const policy::TrainingSet set = policy::LoadTrainingSet(args.Get("data"), n_demos);
   // The prior program: a file, or B0 (the plain state history).
   std::optional<prior::Program> program;
   if (args.Has("prior")) {
@@ -41,7 +54,8 @@ int Run(const Args& args) {
   opt.force = args.Has("force");
   opt.progress = !args.Has("quiet");
   opt.created_by = "appl train --data " + args.Get("data") + " --recipe " + recipe.name +
-                   (args.Has("prior") ? " --prior " + args.Get("prior") : "");
+                   (args.Has("prior") ? " --prior " + args.Get("prior") : "") +
+                   (args.Has("skill") ? " --segmentation " + args.Get("segmentation") + " --skill " + args.Get("skill") : "");
   const policy::TrainSummary s = policy::Train(set, *program, recipe, opt);
   std::printf("trained %s: %d updates%s, final loss %s, %.1f s (%.1f updates/s)\n",
               opt.out_dir.string().c_str(), s.updates,
@@ -64,17 +78,22 @@ Command MakeTrainCommand() {
       "be overridden with --set.  The policy's inputs, action coordinates, encoders, auxiliary losses and "
       "augmentations come from the prior program given by --prior (docs/prior-language.md); without it, B0 "
       "(the standardized observation history, native actions).  Writes a policy package to --out (see "
-      "docs/formats.md).  An "
+      "docs/formats.md).  With --segmentation and --skill, trains a skill policy on that skill's supervised "
+      "ranges of every demonstration (a segmentation.json from appl library segment, checked against the file "
+      "first), each led by the n_obs_steps - 1 rows before it.  An "
       "interrupted run resumes from its latest checkpoint when started again with the same "
       "arguments, and ends with bitwise the same weights.";
   c.examples = {"appl train --data runs/demos/drawer-open.h5 --demos 5 --recipe quick --out runs/policies/drawer-q5",
                 "appl train --data runs/demos/drawer-open.h5 --demos 5 --prior priors/drawer-open/B1.json --out p/",
+                "appl train --data runs/demos/drawer-exchange.h5 --segmentation runs/library/drawer-exchange/segmentation.json --skill red_to_pad --out p/",
                 "appl train --data d.h5 --recipe exp1 --set batch_size=64 --set network.down_dims=[32,64,128] --out p/"};
   c.flags = {{"data", "FILE", "demonstration file written by appl demos", "", true},
              {"out", "DIR", "policy package directory", "", true},
              {"recipe", "NAME", "exp1, exp2, exp2-skill or quick", "quick", false},
              {"prior", "FILE", "prior program (default: B0, the plain state history)", "", false},
              {"demos", "N", "train on the first N demonstrations (default: all)", "", false},
+             {"segmentation", "FILE", "with --skill: the segmentation.json of --data", "", false},
+             {"skill", "NAME", "train on this skill's segments (needs --segmentation)", "", false},
              {"set", "KEY=VALUE", "override a recipe field, e.g. lr=3e-4 or network.down_dims=[32,64,128]", "", false, true},
              {"updates", "N", "shorthand for --set updates=N", "", false},
              {"threads", "N", "intra-op threads (auto: one per hardware thread)", DefaultThreads(), false},

@@ -20,9 +20,10 @@ void CheckCompatible(const Policy& policy, const tasks::TaskSpec& spec) {
 ActionStream::ActionStream(const Policy& policy, uint64_t seed)
     : policy_(policy), seed_(seed), dim_(policy.obs_dim()), rng_(seed) {}
 
-void ActionStream::Start(const std::vector<double>& obs) {
-  APPL_DEMAND(static_cast<int>(obs.size()) == dim_, "observation of ", obs.size(), " values for a policy of D = ", dim_);
-  rows_ = obs;
+void ActionStream::Start(const std::vector<double>& rows) {
+  APPL_DEMAND(!rows.empty() && rows.size() % static_cast<size_t>(dim_) == 0, "observation history of ", rows.size(),
+              " values for a policy of D = ", dim_);
+  rows_ = rows;
   queue_.clear();
   chunk_t_ = 0;
   rng_ = Rng(seed_);
@@ -57,7 +58,7 @@ PolicyController::PolicyController(const Policy& policy, uint64_t seed) : policy
 
 void PolicyController::Reset(const tasks::Env& env) {
   CheckCompatible(policy_, env.spec());
-  stream_.Start(env.observation());
+  stream_.Start(env.RecentObservations(policy_.n_obs_steps()));
   last_step_ = env.step_count();
 }
 

@@ -20,6 +20,8 @@ void HashTrainingSet(TrainingSet& set) {
   for (const auto& e : set.episodes) {
     bytes.append(reinterpret_cast<const char*>(e.obs.data()), e.obs.size() * sizeof(float));
     bytes.append(reinterpret_cast<const char*>(e.actions.data()), e.actions.size() * sizeof(float));
+    // Context rows change the windows; sets without them keep the hash they always had.
+    if (e.context != 0) bytes += "context=" + std::to_string(e.context) + ";";
   }
   set.data_sha256 = Sha256Hex(bytes);
 }
@@ -75,7 +77,10 @@ WindowSampler::WindowSampler(const TrainingSet& set, int n_obs_steps, int horizo
     APPL_CHECK(set.episodes[e].obs.size() == static_cast<size_t>(len) * set.obs_dim &&
                    set.episodes[e].actions.size() == static_cast<size_t>(len) * set.action_dim,
                "training set: episode ", e, " has inconsistent sizes");
-    for (int s = -pad_before; s <= len - horizon + pad_after; ++s)
+    APPL_CHECK(set.episodes[e].context >= 0 && set.episodes[e].context < len, "training set: episode ", e,
+               " has context = ", set.episodes[e].context, " rows; must lie in [0, ", len, ")");
+    const int first = set.episodes[e].context - pad_before;
+    for (int s = first; s <= len - horizon + pad_after; ++s)
       windows_.push_back({static_cast<int>(e), s});
   }
   APPL_CHECK(!windows_.empty(), "training set: no window of horizon ", horizon,

@@ -1,5 +1,7 @@
 #include "appl/tasks/env.h"
 
+#include <algorithm>
+
 #include "appl/core/error.h"
 #include "appl/core/hash.h"
 #include "appl/sim/state.h"
@@ -25,6 +27,38 @@ void Env::CountStep(bool success) {
   ++steps_;
   success_ = success;
   if (success_ && success_step_ < 0) success_step_ = steps_;
+  Remember();
+}
+
+void Env::StartHistory() {
+  history_.assign(static_cast<size_t>(kHistoryRows) * obs_.size(), 0.0);
+  history_next_ = 0;
+  history_count_ = 0;
+  Remember();
+}
+
+void Env::Remember() {
+  const size_t d = obs_.size();
+  if (history_.size() != static_cast<size_t>(kHistoryRows) * d) {  // a suite that never called StartHistory
+    history_.assign(static_cast<size_t>(kHistoryRows) * d, 0.0);
+    history_next_ = history_count_ = 0;
+  }
+  std::copy(obs_.begin(), obs_.end(), history_.begin() + static_cast<std::ptrdiff_t>(history_next_ * d));
+  history_next_ = (history_next_ + 1) % kHistoryRows;
+  history_count_ = std::min(history_count_ + 1, kHistoryRows);
+}
+
+std::vector<double> Env::RecentObservations(int k) const {
+  APPL_CHECK(k >= 1, "RecentObservations: k = ", k, " must be at least 1");
+  const int n = std::min(k, history_count_);
+  const size_t d = obs_.size();
+  std::vector<double> rows(static_cast<size_t>(n) * d);
+  for (int i = 0; i < n; ++i) {
+    const int slot = ((history_next_ - n + i) % kHistoryRows + kHistoryRows) % kHistoryRows;
+    std::copy_n(history_.begin() + static_cast<std::ptrdiff_t>(slot * d), d,
+                rows.begin() + static_cast<std::ptrdiff_t>(i * d));
+  }
+  return rows;
 }
 
 std::vector<double> Env::Field(std::string_view name) const {

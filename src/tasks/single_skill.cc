@@ -110,6 +110,7 @@ void SingleSkillEnv::StartEpisode() {
   std::fill(metrics_.begin(), metrics_.end(), 0.0);
   Judge();
   instance_->ResetEpisode(d);
+  StartHistory();
 }
 
 void SingleSkillEnv::Judge() {

@@ -9,7 +9,8 @@
 //     leaves the episode exactly as it was;
 //   - calling the policy the previous call ran, with the same arguments, continues that
 //     controller (its action queue and its memory); any other call binds a new controller
-//     and resets it at the call's first step, so the policy's history starts there;
+//     and resets it at the call's first step (a trained policy's history then holds the
+//     episode's last observations, Env::RecentObservations);
 //   - after every control step, in this order: the goal (the episode ends at the goal's
 //     first attainment), the stop groups (call.h), the call's duration, the episode cap;
 //   - a controller that fails (throws, or produces an action the env refuses) ends its

@@ -24,8 +24,9 @@ class ActionStream {
  public:
   ActionStream(const Policy& policy, uint64_t seed);
 
-  /// Starts afresh from `obs`: the history, the queue and the noise stream (re-seeded).
-  void Start(const std::vector<double>& obs);
+  /// Starts afresh from `rows` (k ≥ 1 observations, oldest first, the current one last):
+  /// the history, the queue and the noise stream (re-seeded).
+  void Start(const std::vector<double>& rows);
   /// Appends the observation after a control step.
   void Observe(const std::vector<double>& obs);
   /// The queue is empty: the next action needs a new chunk.
@@ -50,8 +51,9 @@ class ActionStream {
   Rng rng_;
 };
 
-/// A policy as a controller: Reset starts its history at the env's current observation
-/// (so a policy called mid-episode sees only what happened since its call), Act samples a
+/// A policy as a controller: Reset starts its history with the env's last n_obs_steps
+/// observations (Env::RecentObservations: a policy called mid-episode sees the rows before
+/// its call, as a skill policy was trained with its segment's context rows), Act samples a
 /// chunk whenever the queue runs out (one network call for n_action_steps actions) and
 /// returns the decoded action clamped to the action schema's bounds (TaskSpec::action_low
 /// and action_high: the gripper command to [-1, 1]).

@@ -13,9 +13,14 @@
 
 namespace appl::policy {
 
-/// One demonstration: `length` rows of observations (dim D) and actions (dim A).
+/// One demonstration: `length` rows of observations (dim D) and actions (dim A).  A skill's
+/// segment begins with `context` rows from before the skill's start (its predecessor's last
+/// observations, what a policy called at that step sees as its history): they fill the
+/// observation history of the segment's first windows, and no window executes an action
+/// before them.
 struct Episode {
   int length = 0;
+  int context = 0;
   std::vector<float> obs;      ///< length × D
   std::vector<float> actions;  ///< length × A
 };
@@ -47,8 +52,9 @@ TrainingSet LoadTrainingSet(const std::filesystem::path& demos, int n_demos);
 void HashTrainingSet(TrainingSet& set);
 
 /// The windows of a training set.  Window w covers steps [s, s + H) of one episode with
-/// s in [-(To-1), L - H + (Ta-1)]; indices outside [0, L) repeat the edge step.  Longer
-/// episodes therefore contribute more windows.
+/// s in [context - (To-1), L - H + (Ta-1)] (the first executed action, row s + To - 1, is
+/// never a context row); indices outside [0, L) repeat the edge step.
+/// Longer episodes therefore contribute more windows.
 class WindowSampler {
  public:
   WindowSampler(const TrainingSet& set, int n_obs_steps, int horizon, int n_action_steps);

@@ -37,7 +37,8 @@ class Policy {
   int n_action_steps() const { return manifest().recipe.n_action_steps; }
 
   /// Samples one action chunk per batch row.  `timelines[b]` holds row b's observations
-  /// since its call started (the last row is the current one, the chunk is predicted
+  /// since its call started, led by the rows the episode remembered before it
+  /// (PolicyController; the last row is the current one, the chunk is predicted
   /// from it).  Returns batch × n_action_steps × action_dim action coordinates z (the
   /// executed slice, starting at index n_obs_steps − 1 of the predicted horizon); Decode
   /// turns each into a native action.  Row b's initial and DDPM noise come from rngs[b],

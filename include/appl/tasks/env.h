@@ -67,6 +67,15 @@ class Env {
 
   /// Control steps taken since Reset or SetState.
   int step_count() const { return steps_; }
+  /// The episode's memory of what it observed: the last `k` observations (at most
+  /// kHistoryRows, and at most step_count() + 1), oldest first and the current one last,
+  /// as k × D values.  Reset and SetState start it afresh from the restored state, so an
+  /// episode reached by replaying commands remembers its past and one set from a stored
+  /// state does not.  A policy called mid-episode reads its earlier history rows here.
+  static constexpr int kHistoryRows = 16;
+  std::vector<double> RecentObservations(int k) const;
+  /// How many observations RecentObservations can return now.
+  int history_rows() const { return history_count_; }
   /// Whether the success predicate holds now.
   bool success() const { return success_; }
   /// Step count at the first success, or -1 (see the suites for whether a success that
@@ -103,9 +112,11 @@ class Env {
   /// predicate vectors from `spec`; checks that the predicates end with "success".
   Env(const TaskSpec& spec, std::string xml, const std::string& model_name);
   mjData* mutable_d() { return data_->get(); }
-  /// Step bookkeeping after a control step's physics: counts the step, records the first
-  /// success.
+  /// Step bookkeeping after a control step's physics (obs_ already updated): counts the
+  /// step, records the first success, remembers the observation.
   void CountStep(bool success);
+  /// Starts the observation memory at the current obs_ (every suite's reset and restore).
+  void StartHistory();
 
   std::unique_ptr<sim::Model> model_;
   std::unique_ptr<sim::Data> data_;
@@ -120,6 +131,9 @@ class Env {
   int success_step_ = -1;
 
  private:
+  void Remember();
+  std::vector<double> history_;  // kHistoryRows × D ring buffer
+  int history_next_ = 0, history_count_ = 0;
   std::string xml_;
   std::string xml_hash_;
 };

@@ -74,6 +74,7 @@ void PandaEnv::StartEpisode() {
   Observe();
   success_ = instance_->Evaluate(d, metrics_.data(), predicates_.data());
   success_step_ = success_ ? 0 : -1;
+  StartHistory();
 }
 
 void PandaEnv::Step(const PandaAction& action) {

@@ -1,0 +1,183 @@
+// A skill's training data and its verification, on planner demonstrations of
+// drawer-exchange segmented by the embedded segmenter: segment rows with their context
+// rows, windows that never execute a context row, the episode memory an exact replay
+// rebuilds, and the verifier's scoring (the task's planner pursuing the skill's criterion
+// passes from every demonstrated entry state; a policy that holds still passes none).
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "appl/core/atomic_file.h"
+#include "appl/core/error.h"
+#include "appl/library/segmenter.h"
+#include "appl/library/skill_data.h"
+#include "appl/library/verify.h"
+#include "recorded.h"
+
+namespace appl::library {
+namespace {
+
+using nlohmann::json;
+
+constexpr int kDemos = 3;
+
+// `f` throws appl::Error whose message holds every piece of `expected`.
+template <typename F>
+void ExpectError(F&& f, const std::vector<std::string>& expected) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected one containing " << expected.front();
+  } catch (const Error& e) {
+    for (const auto& piece : expected)
+      EXPECT_NE(std::string(e.what()).find(piece), std::string::npos) << "message: " << e.what() << "\nmissing: " << piece;
+  }
+}
+
+const std::filesystem::path& Demos() { return testing::RecordedDemos("drawer-exchange", kDemos); }
+
+json Seg() {
+  static const json seg = SegmentDemoFile(Demos().string(), "drawer-exchange").ToJson();
+  return seg;
+}
+
+TEST(SkillDataTest, SegmentRowsAreTheDemonstratedRowsLedByTheirContext) {
+  const data::DemoReader reader(Demos());
+  const json seg = Seg();
+  ASSERT_EQ(seg["skills"].size(), 3u);
+  for (size_t k = 0; k < seg["skills"].size(); ++k) {
+    const std::string skill = seg["skills"][k]["name"];
+    for (int context : {0, 1, 3}) {
+      const policy::TrainingSet set = SkillTrainingSet(reader, seg, skill, {context, -1});
+      ASSERT_EQ(set.episodes.size(), static_cast<size_t>(kDemos)) << skill;
+      EXPECT_NE(set.source.find(skill), std::string::npos);
+      for (int i = 0; i < kDemos; ++i) {
+        const json& r = seg["demos"][i]["ranges"][k]["range"];
+        const int start = r[0], stop = r[1];
+        const policy::Episode& ep = set.episodes[static_cast<size_t>(i)];
+        const data::DemoEpisode demo = reader.Read(i);
+        EXPECT_EQ(set.demo_indices[static_cast<size_t>(i)], i);
+        EXPECT_EQ(ep.context, std::min(context, start)) << skill << " demo " << i;
+        ASSERT_EQ(ep.length, stop - start + ep.context);
+        const int first = start - ep.context;
+        const size_t d = static_cast<size_t>(set.obs_dim), a = static_cast<size_t>(set.action_dim);
+        for (int t = 0; t < ep.length; ++t) {
+          for (size_t j = 0; j < d; ++j)
+            ASSERT_EQ(ep.obs[t * d + j], static_cast<float>(demo.obs.values[(first + t) * d + j]));
+          for (size_t j = 0; j < a; ++j)
+            ASSERT_EQ(ep.actions[t * a + j], static_cast<float>(demo.actions.values[(first + t) * a + j]));
+        }
+      }
+      // No window executes an action of a context row: its first executed row, s + To - 1,
+      // is at or after the context; with one context row and To = 2 the first window of a
+      // segment starting mid-demonstration reads the true previous observation.
+      const policy::WindowSampler windows(set, 2, 16, 4);
+      std::vector<int> first_start(set.episodes.size(), 1 << 30);
+      for (size_t w = 0; w < windows.size(); ++w) {
+        const auto& win = windows.window(w);
+        EXPECT_GE(win.start + 1, set.episodes[static_cast<size_t>(win.episode)].context);
+        first_start[static_cast<size_t>(win.episode)] = std::min(first_start[static_cast<size_t>(win.episode)], win.start);
+      }
+      for (size_t e = 0; e < set.episodes.size(); ++e)
+        EXPECT_EQ(first_start[e], set.episodes[e].context - 1) << skill << " episode " << e;
+    }
+  }
+  // Context changes the windows, hence the data hash; a first skill (starting at step 0)
+  // has no rows before it, so its hash does not change.
+  EXPECT_NE(SkillTrainingSet(reader, seg, "red_to_pad", {0, -1}).data_sha256,
+            SkillTrainingSet(reader, seg, "red_to_pad", {1, -1}).data_sha256);
+  EXPECT_EQ(SkillTrainingSet(reader, seg, "drawer_open", {0, -1}).data_sha256,
+            SkillTrainingSet(reader, seg, "drawer_open", {1, -1}).data_sha256);
+  EXPECT_EQ(SkillTrainingSet(reader, seg, "red_to_pad", {1, 2}).episodes.size(), 2u);
+}
+
+TEST(SkillDataTest, BadRequestsNameWhatIsWrong) {
+  const data::DemoReader reader(Demos());
+  const json seg = Seg();
+  ExpectError([&] { SkillTrainingSet(reader, seg, "open_drawer", {}); }, {"'open_drawer'", "its skills: drawer_open, red_to_pad, blue_to_drawer"});
+  ExpectError([&] { SkillTrainingSet(reader, seg, "drawer_open", {1, 4}); }, {"n_demos = 4", "[1, 3]"});
+  ExpectError([&] { SkillTrainingSet(reader, seg, "drawer_open", {-1, -1}); }, {"context_rows = -1"});
+  // A file that breaks a rule is refused by the checker before any row is read.
+  json broken = seg;
+  broken["demos"][1]["ranges"][0]["range"][1] = broken["demos"][1]["ranges"][0]["core"][1];
+  const std::filesystem::path p = std::filesystem::temp_directory_path() /
+                                  ("appl_skill_data_broken_" + std::to_string(::getpid()) + ".json");
+  WriteFileAtomic(p, broken.dump());
+  ExpectError([&] { LoadSkillTrainingSet(Demos(), p, "drawer_open", {}); }, {"demos[1].ranges[0].range", "overlap"});
+  std::filesystem::remove(p);
+}
+
+// Holds the TCP where it is with the gripper open.
+class HoldStill final : public exec::CallablePolicy {
+ public:
+  const std::string& name() const override { return name_; }
+  const json& args_schema() const override { return schema_; }
+  std::unique_ptr<tasks::Controller> Bind(const json&, const tasks::Env&) const override {
+    struct C final : tasks::Controller {
+      std::vector<double> pose;
+      void Reset(const tasks::Env& env) override { pose = env.last_realized(); }
+      std::vector<double> Act(const tasks::Env&) override {
+        std::vector<double> a = pose;
+        a.back() = -1.0;
+        return a;
+      }
+    };
+    return std::make_unique<C>();
+  }
+
+ private:
+  std::string name_ = "hold_still";
+  json schema_ = json{{"type", "object"}};
+};
+
+TEST(SkillVerifyTest, ReplayedEntriesRememberThePastAndTheCriterionIsScoredAtTheEnd) {
+  const data::DemoReader reader(Demos());
+  const json seg = Seg();
+  const int k = SkillIndex(seg, "red_to_pad");
+  // The entry state reached by exact replay carries the demonstrated observation history.
+  {
+    const data::DemoEpisode demo = reader.Read(0);
+    const int entry = seg["demos"][0]["ranges"][k]["core"][0];
+    ASSERT_GT(entry, tasks::Env::kHistoryRows);
+    auto env = reader.task().MakeEnv(demo.layout);
+    env->Reset();
+    EXPECT_EQ(env->history_rows(), 1);
+    const size_t c = demo.commands.cols, d = demo.obs.cols;
+    for (int t = 0; t < entry; ++t)
+      env->StepCommand(std::vector<double>(demo.commands.values.begin() + t * c,
+                                           demo.commands.values.begin() + (t + 1) * c));
+    const std::vector<double> rows = env->RecentObservations(100);
+    ASSERT_EQ(rows.size(), tasks::Env::kHistoryRows * d);
+    for (size_t j = 0; j < rows.size(); ++j)
+      ASSERT_EQ(rows[j], demo.obs.values[(entry + 1 - tasks::Env::kHistoryRows) * d + j]) << j;
+    env->SetState(env->GetState());  // restoring a state forgets the past
+    EXPECT_EQ(env->history_rows(), 1);
+    EXPECT_EQ(env->RecentObservations(2), env->observation());
+  }
+  const auto planner = exec::MakePlannerPolicy(reader.task());
+  const json criterion = seg["skills"][k]["criterion"];
+  const Verification pass = VerifySkill(reader, seg, "red_to_pad", *planner, {{"goal", criterion}}, {});
+  ASSERT_EQ(pass.runs.size(), static_cast<size_t>(kDemos));
+  EXPECT_EQ(pass.passed(), kDemos) << pass.Table();
+  EXPECT_EQ(pass.inexact_entries(), 0);
+  for (const auto& r : pass.runs) {
+    EXPECT_EQ(r.entry_step, seg["demos"][r.demo]["ranges"][k]["core"][0].get<int>());
+    EXPECT_EQ(r.budget, static_cast<int>(std::ceil(1.5 * r.core_steps)));
+    EXPECT_EQ(r.steps, r.budget);
+    EXPECT_GT(r.first_hold, 0);
+    EXPECT_FALSE(r.transient);
+    EXPECT_NE(std::find(r.end_predicates.begin(), r.end_predicates.end(), "red_on_pad"), r.end_predicates.end());
+  }
+  const HoldStill still;
+  const Verification fail = VerifySkill(reader, seg, "red_to_pad", still, json::object(), {});
+  EXPECT_EQ(fail.passed(), 0) << fail.Table();
+  EXPECT_EQ(fail.transient(), 0);
+  const json doc = fail.ToJson();
+  EXPECT_EQ(doc["format"], kVerificationFormat);
+  EXPECT_EQ(doc["summary"]["runs"], kDemos);
+  EXPECT_EQ(doc["summary"]["passed"], 0);
+  EXPECT_EQ(doc["criterion"], criterion);
+  ExpectError([&] { VerifySkill(reader, seg, "red_to_pad", still, json::object(), {0.0}); }, {"duration_factor = 0"});
+}
+
+}  // namespace
+}  // namespace appl::library

@@ -1,0 +1,187 @@
+#include "appl/library/verify.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "appl/core/atomic_file.h"
+#include "appl/core/error.h"
+#include "appl/core/log.h"
+#include "appl/library/skill_data.h"
+
+namespace appl::library {
+
+using nlohmann::json;
+
+namespace {
+
+// Whether every criterion predicate holds in `env` now.
+bool CriterionHolds(const tasks::Env& env, const std::vector<int>& indices) {
+  for (int i : indices)
+    if (env.predicates()[static_cast<size_t>(i)] == 0) return false;
+  return true;
+}
+
+VerificationRun VerifyFromDemo(const tasks::Task& task, const data::DemoEpisode& demo, const json& range,
+                               const std::vector<int>& criterion, const exec::CallablePolicy& policy,
+                               const json& args, double duration_factor) {
+  VerificationRun run;
+  run.demo = demo.index;
+  run.layout_id = demo.layout_id;
+  run.entry_step = range.at("core").at(0).get<int>();
+  run.core_steps = range.at("core").at(1).get<int>() - run.entry_step;
+  run.budget = static_cast<int>(std::ceil(duration_factor * run.core_steps));
+
+  // The entry state, reached the way the demonstration reached it.
+  std::unique_ptr<tasks::Env> env = task.MakeEnv(demo.layout);
+  env->Reset();
+  const size_t c = demo.commands.cols;
+  for (int t = 0; t < run.entry_step; ++t) {
+    const double* row = demo.commands.values.data() + static_cast<size_t>(t) * c;
+    env->StepCommand(std::vector<double>(row, row + c));
+  }
+  const std::vector<double> state = env->GetState();
+  const size_t s = demo.states.cols;
+  run.entry_exact = state.size() == s;
+  for (size_t i = 0; run.entry_exact && i < s; ++i)
+    run.entry_exact = state[i] == demo.states.values[static_cast<size_t>(run.entry_step) * s + i];
+
+  std::unique_ptr<tasks::Controller> controller = policy.Bind(args, *env);
+  APPL_CHECK(controller != nullptr, "policy '", policy.name(), "' gave no controller");
+  try {
+    controller->Reset(*env);
+    for (run.steps = 0; run.steps < run.budget;) {
+      env->Step(controller->Act(*env));
+      ++run.steps;
+      if (run.first_hold < 0 && CriterionHolds(*env, criterion)) run.first_hold = run.steps;
+    }
+  } catch (const std::exception& e) {
+    run.error = e.what();
+  }
+  const bool holds = CriterionHolds(*env, criterion);
+  run.passed = run.error.empty() && holds;
+  run.transient = run.first_hold >= 0 && !run.passed;
+  const tasks::TaskSpec& spec = env->spec();
+  for (size_t k = 0; k < spec.metrics.size(); ++k) run.end_metrics[spec.metrics[k].name] = env->metrics()[k];
+  for (size_t k = 0; k < spec.predicates.size(); ++k)
+    if (env->predicates()[k] != 0) run.end_predicates.push_back(spec.predicates[k].name);
+  return run;
+}
+
+}  // namespace
+
+int Verification::passed() const {
+  int n = 0;
+  for (const auto& r : runs) n += r.passed ? 1 : 0;
+  return n;
+}
+int Verification::transient() const {
+  int n = 0;
+  for (const auto& r : runs) n += r.transient ? 1 : 0;
+  return n;
+}
+int Verification::inexact_entries() const {
+  int n = 0;
+  for (const auto& r : runs) n += r.entry_exact ? 0 : 1;
+  return n;
+}
+int Verification::errors() const {
+  int n = 0;
+  for (const auto& r : runs) n += r.error.empty() ? 0 : 1;
+  return n;
+}
+
+json Verification::ToJson() const {
+  json rs = json::array();
+  for (const auto& r : runs)
+    rs.push_back({{"demo", r.demo},
+                  {"layout_id", r.layout_id},
+                  {"entry_step", r.entry_step},
+                  {"core_steps", r.core_steps},
+                  {"budget", r.budget},
+                  {"steps", r.steps},
+                  {"entry_exact", r.entry_exact},
+                  {"passed", r.passed},
+                  {"first_hold", r.first_hold},
+                  {"transient", r.transient},
+                  {"error", r.error},
+                  {"end_metrics", r.end_metrics},
+                  {"end_predicates", r.end_predicates}});
+  return {{"format", kVerificationFormat},
+          {"version", kVerificationVersion},
+          {"task", task},
+          {"skill", skill},
+          {"policy", policy},
+          {"args", args},
+          {"criterion", criterion},
+          {"settings",
+           {{"entry", "core start, reached by replaying the demonstration's stored commands"},
+            {"duration_factor", options.duration_factor},
+            {"scored", "criterion at the final state; a transient pass does not count"}}},
+          {"summary",
+           {{"runs", runs.size()},
+            {"passed", passed()},
+            {"transient", transient()},
+            {"inexact_entries", inexact_entries()},
+            {"errors", errors()}}},
+          {"runs", rs}};
+}
+
+std::string Verification::Table() const {
+  std::ostringstream os;
+  os << skill << " (" << policy << "): " << passed() << "/" << runs.size() << " passed";
+  if (transient() > 0) os << " (" << transient() << " transient)";
+  if (errors() > 0) os << ", " << errors() << " errors";
+  if (inexact_entries() > 0) os << ", " << inexact_entries() << " inexact entries";
+  os << "\n  demo  entry  budget  first_hold  result\n";
+  for (const auto& r : runs) {
+    char line[160];
+    std::snprintf(line, sizeof line, "  %4d  %5d  %6d  %10d  %s\n", r.demo, r.entry_step, r.budget, r.first_hold,
+                  r.passed ? "pass" : r.transient ? "transient" : !r.error.empty() ? "error" : "fail");
+    os << line;
+  }
+  return os.str();
+}
+
+Verification VerifySkill(const data::DemoReader& reader, const json& segmentation, const std::string& skill,
+                         const exec::CallablePolicy& policy, const json& args, const VerifyOptions& options) {
+  APPL_CHECK(std::isfinite(options.duration_factor) && options.duration_factor > 0 && options.duration_factor <= 10,
+             "verification: duration_factor = ", options.duration_factor, ": must lie in (0, 10]");
+  const int k = SkillIndex(segmentation, skill);
+  const json& entry = segmentation.at("skills").at(k);
+  const tasks::Task& task = reader.task();
+  const tasks::TaskSpec& spec = task.spec();
+  Verification v;
+  v.task = spec.name;
+  v.skill = skill;
+  v.policy = policy.name();
+  v.args = args;
+  v.options = options;
+  v.options.progress = nullptr;
+  std::vector<int> indices;
+  for (const auto& p : entry.at("criterion")) {
+    v.criterion.push_back(p.get<std::string>());
+    indices.push_back(spec.PredicateIndex(v.criterion.back()));
+  }
+  APPL_CHECK(!indices.empty(), "skill '", skill, "' has no exit criterion to verify against");
+  const json& demos = segmentation.at("demos");
+  const int n = options.n_demos < 0 ? static_cast<int>(demos.size()) : options.n_demos;
+  APPL_CHECK(n >= 1 && n <= static_cast<int>(demos.size()), "verification: n_demos = ", options.n_demos,
+             ": expected a count in [1, ", demos.size(), "] or -1 (all)");
+  for (int i = 0; i < n; ++i) {
+    const data::DemoEpisode demo = reader.Read(demos[i].at("index").get<int>());
+    v.runs.push_back(VerifyFromDemo(task, demo, demos[i].at("ranges").at(k), indices, policy, args,
+                                    options.duration_factor));
+    if (options.progress != nullptr) {
+      options.progress->SetStatus("passed " + std::to_string(v.passed()) + "/" + std::to_string(v.runs.size()));
+      options.progress->Tick();
+    }
+  }
+  return v;
+}
+
+void WriteVerification(const std::filesystem::path& path, const Verification& v) {
+  WriteFileAtomic(path, v.ToJson().dump(1) + "\n");
+}
+
+}  // namespace appl::library
