@@ -7,14 +7,14 @@
 # on the 50 development states; and compose drawer-exchange from planner sub-goal calls
 # through the executor on its 8 motion-OOD cases (examples/calls/drawer-exchange.json),
 # after segmenting its demonstrations into skills (the construction agent's first step),
-# training a plain skill policy per skill on its segments and verifying each from the
-# demonstrated entry states.
+# and building its skill library (a plain policy per skill trained on its segments,
+# verified from the demonstrated entry states, frozen and catalogued).
 #   scripts/main.sh                         every task
 #   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
 # Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
 #          runs/policies/drawer-open-quick-d5/ (a policy package), runs/exec/*.json (traces),
 #          runs/library/drawer-exchange/{segmentation,events}.json,
-#          runs/library/drawer-exchange/policies/<skill>-B0/ (+ VERIFICATION.json).
+#          runs/library/drawer-exchange-quick/ (catalogue.json, policies/<skill>.B0/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -46,17 +46,10 @@ if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
   echo "== library: segment drawer-exchange's 12 demonstrations into skills (embedded backend)"
   "$APPL" library segment --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
     --out runs/library/drawer-exchange --quiet
-  echo "== library: a plain (B0) policy per drawer-exchange skill, recipe quick, verified from the 12 entry states"
-  mapfile -t SKILLS < <(python3 -c 'import json,sys; [print(s["name"]) for s in json.load(open(sys.argv[1]))["skills"]]' \
-    runs/library/drawer-exchange/segmentation.json)
-  for skill in "${SKILLS[@]}"; do
-    "$APPL" train --data runs/demos/drawer-exchange.h5 --segmentation runs/library/drawer-exchange/segmentation.json \
-      --skill "$skill" --recipe quick --out "runs/library/drawer-exchange/policies/$skill-B0" --quiet
-    "$APPL" library verify --demos runs/demos/drawer-exchange.h5 \
-      --segmentation runs/library/drawer-exchange/segmentation.json --skill "$skill" \
-      --policy "runs/library/drawer-exchange/policies/$skill-B0" \
-      --out "runs/library/drawer-exchange/policies/$skill-B0/VERIFICATION.json" --quiet | head -n 1
-  done
+  echo "== library: drawer-exchange's skill library (embedded backend, recipe quick; about 15 minutes on 2 cores)"
+  "$APPL" library build --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
+    --out runs/library/drawer-exchange-quick --preset quick
+  "$APPL" library verify runs/library/drawer-exchange-quick
   echo "== executor: drawer-exchange composed from planner calls on its motion cases"
   mkdir -p runs/exec
   for k in 0 1 2 3 4 5 6 7; do
@@ -66,5 +59,5 @@ if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
 fi
 echo "done: demonstrations in runs/demos/, filmstrips in runs/render/<task>/filmstrip.png,"
 echo "      a policy in runs/policies/drawer-open-quick-d5, executor traces in runs/exec/,"
-echo "      drawer-exchange's skills in runs/library/drawer-exchange/segmentation.json, their"
-echo "      policies and verifications in runs/library/drawer-exchange/policies/"
+echo "      drawer-exchange's skills in runs/library/drawer-exchange/segmentation.json and its"
+echo "      skill library in runs/library/drawer-exchange-quick/ (appl library show DIR)"

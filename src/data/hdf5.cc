@@ -21,6 +21,15 @@ struct Handle {
   }
 };
 
+// An object-creation property list of `cls` without modification times, so a file
+// written twice from the same episodes is the same bytes (its SHA-256 names it in
+// segmentations and libraries).
+hid_t UntimedCreation(hid_t cls) {
+  const hid_t plist = H5Pcreate(cls);
+  APPL_CHECK(plist >= 0 && H5Pset_obj_track_times(plist, 0) >= 0, "HDF5: cannot create a property list");
+  return plist;
+}
+
 }  // namespace
 
 Group::Group(hid_t id, std::string path, std::string file)
@@ -55,7 +64,8 @@ bool Group::Has(const std::string& name) const {
 }
 
 Group Group::CreateGroup(const std::string& name) const {
-  hid_t g = H5Gcreate2(id_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  Handle gcpl{UntimedCreation(H5P_GROUP_CREATE), H5Pclose};
+  hid_t g = H5Gcreate2(id_, name.c_str(), H5P_DEFAULT, gcpl.id, H5P_DEFAULT);
   APPL_CHECK(g >= 0, "HDF5 ", Where(name), ": cannot create group");
   return Group(g, path_ == "/" ? "/" + name : path_ + "/" + name, file_);
 }
@@ -90,7 +100,8 @@ namespace {
 void WriteDataset(hid_t group, const std::string& name, const std::string& where, int rank,
                   const hsize_t* dims, hid_t file_type, hid_t mem_type, const void* data) {
   Handle space{H5Screate_simple(rank, dims, nullptr), H5Sclose};
-  Handle ds{H5Dcreate2(group, name.c_str(), file_type, space.id, H5P_DEFAULT, H5P_DEFAULT,
+  Handle dcpl{UntimedCreation(H5P_DATASET_CREATE), H5Pclose};
+  Handle ds{H5Dcreate2(group, name.c_str(), file_type, space.id, H5P_DEFAULT, dcpl.id,
                        H5P_DEFAULT),
             H5Dclose};
   APPL_CHECK(ds.id >= 0, "HDF5 ", where, ": cannot create dataset");
@@ -124,7 +135,8 @@ void Group::WriteFixedStrings(const std::string& name, const std::vector<std::st
   H5Tset_strpad(type.id, H5T_STR_NULLPAD);
   hsize_t dims[1] = {v.size()};
   Handle space{H5Screate_simple(1, dims, nullptr), H5Sclose};
-  Handle ds{H5Dcreate2(id_, name.c_str(), type.id, space.id, H5P_DEFAULT, H5P_DEFAULT,
+  Handle dcpl{UntimedCreation(H5P_DATASET_CREATE), H5Pclose};
+  Handle ds{H5Dcreate2(id_, name.c_str(), type.id, space.id, H5P_DEFAULT, dcpl.id,
                        H5P_DEFAULT),
             H5Dclose};
   APPL_CHECK(ds.id >= 0, "HDF5 ", Where(name), ": cannot create dataset");
@@ -282,7 +294,8 @@ File File::Create(const std::filesystem::path& path) {
   SilenceHdf5();
   Handle fapl{H5Pcreate(H5P_FILE_ACCESS), H5Pclose};
   H5Pset_libver_bounds(fapl.id, H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
-  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id);
+  Handle fcpl{UntimedCreation(H5P_FILE_CREATE), H5Pclose};
+  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl.id, fapl.id);
   APPL_CHECK(id >= 0, "cannot create HDF5 file '", path.string(), "'");
   return File(id, path.string());
 }

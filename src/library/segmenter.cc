@@ -6,6 +6,7 @@
 #include <map>
 #include <set>
 
+#include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "pieces.h"
@@ -261,6 +262,24 @@ SubmissionContext ContextOfDemoFile(const std::string& demos_path) {
   c.demos_sha256 = FileSha256(demos_path);
   for (int k = 0; k < reader.info().num_demos; ++k) c.demo_steps.push_back(reader.Read(k).steps());
   return c;
+}
+
+json SegmentToDirectory(const std::string& demos_path, const std::string& task, const SegmenterOptions& options,
+                        const std::filesystem::path& dir) {
+  std::vector<DemoEvents> events;
+  const Segmentation seg = SegmentDemoFile(demos_path, task, options, &events);
+  json ev = json::array();
+  for (const auto& e : events) ev.push_back(e.ToJson());
+  const json sub = seg.ToJson();
+  std::filesystem::create_directories(dir);
+  WriteSegmentation(dir / "segmentation.json", sub, ContextOfDemoFile(demos_path));
+  WriteFileAtomic(dir / "events.json", json({{"task", seg.task},
+                                             {"demos_sha256", seg.demos_sha256},
+                                             {"settings", options.events.ToJson()},
+                                             {"demos", ev}})
+                                           .dump(1) +
+                                       "\n");
+  return sub;
 }
 
 }  // namespace appl::library

@@ -112,6 +112,7 @@ json Verification::ToJson() const {
           {"task", task},
           {"skill", skill},
           {"policy", policy},
+          {"package_sha256", package_sha256},
           {"args", args},
           {"criterion", criterion},
           {"settings",
@@ -178,6 +179,42 @@ Verification VerifySkill(const data::DemoReader& reader, const json& segmentatio
     }
   }
   return v;
+}
+
+Verification VerificationFromJson(const json& doc) {
+  APPL_CHECK(doc.value("format", "") == kVerificationFormat && doc.value("version", 0) == kVerificationVersion,
+             "verification: format = '", doc.value("format", ""), "', version = ", doc.value("version", 0),
+             ": must be '", kVerificationFormat, "' version ", kVerificationVersion);
+  try {
+    Verification v;
+    v.task = doc.at("task");
+    v.skill = doc.at("skill");
+    v.policy = doc.at("policy");
+    v.package_sha256 = doc.value("package_sha256", "");
+    v.args = doc.at("args");
+    v.criterion = doc.at("criterion").get<std::vector<std::string>>();
+    v.options.duration_factor = doc.at("settings").at("duration_factor");
+    for (const auto& r : doc.at("runs")) {
+      VerificationRun run;
+      run.demo = r.at("demo");
+      run.layout_id = r.at("layout_id");
+      run.entry_step = r.at("entry_step");
+      run.core_steps = r.at("core_steps");
+      run.budget = r.at("budget");
+      run.steps = r.at("steps");
+      run.entry_exact = r.at("entry_exact");
+      run.passed = r.at("passed");
+      run.first_hold = r.at("first_hold");
+      run.transient = r.at("transient");
+      run.error = r.at("error");
+      run.end_metrics = r.at("end_metrics").get<std::map<std::string, double>>();
+      run.end_predicates = r.at("end_predicates").get<std::vector<std::string>>();
+      v.runs.push_back(std::move(run));
+    }
+    return v;
+  } catch (const json::exception& e) {
+    throw Error(std::string("verification: not a VERIFICATION.json this build reads: ") + e.what());
+  }
 }
 
 void WriteVerification(const std::filesystem::path& path, const Verification& v) {

@@ -55,4 +55,10 @@ Segmentation SegmentDemoFile(const std::string& demos_path, const std::string& t
 /// The context a segmentation of `demos_path` is checked against.
 SubmissionContext ContextOfDemoFile(const std::string& demos_path);
 
+/// The segmentation session into a directory: segments `demos_path`, writes
+/// DIR/segmentation.json (checked, atomic) and DIR/events.json, and returns the
+/// submission (appl library segment, appl library build).
+nlohmann::json SegmentToDirectory(const std::string& demos_path, const std::string& task,
+                                  const SegmenterOptions& options, const std::filesystem::path& dir);
+
 }  // namespace appl::library

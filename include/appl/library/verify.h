@@ -55,6 +55,9 @@ struct Verification {
   std::string task;
   std::string skill;
   std::string policy;
+  /// The verified package's identity (PackageIdentity, library.h; "" when the policy is
+  /// no package): a library reuses a verification only for the package it verified.
+  std::string package_sha256;
   nlohmann::json args = nlohmann::json::object();
   std::vector<std::string> criterion;
   VerifyOptions options;
@@ -76,6 +79,10 @@ struct Verification {
 Verification VerifySkill(const data::DemoReader& reader, const nlohmann::json& segmentation,
                          const std::string& skill, const exec::CallablePolicy& policy, const nlohmann::json& args,
                          const VerifyOptions& options);
+
+/// Reads a VERIFICATION.json document back (appl::Error naming the field when it is not
+/// one this build writes).
+Verification VerificationFromJson(const nlohmann::json& doc);
 
 /// Writes the verification (VERIFICATION.json) atomically.
 void WriteVerification(const std::filesystem::path& path, const Verification& v);

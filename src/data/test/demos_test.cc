@@ -2,7 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
+#include <thread>
+
+#include "appl/core/atomic_file.h"
 
 #include "appl/data/replay.h"
 #include "appl/tasks/single_skill.h"
@@ -63,6 +67,18 @@ TEST_F(DemosTest, RoundTripIsBitExact) {
     EXPECT_EQ(e.final_state, want.final_state);
   }
   EXPECT_EQ(r.info().total_samples, total);
+}
+
+TEST_F(DemosTest, TheSameEpisodesWriteTheSameBytes) {
+  // No modification times in the file: its SHA-256 names its content (segmentations and
+  // libraries record it), so writing the same episodes again must give the same bytes.
+  const fs::path a = Tmp("bytes_a.h5"), b = Tmp("bytes_b.h5");
+  WriteDemos(a, T(), *episodes_, "demos_test");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // a later second, were times stored
+  WriteDemos(b, T(), *episodes_, "demos_test");
+  EXPECT_EQ(ReadFile(a), ReadFile(b));
+  fs::remove(a);
+  fs::remove(b);
 }
 
 TEST_F(DemosTest, ReplayIsExact) {
