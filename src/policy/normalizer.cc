@@ -1,20 +1,25 @@
 #include "appl/policy/normalizer.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "appl/core/error.h"
 
 namespace appl::policy {
 
-Normalizer Normalizer::Fit(const std::string& mode, const std::vector<float>& data, int dim) {
-  APPL_CHECK(mode == "limits" || mode == "gaussian", "normalizer mode '", mode,
-             "': expected 'limits' or 'gaussian'");
+Normalizer Normalizer::Fit(const std::string& mode, const std::vector<float>& data, int dim,
+                           double min_range) {
+  APPL_CHECK(mode == "limits" || mode == "symmetric" || mode == "gaussian", "normalizer mode '", mode,
+             "': expected 'limits', 'symmetric' or 'gaussian'");
+  APPL_CHECK(std::isfinite(min_range) && min_range >= kRangeEps, "normalizer min_range = ", min_range,
+             ": must be finite and >= ", kRangeEps);
   APPL_CHECK(dim > 0 && !data.empty() && data.size() % dim == 0,
              "normalizer: need at least one sample of dimension ", dim, ", got ", data.size(),
              " values");
   const size_t rows = data.size() / dim;
   Normalizer n;
   n.mode_ = mode;
+  n.min_range_ = min_range;
   n.scale_.resize(dim);
   n.offset_.resize(dim);
   for (int c = 0; c < dim; ++c) {
@@ -28,23 +33,21 @@ Normalizer Normalizer::Fit(const std::string& mode, const std::vector<float>& da
       sum += v;
       sq += v * v;
     }
-    if (mode == "limits") {
-      const double range = hi - lo;
-      if (range < kRangeEps) {
-        n.scale_[c] = 1.0f;
-        n.offset_[c] = static_cast<float>(-lo);
-      } else {
-        const double scale = 2.0 / range;
-        n.scale_[c] = static_cast<float>(scale);
-        n.offset_[c] = static_cast<float>(-1.0 - scale * lo);
-      }
+    double scale, centre;
+    if (mode == "symmetric" && lo <= 0 && hi >= 0) {
+      // [-m, m] to [-1, 1]: zero stays zero, inside the sampler's clip interval.
+      scale = 1.0 / std::max({-lo, hi, min_range / 2});
+      centre = 0;
+    } else if (mode == "limits" || mode == "symmetric") {
+      scale = 2.0 / std::max(hi - lo, min_range);
+      centre = 0.5 * (lo + hi);
     } else {
       const double mean = sum / rows;
-      const double stddev = std::sqrt(std::max(0.0, sq / rows - mean * mean));
-      const double scale = stddev < kRangeEps ? 1.0 : 1.0 / stddev;
-      n.scale_[c] = static_cast<float>(scale);
-      n.offset_[c] = static_cast<float>(-mean * scale);
+      scale = 1.0 / std::max(std::sqrt(std::max(0.0, sq / rows - mean * mean)), min_range / 2);
+      centre = mean;
     }
+    n.scale_[c] = static_cast<float>(scale);
+    n.offset_[c] = static_cast<float>(-scale * centre);
   }
   return n;
 }
@@ -68,7 +71,7 @@ void Normalizer::Unnormalize(float* x, size_t n) const {
 }
 
 nlohmann::json Normalizer::ToJson() const {
-  return {{"mode", mode_}, {"scale", scale_}, {"offset", offset_}};
+  return {{"mode", mode_}, {"min_range", min_range_}, {"scale", scale_}, {"offset", offset_}};
 }
 
 Normalizer Normalizer::FromJson(const nlohmann::json& j, const std::string& what) {
@@ -79,6 +82,7 @@ Normalizer Normalizer::FromJson(const nlohmann::json& j, const std::string& what
     n.mode_ = j.at("mode").get<std::string>();
     n.scale_ = j.at("scale").get<std::vector<float>>();
     n.offset_ = j.at("offset").get<std::vector<float>>();
+    if (j.contains("min_range")) n.min_range_ = j.at("min_range").get<double>();
   } catch (const nlohmann::json::exception& e) {
     throw Error(what + ": " + e.what());
   }

@@ -165,7 +165,7 @@ InterfaceReport CheckInterface(const prior::Program& program_in, const TrainingS
 
   // Gradient reaches every learned module (one loss evaluation, no update).
   {
-    const PriorNormalizers norms = PriorNormalizers::Fit(sampler, program, recipe.normalizer);
+    const PriorNormalizers norms = PriorNormalizers::Fit(sampler, program, recipe);
     const int batch = static_cast<int>(std::min<size_t>(16, sampler.size()));
     PriorBatcher batcher(sampler, norms, program, batch);
     for (int b = 0; b < batch; ++b) batcher.Set(b, static_cast<size_t>(b) * sampler.size() / batch, nullptr);

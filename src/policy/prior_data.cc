@@ -116,10 +116,10 @@ std::vector<std::vector<float>> PriorSampler::AuxRows() const {
 }
 
 PriorNormalizers PriorNormalizers::Fit(const PriorSampler& sampler, const prior::Program& program,
-                                       const std::string& mode) {
+                                       const Recipe& recipe) {
   PriorNormalizers n;
-  n.input = Normalizer::Fit(mode, sampler.InputRows(), sampler.input_dim());
-  n.action = Normalizer::Fit(mode, sampler.ActionRows(), sampler.action_dim());
+  n.input = Normalizer::Fit(recipe.normalizer, sampler.InputRows(), sampler.input_dim(), recipe.input_min_range);
+  n.action = Normalizer::Fit(recipe.action_normalizer, sampler.ActionRows(), sampler.action_dim());
   const auto rows = sampler.AuxRows();
   for (size_t k = 0; k < program.aux().size(); ++k) {
     const auto& spec = program.aux()[k];

@@ -1,7 +1,10 @@
 #include "appl/policy/recipe.h"
 
+#include <cmath>
+
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
+#include "appl/policy/normalizer.h"
 
 namespace appl::policy {
 namespace {
@@ -114,6 +117,11 @@ void Recipe::Validate() const {
              ": the ddpm sampler runs every training step (", train_diffusion_steps, ")");
   APPL_CHECK(normalizer == "limits" || normalizer == "gaussian", "recipe.normalizer = '",
              normalizer, "': expected 'limits' or 'gaussian'");
+  APPL_CHECK(std::isfinite(input_min_range) && input_min_range >= Normalizer::kRangeEps,
+             "recipe.input_min_range = ", input_min_range, ": must be finite and >= ",
+             Normalizer::kRangeEps);
+  APPL_CHECK(action_normalizer == "symmetric" || action_normalizer == "limits" || action_normalizer == "gaussian",
+             "recipe.action_normalizer = '", action_normalizer, "': expected 'symmetric', 'limits' or 'gaussian'");
 }
 
 nlohmann::json Recipe::ToJson() const {
@@ -143,6 +151,8 @@ nlohmann::json Recipe::ToJson() const {
           {"sampler", Name(sampler)},
           {"sampling_steps", sampling_steps},
           {"normalizer", normalizer},
+          {"input_min_range", input_min_range},
+          {"action_normalizer", action_normalizer},
           {"train_seed", train_seed},
           {"loader_seed", loader_seed},
           {"diffusion_seed", diffusion_seed},
@@ -189,6 +199,8 @@ Recipe Recipe::FromJson(const nlohmann::json& j) {
   ReadChoice(j, "sampler", &r.sampler, w);
   Read(j, "sampling_steps", &r.sampling_steps, w);
   Read(j, "normalizer", &r.normalizer, w);
+  Read(j, "input_min_range", &r.input_min_range, w);
+  Read(j, "action_normalizer", &r.action_normalizer, w);
   Read(j, "train_seed", &r.train_seed, w);
   Read(j, "loader_seed", &r.loader_seed, w);
   Read(j, "diffusion_seed", &r.diffusion_seed, w);

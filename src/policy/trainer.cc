@@ -232,7 +232,7 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
   const PriorSampler windows(data, trajectories, program, recipe.n_obs_steps, h, recipe.n_action_steps);
   const int d = windows.input_dim(), heads = windows.aux_heads();
 
-  const PriorNormalizers norms = PriorNormalizers::Fit(windows, program, recipe.normalizer);
+  const PriorNormalizers norms = PriorNormalizers::Fit(windows, program, recipe);
 
   torch::manual_seed(recipe.train_seed);
   PriorNetwork net(program, a, recipe.network);

@@ -12,6 +12,7 @@
 
 #include "appl/policy/dataset.h"
 #include "appl/policy/normalizer.h"
+#include "appl/policy/recipe.h"
 #include "appl/prior/program.h"
 
 namespace appl {
@@ -64,14 +65,16 @@ class PriorSampler {
   std::vector<WindowSampler::Window> windows_;
 };
 
-/// The normalizers of a prior policy, fit on its training data only: phi over every row,
-/// z over every window, each auxiliary head's valid targets (gaussian; bce heads pass
+/// The normalizers of a prior policy, fit on its training data only: phi over every row
+/// (recipe.normalizer, floored at recipe.input_min_range), z over every window
+/// (recipe.action_normalizer), each auxiliary head's valid targets (gaussian; bce heads pass
 /// through and must lie in [0, 1]).
 struct PriorNormalizers {
   Normalizer input, action;
   std::vector<Normalizer> aux;
 
-  static PriorNormalizers Fit(const PriorSampler& sampler, const prior::Program& program, const std::string& mode);
+  static PriorNormalizers Fit(const PriorSampler& sampler, const prior::Program& program,
+                              const Recipe& recipe);
   /// normalizer.json: {"input", "action", "aux": {head name: normalizer}}.
   nlohmann::json ToJson(const prior::Program& program) const;
 };

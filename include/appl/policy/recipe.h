@@ -65,7 +65,14 @@ struct Recipe {
   bool clip_sample = true;  ///< clip the predicted x0 to [-1, 1]
   SamplerKind sampler = SamplerKind::kDdim;
   int sampling_steps = 16;
-  std::string normalizer = "limits";  ///< "limits" (to [-1, 1]) or "gaussian"
+  std::string normalizer = "limits";  ///< inputs phi: "limits" (to [-1, 1]) or "gaussian"
+  /// Floor on the spread the input normalizer divides by (phi's raw units: metres,
+  /// quaternion components, radians), so no input is amplified more than 2 / input_min_range.
+  /// 0.01 lies between the contact jitter of resting objects in the demonstrations (ranges
+  /// of at most 6e-3) and the smallest layout factor a task varies (about 1.1e-2).
+  double input_min_range = 0.01;
+  /// action coordinates z: "symmetric" (zero stays zero), "limits" or "gaussian"
+  std::string action_normalizer = "symmetric";
   // Seeds: network initialization, window sampling, diffusion noise and timesteps.
   uint64_t train_seed = 0;
   uint64_t loader_seed = 100;

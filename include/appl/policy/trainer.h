@@ -27,9 +27,12 @@ namespace appl::policy {
 
 /// The engine's arithmetic version: bumped whenever training or sampling computes anything
 /// differently, rounding included (2: the fused GroupNorm/FiLM/Mish, AdamW and FiLM
-/// kernels; 3: GroupNorm's passes per sample, sampling on oneDNN's blocked layout).  Caches keyed on it (agent::TrainingCacheKey, hence Exp. 1's test results)
-/// never mix models of two engines, so a cached result is what this build would compute.
-inline constexpr int kEngineVersion = 3;
+/// kernels; 3: GroupNorm's passes per sample, sampling on oneDNN's blocked layout; 4: the
+/// input normalizer's spread floored at recipe.input_min_range, the action coordinates
+/// normalized `symmetric` by default).  Caches keyed on it (agent::TrainingCacheKey, hence
+/// Exp. 1's test results) never mix models of two engines, so a cached result is what this
+/// build would compute.
+inline constexpr int kEngineVersion = 4;
 
 struct TrainOptions {
   std::filesystem::path out_dir;

@@ -41,6 +41,10 @@ TEST(RecipeTest, JsonRoundTripAndOverrides) {
   r.Override("network.down_dims=[16,32]");
   r.Override("sampling_steps=100");
   r.Override("sampler=ddpm");
+  r.Override("input_min_range=0.05");
+  r.Override("action_normalizer=limits");
+  EXPECT_DOUBLE_EQ(r.input_min_range, 0.05);
+  EXPECT_EQ(r.action_normalizer, "limits");
   EXPECT_EQ(r.updates, 123);
   EXPECT_EQ(r.network.down_dims, (std::vector<int>{16, 32}));
   EXPECT_EQ(r.sampler, SamplerKind::kDdpm);
@@ -60,7 +64,13 @@ TEST(RecipeTest, InvalidValuesNameTheFieldAndRule) {
                              "recipe.sampler = 'euler': expected 'ddim' or 'ddpm'");
   APPL_EXPECT_THROWS_MESSAGE(Recipe::FromJson({{"horizon", "long"}}), Error,
                              "recipe.horizon: value \"long\" has the wrong type");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("input_min_range=0"), Error,
+                             "recipe.input_min_range = 0: must be finite and >= 0.0001");
+  APPL_EXPECT_THROWS_MESSAGE(r.Override("action_normalizer=minmax"), Error,
+                             "recipe.action_normalizer = 'minmax': expected 'symmetric', 'limits' or 'gaussian'");
   EXPECT_EQ(r.horizon, 16);  // a failed override leaves the recipe unchanged
+  EXPECT_DOUBLE_EQ(r.input_min_range, 0.01);
+  EXPECT_EQ(r.action_normalizer, "symmetric");
 }
 
 TEST(RecipeTest, ChoicesAreReadOnceAndWrittenAsTheirSpelling) {
