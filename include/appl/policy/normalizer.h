@@ -4,9 +4,9 @@
 // Every mode takes a floor `min_range` on the spread it divides by, so no dimension's scale
 // exceeds 2 / min_range.  Without it, a dimension that barely moves in the demonstrations
 // (the quaternion of an object that only jitters in contact: ranges of 3e-4 to 6e-3) gets a
-// scale in the thousands; the network fits the jitter as a feature, and at test time a tilt
-// of a degree throws its input to hundreds or thousands (Exp. 1's assembly: the plain policy
-// saw normalized inputs above 1000 from the moment it grasped the wrench).
+// scale in the thousands; the network sees the jitter as a feature, and at test time the
+// tilt of an imperfect grasp throws its input to hundreds or thousands (Exp. 1's assembly:
+// the plain policy saw normalized inputs above 1000 from the moment it grasped the wrench).
 //   limits    — maps [min, max] to [-1, 1] (centre to 0); a dimension whose range is below
 //               min_range is scaled as if its range were min_range, so it stays inside
 //               [-range/min_range, range/min_range] and a constant lands at 0.
