@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 #include "appl/core/atomic_file.h"
@@ -152,6 +153,7 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
                        {"priors", o.priors},              {"engine", policy::kEngineVersion},
                        {"catalogue_version", kCatalogueVersion}, {"segmenter", SegmenterOptions().ToJson()}};
   const std::string inputs_sha = Sha256Hex(inputs.dump());
+  policy::ConfigureTorch(o.threads);  // verification runs the policies too
 
   LibraryBuildSummary summary;
   const fs::path catalogue_path = o.out / "catalogue.json";
@@ -246,7 +248,11 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
         APPL_CHECK(!frozen, "library build: '", dir.string(), "' is frozen but its verification does not match it");
         Step(o, "  verifying " + name + " from " + std::to_string(seg.at("demos").size()) + " demonstrated entry states");
         const auto callable = exec::LoadPackagePolicy(dir, name, 0);
-        v = VerifySkill(reader, seg, skill, *callable, json::object(), VerifyOptions());
+        VerifyOptions vo;
+        std::optional<ProgressBar> bar;
+        if (o.progress) vo.progress = &bar.emplace("verify " + name, static_cast<int64_t>(seg.at("demos").size()));
+        v = VerifySkill(reader, seg, skill, *callable, json::object(), vo);
+        if (bar) bar->Finish();
         v.package_sha256 = package_sha;
         WriteVerification(dir / "VERIFICATION.json", v);
         ++summary.verified;
