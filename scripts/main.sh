@@ -46,7 +46,7 @@ if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
   echo "== library: segment drawer-exchange's 12 demonstrations into skills (embedded backend)"
   "$APPL" library segment --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
     --out runs/library/drawer-exchange --quiet
-  echo "== library: drawer-exchange's skill library (embedded backend, recipe quick; about 15 minutes on 2 cores)"
+  echo "== library: drawer-exchange's skill library (embedded backend, recipe quick; 20-40 minutes on 2 cores)"
   "$APPL" library build --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
     --out runs/library/drawer-exchange-quick --preset quick
   "$APPL" library verify runs/library/drawer-exchange-quick
