@@ -47,6 +47,17 @@ ReplayResult Replay(const tasks::Task& task, const DemoEpisode& episode) {
   return r;
 }
 
+std::unique_ptr<tasks::Env> ReplayToStep(const tasks::Task& task, const DemoEpisode& episode, int step) {
+  APPL_CHECK(step >= 0 && step <= episode.steps(), "replay of demo_", episode.index, " to step ", step,
+             ": must lie in [0, ", episode.steps(), "]");
+  std::unique_ptr<tasks::Env> env = task.MakeEnv(episode.layout);
+  env->Reset();
+  const h5::Matrix& commands = episode.commands;
+  for (int t = 0; t < step; ++t)
+    env->StepCommand(std::vector<double>(commands.Row(t), commands.Row(t) + commands.cols));
+  return env;
+}
+
 IkReplayResult ReplayThroughIk(const tasks::panda::LongHorizonTask& task, const DemoEpisode& episode,
                                const tasks::panda::PostureSet& postures, int extra_steps) {
   APPL_CHECK(extra_steps >= 0, "IK replay: extra_steps ", extra_steps, " must be >= 0");

@@ -39,16 +39,6 @@ std::vector<std::string> PolicyFiles() {
   return files;
 }
 
-bool IsFrozen(const fs::path& dir) {
-  std::error_code ec;
-  if (!fs::exists(dir / "manifest.json", ec)) return false;
-  try {
-    return json::parse(ReadFile(dir / "manifest.json")).value("frozen", false);
-  } catch (const std::exception&) {
-    return false;
-  }
-}
-
 // Writes `text` to `path` unless it already holds exactly that (a frozen package's
 // interface files are then left alone); throws when a frozen file would change.
 void WriteIfChanged(const fs::path& path, const std::string& text, bool frozen) {
@@ -121,9 +111,9 @@ std::string UsageNote(const std::string& name, const json& handoff, const Verifi
 
 }  // namespace
 
-std::string PackageIdentity(const fs::path& dir) {
-  return Sha256Hex(json(policy::ReadManifest(dir).files).dump());
-}
+std::string PackageIdentity(const policy::Manifest& m) { return Sha256Hex(json(m.files).dump()); }
+
+std::string PackageIdentity(const fs::path& dir) { return PackageIdentity(policy::ReadManifest(dir)); }
 
 namespace {
 
@@ -197,13 +187,13 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
   for (int k = 0; k < static_cast<int>(skills.size()); ++k) {
     const std::string skill = skills[k].at("name");
     json skill_policies = json::array();
+    SkillDataOptions sd;
+    sd.context_rows = recipe.n_obs_steps - 1;
+    const policy::TrainingSet set = SkillTrainingSet(reader, seg, skill, sd);  // one per skill, every prior's
     for (const std::string& prior : o.priors) {
       const std::string name = PolicyName(skill, prior);
       const fs::path dir = o.out / "policies" / name;
       ++done;
-      SkillDataOptions sd;
-      sd.context_rows = recipe.n_obs_steps - 1;
-      const policy::TrainingSet set = SkillTrainingSet(reader, seg, skill, sd);
       const prior::Program program = policy::StateHistoryPrior(set, recipe.n_obs_steps);
       const auto t_policy = std::chrono::steady_clock::now();
       bool reuse = false;
@@ -231,12 +221,13 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
       } else {
         Step(o, "[" + std::to_string(done) + "/" + std::to_string(total) + "] " + name + ": reusing the trained package");
       }
-      const bool frozen = IsFrozen(dir);
+      const policy::Manifest m = policy::ReadManifest(dir);
+      const bool frozen = m.frozen;
       const json handoff = HandoffDoc(seg, k);
       WriteIfChanged(dir / "HANDOFF.json", handoff.dump(1) + "\n", frozen);
 
       // Verification, reused when it verified this very package.
-      const std::string package_sha = PackageIdentity(dir);
+      const std::string package_sha = PackageIdentity(m);
       Verification v;
       bool have = false;
       if (fs::exists(dir / "VERIFICATION.json", ec)) {
@@ -260,7 +251,6 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
       Step(o, "  " + name + ": " + std::to_string(v.passed()) + "/" + std::to_string(v.runs.size()) +
                   " passed verification" +
                   (v.transient() > 0 ? " (" + std::to_string(v.transient()) + " transient)" : ""));
-      const policy::Manifest m = policy::ReadManifest(dir);
       WriteIfChanged(dir / "USAGE.md", UsageNote(name, handoff, v, m), frozen);
       policy::FreezePackage(dir);
 

@@ -1,5 +1,6 @@
 #include "appl/library/verify.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -7,6 +8,7 @@
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/log.h"
+#include "appl/data/replay.h"
 #include "appl/library/skill_data.h"
 
 namespace appl::library {
@@ -33,18 +35,10 @@ VerificationRun VerifyFromDemo(const tasks::Task& task, const data::DemoEpisode&
   run.budget = static_cast<int>(std::ceil(duration_factor * run.core_steps));
 
   // The entry state, reached the way the demonstration reached it.
-  std::unique_ptr<tasks::Env> env = task.MakeEnv(demo.layout);
-  env->Reset();
-  const size_t c = demo.commands.cols;
-  for (int t = 0; t < run.entry_step; ++t) {
-    const double* row = demo.commands.values.data() + static_cast<size_t>(t) * c;
-    env->StepCommand(std::vector<double>(row, row + c));
-  }
+  const std::unique_ptr<tasks::Env> env = data::ReplayToStep(task, demo, run.entry_step);
   const std::vector<double> state = env->GetState();
-  const size_t s = demo.states.cols;
-  run.entry_exact = state.size() == s;
-  for (size_t i = 0; run.entry_exact && i < s; ++i)
-    run.entry_exact = state[i] == demo.states.values[static_cast<size_t>(run.entry_step) * s + i];
+  run.entry_exact = static_cast<int64_t>(state.size()) == demo.states.cols &&
+                    std::equal(state.begin(), state.end(), demo.states.Row(run.entry_step));
 
   std::unique_ptr<tasks::Controller> controller = policy.Bind(args, *env);
   APPL_CHECK(controller != nullptr, "policy '", policy.name(), "' gave no controller");

@@ -2,6 +2,7 @@
 // state and measure how far the re-simulation departs from the stored states.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "appl/data/demos.h"
@@ -33,6 +34,12 @@ struct ReplayResult {
 ReplayResult Replay(const tasks::Task& task, const DemoEpisode& episode);
 /// The same with the file's task.
 ReplayResult Replay(const DemoReader& reader, const DemoEpisode& episode);
+
+/// The episode's env after its first `step` stored native commands (Env::StepCommand from
+/// the layout's reset state), so its state, its counters and its observation memory are the
+/// demonstrated ones at that step (a skill's entry state, library/verify.h).  Throws
+/// appl::Error when `step` lies outside [0, steps].
+std::unique_ptr<tasks::Env> ReplayToStep(const tasks::Task& task, const DemoEpisode& episode, int step);
 
 /// A long-horizon episode replayed through the shared IK, as a policy acts: the TCP pose
 /// each stored joint command reached (dataset `actions`) is the target of the step, and

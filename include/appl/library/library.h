@@ -81,7 +81,8 @@ struct Library {
 /// The identity of a trained package: the SHA-256 of its manifest's file hashes (weights,
 /// prior, normalizers, interface texts), which freezing does not change.  A verification
 /// records it (Verification::package_sha256) and is reused only for that package.
-std::string PackageIdentity(const std::filesystem::path& dir);
+std::string PackageIdentity(const policy::Manifest& manifest);
+std::string PackageIdentity(const std::filesystem::path& dir);  ///< of DIR/manifest.json
 
 /// Reads DIR/catalogue.json and checks every file it lists against its SHA-256; throws
 /// appl::Error naming the file when one is missing or differs, or when DIR holds no

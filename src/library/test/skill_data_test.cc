@@ -9,6 +9,7 @@
 
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
+#include "appl/data/replay.h"
 #include "appl/library/segmenter.h"
 #include "appl/library/skill_data.h"
 #include "appl/library/verify.h"
@@ -138,13 +139,10 @@ TEST(SkillVerifyTest, ReplayedEntriesRememberThePastAndTheCriterionIsScoredAtThe
     const data::DemoEpisode demo = reader.Read(0);
     const int entry = seg["demos"][0]["ranges"][k]["core"][0];
     ASSERT_GT(entry, tasks::Env::kHistoryRows);
-    auto env = reader.task().MakeEnv(demo.layout);
-    env->Reset();
-    EXPECT_EQ(env->history_rows(), 1);
-    const size_t c = demo.commands.cols, d = demo.obs.cols;
-    for (int t = 0; t < entry; ++t)
-      env->StepCommand(std::vector<double>(demo.commands.values.begin() + t * c,
-                                           demo.commands.values.begin() + (t + 1) * c));
+    EXPECT_EQ(data::ReplayToStep(reader.task(), demo, 0)->history_rows(), 1);
+    ExpectError([&] { data::ReplayToStep(reader.task(), demo, demo.steps() + 1); }, {"to step", "must lie in [0, "});
+    const auto env = data::ReplayToStep(reader.task(), demo, entry);
+    const size_t d = demo.obs.cols;
     const std::vector<double> rows = env->RecentObservations(100);
     ASSERT_EQ(rows.size(), tasks::Env::kHistoryRows * d);
     for (size_t j = 0; j < rows.size(); ++j)
