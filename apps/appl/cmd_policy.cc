@@ -1,8 +1,13 @@
-// appl policy info|freeze DIR — what a policy package holds; make it read-only.
+// appl policy info|freeze|fit DIR — what a policy package holds; make it read-only; how
+// closely it reproduces its training actions from the demonstrated observations.
 #include <cstdio>
+#include <optional>
 
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
+#include "appl/core/log.h"
+#include "appl/library/skill_data.h"
+#include "appl/policy/fit.h"
 #include "appl/policy/package.h"
 #include "common.h"
 
@@ -11,8 +16,38 @@ namespace {
 
 int Run(const Args& args) {
   const std::string action = args.Get("ACTION");
-  APPL_CHECK(action == "info" || action == "freeze", "appl policy: unknown action '", action,
-             "' (known: info, freeze)");
+  APPL_CHECK(action == "info" || action == "freeze" || action == "fit", "appl policy: unknown action '", action,
+             "' (known: info, freeze, fit)");
+  APPL_CHECK(action == "fit" || (!args.Has("data") && !args.Has("skill") && !args.Has("segmentation")),
+             "appl policy ", action, ": --data, --segmentation and --skill belong to appl policy fit");
+  if (action == "fit") {
+    APPL_CHECK(args.Has("data"), "appl policy fit: --data FILE is required (the demonstrations to fit)");
+    APPL_CHECK(args.Has("segmentation") == args.Has("skill"),
+               "appl policy fit: --segmentation and --skill go together (a skill's segments)");
+    const policy::Policy p = policy::Policy::Load(args.Get("DIR"));
+    policy::TrainingSet set;
+    if (args.Has("skill")) {
+      library::SkillDataOptions so;
+      so.context_rows = p.n_obs_steps() - 1;
+      set = library::LoadSkillTrainingSet(args.Get("data"), args.Get("segmentation"), args.Get("skill"), so);
+    } else {
+      set = policy::LoadTrainingSet(args.Get("data"), static_cast<int>(p.manifest().demo_indices.size()));
+    }
+    policy::FitOptions fo;
+    fo.every = static_cast<int>(args.GetInt("every"));
+    fo.seed = static_cast<uint64_t>(args.GetInt("seed"));
+    std::optional<ProgressBar> bar;
+    if (!args.Has("quiet") && !args.Has("json")) bar.emplace("fit", static_cast<int64_t>(set.episodes.size()));
+    const policy::FitReport r = policy::OpenLoopFit(p, set, fo, bar ? &*bar : nullptr);
+    if (bar) bar->Finish();
+    if (args.Has("json")) {
+      std::printf("%s\n", r.ToJson().dump(2).c_str());
+    } else {
+      std::printf("open-loop fit of %s on %s (%d chunks, executed actions vs demonstrated):\n%s",
+                  args.Get("DIR").c_str(), set.source.c_str(), r.chunks, r.Table().c_str());
+    }
+    return 0;
+  }
   if (action == "freeze") {
     policy::FreezePackage(args.Get("DIR"));
     std::printf("froze %s: every file verified against manifest.json and made read-only\n", args.Get("DIR").c_str());
@@ -63,12 +98,22 @@ int Run(const Args& args) {
 Command MakePolicyCommand() {
   Command c;
   c.name = "policy";
-  c.summary = "inspect or freeze a policy package (appl policy info|freeze DIR)";
+  c.summary = "inspect, freeze or check the fit of a policy package (appl policy info|freeze|fit DIR)";
   c.positionals = {{"ACTION", "info: print architecture, prior, parameter count, recipe, seeds and data hash; "
-                              "freeze: verify every file's hash and make the package read-only"},
+                              "freeze: verify every file's hash and make the package read-only; "
+                              "fit: predict chunks from the demonstrated observations of --data and report the "
+                              "executed actions' errors per action field (open loop, no simulation)"},
                    {"DIR", "policy package directory written by appl train"}};
-  c.examples = {"appl policy info runs/policies/drawer-q5", "appl policy freeze runs/policies/drawer-q5"};
-  c.flags = {{"json", "", "print the manifest as JSON", "", false}};
+  c.examples = {"appl policy info runs/policies/drawer-q5", "appl policy freeze runs/policies/drawer-q5",
+                "appl policy fit runs/library/drawer-exchange/policies/drawer_open.B0 --data runs/demos/drawer-exchange.h5 "
+                "--segmentation runs/library/drawer-exchange/segmentation.json --skill drawer_open"};
+  c.flags = {{"json", "", "print the manifest (fit: the report) as JSON", "", false},
+             {"data", "FILE", "fit: the demonstrations (the policy's first demos, or a skill's segments)", "", false},
+             {"segmentation", "FILE", "fit, with --skill: the segmentation.json of --data", "", false},
+             {"skill", "NAME", "fit: that skill's segments, led by their context rows", "", false},
+             {"every", "N", "fit: predict a chunk at every N-th row", "8", false},
+             {"seed", "S", "fit: seeds the chunks' noise", "0", false},
+             {"quiet", "", "no progress bar", "", false}};
   c.run = Run;
   return c;
 }

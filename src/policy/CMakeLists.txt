@@ -3,7 +3,7 @@
 appl_add_module(policy
   SOURCES recipe.cc normalizer.cc dataset.cc prior_data.cc prior_check.cc unet.cc scheduler.cc network.cc package.cc serialize.cc optimizer.cc small_conv.cc
           blocked_conv.cc blocked_unet.cc
-          trainer.cc policy.cc controller.cc rollout.cc bench.cc
+          trainer.cc policy.cc controller.cc rollout.cc bench.cc fit.cc
   DEPS appl_data appl_prior ${TORCH_LIBRARIES}
   PCH ${PROJECT_SOURCE_DIR}/include/appl/policy/pch.h)
 

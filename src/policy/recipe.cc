@@ -210,7 +210,7 @@ Recipe Recipe::FromJson(const nlohmann::json& j) {
   return r;
 }
 
-std::vector<std::string> Recipe::PresetNames() { return {"exp1", "exp2", "exp2-skill", "quick"}; }
+std::vector<std::string> Recipe::PresetNames() { return {"exp1", "exp2", "exp2-skill", "quick", "exp2-quick"}; }
 
 Recipe Recipe::Preset(const std::string& name) {
   Recipe r;  // the defaults are the seed's Table 7 (Exp. 1)
@@ -239,6 +239,15 @@ Recipe Recipe::Preset(const std::string& name) {
     r.ema_decay = 0.99;
     r.sampling_steps = 8;
     r.checkpoint_every = 500;
+  } else if (name == "exp2-quick") {
+    // quick's network and budget with the Exp. 2 recipes' sampler (seed Table 8: DDPM,
+    // all 100 steps).  At this budget the deterministic 8-step sampler scatters the TCP
+    // targets of a Panda skill: open-loop error 1.8 cm mean against 0.5 cm for DDPM
+    // (appl policy fit, docs/policy.md), enough to miss a handle.
+    r = Preset("quick");
+    r.name = "exp2-quick";
+    r.sampler = SamplerKind::kDdpm;
+    r.sampling_steps = r.train_diffusion_steps;
   } else {
     throw Error("recipe '" + name + "' is unknown (known: " + Join(PresetNames(), ", ") + ")");
   }

@@ -31,8 +31,17 @@ TEST(RecipeTest, PresetsMatchTheSeedTables) {
   EXPECT_EQ(e2.sampling_steps, 100);
   EXPECT_EQ(e2.updates, 60000);
   EXPECT_EQ(Recipe::Preset("exp2-skill").updates, 20000);
+  // exp2-quick: quick's network and budget, the Exp. 2 sampler
+  const Recipe q = Recipe::Preset("quick"), q2 = Recipe::Preset("exp2-quick");
+  EXPECT_EQ(q.sampler, SamplerKind::kDdim);
+  EXPECT_EQ(q2.sampler, SamplerKind::kDdpm);
+  EXPECT_EQ(q2.sampling_steps, 100);
+  EXPECT_EQ(q2.name, "exp2-quick");
+  nlohmann::json a = q.ToJson(), b = q2.ToJson();
+  for (const char* k : {"name", "sampler", "sampling_steps"}) a.erase(k), b.erase(k);
+  EXPECT_EQ(a, b);
   APPL_EXPECT_THROWS_MESSAGE(Recipe::Preset("fast"), Error,
-                             "recipe 'fast' is unknown (known: exp1, exp2, exp2-skill, quick)");
+                             "recipe 'fast' is unknown (known: exp1, exp2, exp2-skill, quick, exp2-quick)");
 }
 
 TEST(RecipeTest, JsonRoundTripAndOverrides) {

@@ -9,6 +9,7 @@
 #include "appl/core/atomic_file.h"
 #include "appl/core/hash.h"
 #include "appl/core/rng.h"
+#include "appl/policy/fit.h"
 #include "appl/policy/package.h"
 #include "appl/policy/policy.h"
 #include "appl/testing/expect_throws.h"
@@ -239,6 +240,32 @@ TEST(TrainerTest, LossFallsAndThePolicyPredictsDemonstratedActions) {
     EXPECT_NEAR(act[0], e.actions[(t + k) * 2], 0.15) << k;
     EXPECT_NEAR(act[1], e.actions[(t + k) * 2 + 1], 0.15) << k;
   }
+  // The open-loop fit over the whole set agrees, and it sees actions the policy was not
+  // trained on: the same observations with the actions turned by 90 degrees.
+  FitOptions fo;
+  fo.every = 5;
+  const FitReport fit = OpenLoopFit(policy, data, fo);
+  ASSERT_EQ(fit.fields.size(), 1u);
+  EXPECT_EQ(fit.fields[0].name, "u");
+  EXPECT_EQ(fit.chunks, 4 * 12);
+  EXPECT_EQ(fit.fields[0].samples, 4 * 12 * r.n_action_steps);
+  EXPECT_LT(fit.fields[0].mean, 0.15);
+  EXPECT_LE(fit.fields[0].mean, fit.fields[0].p95);
+  EXPECT_LE(fit.fields[0].p95, fit.fields[0].max);
+  ASSERT_EQ(fit.first_field_by_row.size(), 4u);
+  EXPECT_EQ(fit.first_field_by_row[0].front().first, 0);
+  EXPECT_EQ(fit.first_field_by_row[0].back().first, 55);
+  TrainingSet turned = data;
+  for (auto& ep : turned.episodes)
+    for (size_t i = 0; i + 1 < ep.actions.size(); i += 2) {
+      const float u = ep.actions[i];
+      ep.actions[i] = -ep.actions[i + 1];
+      ep.actions[i + 1] = u;
+    }
+  const FitReport off = OpenLoopFit(policy, turned, fo);
+  EXPECT_GT(off.fields[0].mean, 1.0);  // |a - R90 a| = sqrt(2) for unit vectors
+  turned.schema = ObservationSchema("other", {{"q", 3, FieldKind::kPoint, "world", "m", "a point"}});
+  APPL_EXPECT_THROWS_MESSAGE(OpenLoopFit(policy, turned, fo), Error, "observation schema 'other'");
 }
 
 }  // namespace
