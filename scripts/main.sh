@@ -7,14 +7,15 @@
 # on the 50 development states; and compose drawer-exchange from planner sub-goal calls
 # through the executor on its 8 motion-OOD cases (examples/calls/drawer-exchange.json),
 # after segmenting its demonstrations into skills (the construction agent's first step),
-# and building its skill library (a plain policy per skill trained on its segments,
-# verified from the demonstrated entry states, frozen and catalogued).
+# and building its skill library (per skill the plain policy B0 and the embedded designer's
+# three priors, trained on its segments with recipe exp2-quick, verified from the
+# demonstrated entry states, frozen and catalogued).
 #   scripts/main.sh                         every task
 #   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
 # Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
 #          runs/policies/drawer-open-quick-d5/ (a policy package), runs/exec/*.json (traces),
 #          runs/library/drawer-exchange/{segmentation,events}.json,
-#          runs/library/drawer-exchange-quick/ (catalogue.json, policies/<skill>.B0/).
+#          runs/library/drawer-exchange-quick/ (catalogue.json, policies/<skill>.{B0,A1,A2,A3}/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -46,9 +47,9 @@ if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
   echo "== library: segment drawer-exchange's 12 demonstrations into skills (embedded backend)"
   "$APPL" library segment --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
     --out runs/library/drawer-exchange --quiet
-  echo "== library: drawer-exchange's skill library (embedded backend, recipe quick; 20-40 minutes on 2 cores)"
+  echo "== library: drawer-exchange's skill library (embedded backend, 12 policies, recipe exp2-quick; about 90 minutes on 2 cores)"
   "$APPL" library build --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
-    --out runs/library/drawer-exchange-quick --preset quick
+    --out runs/library/drawer-exchange-quick
   "$APPL" library verify runs/library/drawer-exchange-quick
   echo "== executor: drawer-exchange composed from planner calls on its motion cases"
   mkdir -p runs/exec

@@ -174,8 +174,9 @@ Command MakeLibraryCommand() {
       "train --skill) for --duration-factor times the core's length with --args, scores the skill's exit "
       "criterion on the final state (a transient pass is reported and does not count), prints a table and writes "
       "--out (VERIFICATION.json).  build --task T --demos F --out DIR: the whole construction with the embedded "
-      "backend — segmentation, one policy per skill and prior (--priors; B0 until the per-skill prior design "
-      "lands) trained with --preset on the skill's segments, its interface files (HANDOFF.json, VERIFICATION.json, "
+      "backend — segmentation, one policy per skill and prior (--priors: B0, the plain state history, and "
+      "designed, the embedded prior designer's A1 tcp-relative, A2 object-frame and A3 destination-frame "
+      "programs, each passing the interface check) trained with --preset on the skill's segments, its interface files (HANDOFF.json, VERIFICATION.json, "
       "USAGE.md beside the package's PRIOR.md, SUPPORT.json, args.schema.json), each package frozen, and "
       "DIR/catalogue.json with every file's SHA-256; a rerun reuses every finished step whose inputs are unchanged "
       "and resumes an interrupted training.  show DIR: the catalogue as a table (--json: the document).  verify DIR: "
@@ -202,9 +203,9 @@ Command MakeLibraryCommand() {
              {"args", "JSON", "verify: the policy's call arguments, a JSON object", "{}", false},
              {"duration-factor", "X", "verify: steps the policy gets, as a multiple of the core's length", "1.5", false},
              {"seed", "N", "verify: the policy's sampling seed", "0", false},
-             {"preset", "NAME", "build: recipe preset of every policy (exp2-skill, quick, ...)", "quick", false},
+             {"preset", "NAME", "build: recipe preset of every policy (exp2-quick: small and DDPM-sampled; exp2-skill: the paper's)", "exp2-quick", false},
              {"set", "KEY=VALUE", "build: override a recipe field, e.g. updates=1500", "", false, true},
-             {"priors", "LIST", "build: comma-separated priors per skill", "B0", false},
+             {"priors", "LIST", "build: comma-separated priors per skill (B0, designed)", "B0,designed", false},
              {"threads", "N", "build: intra-op threads (auto: one per hardware thread)", DefaultThreads(), false},
              {"library", "DIR", "show, verify: the library directory (instead of DIR)", "", false},
              {"rerun", "", "verify DIR: rerun every policy's verification and compare", "", false},

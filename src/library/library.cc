@@ -1,5 +1,6 @@
 #include "appl/library/library.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include "appl/core/hash.h"
 #include "appl/core/log.h"
 #include "appl/core/strings.h"
+#include "appl/library/prior_design.h"
 #include "appl/library/segmentation.h"
 #include "appl/library/segmenter.h"
 #include "appl/library/skill_data.h"
@@ -130,7 +132,8 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
   APPL_CHECK(!o.out.empty(), "library build: the output directory is empty");
   APPL_CHECK(!o.priors.empty(), "library build: no priors to train");
   for (const auto& p : o.priors)
-    APPL_CHECK(p == "B0", "library build: prior '", p, "' is unknown (known: B0, the plain state history)");
+    APPL_CHECK(p == "B0" || p == "designed", "library build: prior '", p,
+               "' is unknown (known: B0, the plain state history; designed, the embedded designer's A1-A3 per skill)");
   policy::Recipe recipe = policy::Recipe::Preset(o.preset);
   for (const auto& ov : o.recipe_overrides) recipe.Override(ov);
   const data::DemoReader reader(o.demos);
@@ -141,7 +144,8 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
   const std::string demos_sha = FileSha256(o.demos);
   const json inputs = {{"demos_sha256", demos_sha},       {"recipe", recipe.ToJson()},
                        {"priors", o.priors},              {"engine", policy::kEngineVersion},
-                       {"catalogue_version", kCatalogueVersion}, {"segmenter", SegmenterOptions().ToJson()}};
+                       {"catalogue_version", kCatalogueVersion}, {"segmenter", SegmenterOptions().ToJson()},
+                       {"prior_designer", kPriorDesignerVersion}};
   const std::string inputs_sha = Sha256Hex(inputs.dump());
   policy::ConfigureTorch(o.threads);  // verification runs the policies too
 
@@ -178,7 +182,9 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
 
   // 2. Per skill and prior: train, write the interface, verify, freeze.
   const json& skills = seg.at("skills");
-  const int total = static_cast<int>(skills.size() * o.priors.size());
+  const bool designed = std::find(o.priors.begin(), o.priors.end(), "designed") != o.priors.end();
+  const int per_skill = static_cast<int>(o.priors.size()) + (designed ? 2 : 0);  // "designed" is A1-A3
+  const int total = static_cast<int>(skills.size()) * per_skill;
   json catalogue_skills = json::array();
   int done = 0;
   // Wall time of the policies trained in this call (training and verification), for the ETA.
@@ -190,11 +196,29 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
     SkillDataOptions sd;
     sd.context_rows = recipe.n_obs_steps - 1;
     const policy::TrainingSet set = SkillTrainingSet(reader, seg, skill, sd);  // one per skill, every prior's
-    for (const std::string& prior : o.priors) {
+    // The skill's priors: B0, and the designer's programs (each passed the interface check).
+    struct Candidate {
+      std::string id, family, rationale;
+      prior::Program program;
+    };
+    std::vector<Candidate> candidates;
+    for (const std::string& p : o.priors) {
+      if (p == "B0") {
+        candidates.push_back({"B0", "state-history", "the plain state history, native actions (the baseline)",
+                              policy::StateHistoryPrior(set, recipe.n_obs_steps)});
+        continue;
+      }
+      Step(o, "prior design: " + skill + " (embedded designer)");
+      for (auto& d : DesignSkillPriors(o.task, skills[k], set, recipe))
+        candidates.push_back({d.id, d.family, d.rationale,
+                              prior::Program::Compile(d.program, set.schema, set.action_schema, d.id)});
+    }
+    for (const Candidate& cand : candidates) {
+      const std::string& prior = cand.id;
       const std::string name = PolicyName(skill, prior);
       const fs::path dir = o.out / "policies" / name;
       ++done;
-      const prior::Program program = policy::StateHistoryPrior(set, recipe.n_obs_steps);
+      const prior::Program& program = cand.program;
       const auto t_policy = std::chrono::steady_clock::now();
       bool reuse = false;
       if (fs::exists(dir / "manifest.json", ec)) {
@@ -259,6 +283,8 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
       skill_policies.push_back({{"name", name},
                                 {"prior", prior},
                                 {"prior_id", m.prior_id},
+                                {"family", cand.family},
+                                {"rationale", cand.rationale},
                                 {"dir", (fs::path("policies") / name).string()},
                                 {"parameters", m.parameters},
                                 {"train_seconds", m.train_seconds},

@@ -35,11 +35,11 @@ struct LibraryBuildOptions {
   std::filesystem::path demos;  ///< the task's demonstration file (appl demos)
   std::filesystem::path out;    ///< the library directory
   /// Recipe preset of every policy, and "key=value" overrides (Recipe::Override).
-  std::string preset = "quick";
+  std::string preset = "exp2-quick";
   std::vector<std::string> recipe_overrides;
-  /// The priors trained per skill.  "B0" (the plain state history) is the only one until
-  /// the per-skill prior design session lands.
-  std::vector<std::string> priors = {"B0"};
+  /// The priors trained per skill: "B0" (the plain state history) and "designed" (the
+  /// embedded designer's A1-A3, prior_design.h).
+  std::vector<std::string> priors = {"B0", "designed"};
   int threads = 1;        ///< LibTorch intra-op threads for training and verification
   bool progress = true;   ///< progress bars and step lines on stderr
   std::string created_by;

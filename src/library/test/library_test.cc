@@ -27,7 +27,8 @@ LibraryBuildOptions Options(const fs::path& out) {
   o.demos = testing::RecordedDemos("drawer-exchange", 3);
   o.out = out;
   o.recipe_overrides = {"network.down_dims=[16,32]", "network.step_embed_dim=16", "updates=10", "batch_size=8",
-                        "checkpoint_every=10", "log_every=5", "sampling_steps=4"};
+                        "checkpoint_every=10", "log_every=5", "sampler=ddim", "sampling_steps=4"};
+  o.priors = {"B0"};  // the designer's programs are tested in prior_design_test.cc
   o.progress = false;
   return o;
 }
