@@ -4,7 +4,8 @@ project(appl VERSION 0.1.0 LANGUAGES C CXX)
 # APPL: Agent Priors-guided Policy Learning.  One CMake target per module, in the
 # dependency order written in docs/architecture.md: core -> sim -> tasks -> data -> prior -> policy
 # -> agent -> eval;
-# library (the Exp. 2 construction agent) depends on data.
+# library (the Exp. 2 construction agent) depends on data; runtime (the Exp. 2 runtime agent)
+# on library and exec.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -61,6 +62,7 @@ add_subdirectory(src/agent)
 add_subdirectory(src/exec)
 add_subdirectory(src/eval)
 add_subdirectory(src/library)
+add_subdirectory(src/runtime)
 add_subdirectory(apps/appl)
 
 if(APPL_BUILD_TESTS)

@@ -1,0 +1,59 @@
+// The embedded runtime composer: a deterministic, offline runtime agent that composes a
+// library's policies toward a case's goal using only the runtime tools (tools.h) and
+// what the catalogue says about each skill.  It knows no task: everything it decides
+// comes from predicate names in the goal, the skills' entry predicates, exit criteria and
+// what each skill undoes, and the policies' verification records.
+//
+// Rules (docs/runtime.md, "The embedded composer"):
+//   1. Targets are the goal predicates that do not hold.  The candidates are the skills
+//      whose exit criterion names a target, most targets first, then demonstrated order.
+//   2. A candidate's entry predicates that do not hold and that some other skill achieves
+//      are its prerequisites; a skill that would undo a goal predicate that holds is never
+//      used for a prerequisite.  Prerequisites are resolved the same way, recursively (no
+//      skill twice on one chain); a candidate whose prerequisites hold, or cannot be
+//      resolved, is called.
+//   3. Among a skill's usable policies the one with the highest verification pass rate is
+//      called (ties: catalogue order), with args {}, a duration of 1.5 × the demonstrated
+//      criterion steps (the longest call when unknown), and stop_when: one group with
+//      every exit-criterion predicate == 1, and one with the predicates it was called for.
+//   4. A call failed when those predicates do not hold after it.  The same call is
+//      repeated once (the executor continues the policy), then the skill's next policy is
+//      tried; a skill with no policy left, or called too often, is dropped.
+//   5. A goal predicate that held and was lost is a regression: it becomes a target again,
+//      so rule 1 chooses a skill that restores it.
+//   6. It finishes when the goal holds, when nothing is left to try, or when the request
+//      budget would not allow another call.
+// Before every call it writes its reasoning to the episode's notebook.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "appl/runtime/tools.h"
+
+namespace appl::runtime {
+
+struct ComposerOptions {
+  int retries = 1;               ///< repeats of a failed call before the next policy, >= 0
+  int max_calls_per_skill = 6;   ///< calls of one skill per episode, >= 1
+  double duration_factor = 1.5;  ///< × the demonstrated criterion steps, > 0
+  /// Throws appl::Error naming the option, the value and the allowed range.
+  void Validate() const;
+};
+
+struct ComposerResult {
+  bool goal_reached = false;
+  int calls = 0;          ///< call_policy requests
+  int switches = 0;       ///< times it moved to a skill's next policy
+  int regressions = 0;    ///< goal predicates lost after they held
+  int episode_steps = 0;
+  std::string finish_reason;
+  std::vector<std::string> called;  ///< the policy of every call, in order
+};
+
+/// Composes the session's catalogue toward its executor's goal until the goal holds or
+/// nothing is left, then calls `finish`.  Acts only through session.Request.  Throws
+/// appl::Error only for bad options; a session already finished returns at once.
+ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options = {});
+
+}  // namespace appl::runtime

@@ -1,0 +1,304 @@
+#include "appl/runtime/composer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "appl/core/error.h"
+#include "appl/core/strings.h"
+
+namespace appl::runtime {
+
+using nlohmann::json;
+
+void ComposerOptions::Validate() const {
+  APPL_CHECK(retries >= 0, "composer: retries = ", retries, ": must be >= 0");
+  APPL_CHECK(max_calls_per_skill >= 1, "composer: max_calls_per_skill = ", max_calls_per_skill, ": must be >= 1");
+  APPL_CHECK(std::isfinite(duration_factor) && duration_factor > 0, "composer: duration_factor = ", duration_factor,
+             ": must be finite and > 0");
+}
+
+namespace {
+
+using Names = std::vector<std::string>;
+
+bool Has(const Names& v, const std::string& x) { return std::find(v.begin(), v.end(), x) != v.end(); }
+
+std::string List(const Names& v) { return v.empty() ? std::string("(none)") : "{" + Join(v, ", ") + "}"; }
+
+struct PolicyView {
+  std::string name;
+  int passed = 0, runs = 0;
+  double rate() const { return runs > 0 ? static_cast<double>(passed) / runs : 0.0; }
+};
+
+// One skill as the catalogue tool describes it, with the composer's bookkeeping.
+struct SkillView {
+  std::string name;
+  int order = 0;
+  Names entry, criterion, exit, exit_varies;
+  int max_steps = 0;
+  std::vector<PolicyView> policies;  // best verification first (ties: catalogue order)
+  size_t current = 0;                // the policy in use
+  int failures = 0;                  // failed calls of the current policy in a row
+  int calls = 0;
+  bool dropped = false;
+
+  Names Undoes() const {  // held at entry, not (always) at exit
+    Names out;
+    for (const auto& p : entry)
+      if (!Has(exit, p) && !Has(exit_varies, p)) out.push_back(p);
+    return out;
+  }
+};
+
+Names NamesOf(const json& j) { return j.get<Names>(); }
+
+std::vector<SkillView> ReadSkills(const json& catalogue) {
+  std::vector<SkillView> skills;
+  for (const auto& s : catalogue.at("skills")) {
+    SkillView v;
+    v.name = s.at("name");
+    v.order = s.at("order");
+    v.entry = NamesOf(s.at("entry"));
+    v.criterion = NamesOf(s.at("criterion"));
+    v.exit = NamesOf(s.at("exit"));
+    v.exit_varies = NamesOf(s.value("exit_varies", json::array()));
+    v.max_steps = s.at("criterion_steps").at(1);
+    for (const auto& p : s.at("policies"))
+      v.policies.push_back({p.at("name"), p.at("verification").at("passed"), p.at("verification").at("runs")});
+    std::stable_sort(v.policies.begin(), v.policies.end(),
+                     [](const PolicyView& a, const PolicyView& b) { return a.rate() > b.rate(); });
+    v.dropped = v.policies.empty();
+    skills.push_back(std::move(v));
+  }
+  return skills;
+}
+
+struct Choice {
+  int skill = -1;
+  Names aims;       // the predicates the call is for
+  std::string why;  // the reasoning, for the notebook
+};
+
+class Planner {
+ public:
+  Planner(std::vector<SkillView>& skills, const Names& goal) : skills_(skills), goal_(goal) {}
+
+  void SetPredicates(const json& predicates) {
+    holds_.clear();
+    for (const auto& [name, value] : predicates.items()) holds_[name] = value.get<bool>();
+  }
+  bool Holds(const std::string& p) const {
+    auto it = holds_.find(p);
+    return it != holds_.end() && it->second;
+  }
+  Names Unmet(const Names& preds) const {
+    Names out;
+    for (const auto& p : preds)
+      if (!Holds(p)) out.push_back(p);
+    return out;
+  }
+
+  // Rules 1 and 2, with the fallback when no skill's criterion names a target.
+  Choice Choose(const Names& targets) {
+    std::vector<int> chain;
+    Choice c = Resolve(targets, chain);
+    if (c.skill >= 0) return c;
+    // No usable skill achieves a target: try one that passes through new states (the
+    // executor stops at the goal's first attainment), in demonstrated order.
+    std::vector<int> cands;
+    for (const auto& s : skills_)
+      if (Usable(s, chain) && !Unmet(s.criterion).empty() && !UndoesHeldGoal(s)) cands.push_back(s.order);
+    c = Pick(cands, chain, [&](const SkillView& s) { return Unmet(s.criterion); });
+    if (c.skill >= 0)
+      c.why = "no usable skill's exit criterion names " + List(targets) + "; trying " + skills_[c.skill].name +
+              ", whose course may pass through them. " + c.why;
+    return c;
+  }
+
+ private:
+  bool Usable(const SkillView& s, const std::vector<int>& chain) const {
+    return !s.dropped && std::find(chain.begin(), chain.end(), s.order) == chain.end();
+  }
+  bool UndoesHeldGoal(const SkillView& s) const {
+    for (const auto& p : s.Undoes())
+      if (Has(goal_, p) && Holds(p)) return true;
+    return false;
+  }
+  static int Count(const Names& of, const Names& in) {
+    int n = 0;
+    for (const auto& p : of) n += Has(in, p) ? 1 : 0;
+    return n;
+  }
+
+  // Skills achieving the targets: not undoing a held goal predicate first, then most
+  // targets, then demonstrated order.
+  Choice Resolve(const Names& targets, std::vector<int>& chain) {
+    std::vector<int> cands;
+    for (const auto& s : skills_)
+      if (Usable(s, chain) && Count(s.criterion, targets) > 0) cands.push_back(s.order);
+    std::stable_sort(cands.begin(), cands.end(), [&](int a, int b) {
+      const SkillView &x = skills_[a], &y = skills_[b];
+      if (UndoesHeldGoal(x) != UndoesHeldGoal(y)) return !UndoesHeldGoal(x);
+      return Count(x.criterion, targets) > Count(y.criterion, targets);
+    });
+    return Pick(cands, chain, [&](const SkillView& s) {
+      Names aims;
+      for (const auto& p : s.criterion)
+        if (Has(targets, p)) aims.push_back(p);
+      return aims;
+    });
+  }
+
+  // The first candidate whose prerequisites hold, or the skill that resolves them; else
+  // the first candidate as it is.
+  template <typename Aims>
+  Choice Pick(const std::vector<int>& cands, std::vector<int>& chain, Aims aims_of) {
+    for (int k : cands) {
+      const SkillView& s = skills_[k];
+      Names prereq;
+      for (const auto& p : s.entry)
+        if (!Holds(p) && Achievable(p, s, chain)) prereq.push_back(p);
+      if (prereq.empty())
+        return {k, aims_of(s), s.name + " achieves " + List(aims_of(s)) + " and its entry holds"};
+      chain.push_back(k);
+      Choice sub = Resolve(prereq, chain);
+      chain.pop_back();
+      if (sub.skill >= 0) {
+        sub.why += "; it is a prerequisite of " + s.name + " (entry " + List(prereq) + " missing)";
+        return sub;
+      }
+    }
+    if (cands.empty()) return {};
+    const SkillView& s = skills_[cands.front()];
+    return {s.order, aims_of(s), s.name + " achieves " + List(aims_of(s)) + "; its missing entry " +
+                                     List(Unmet(s.entry)) + " cannot be brought about, trying it anyway"};
+  }
+
+  // Some other usable skill achieves `p` without undoing a goal predicate that holds.
+  bool Achievable(const std::string& p, const SkillView& for_skill, const std::vector<int>& chain) const {
+    for (const auto& s : skills_)
+      if (s.order != for_skill.order && Usable(s, chain) && Has(s.criterion, p) && !UndoesHeldGoal(s)) return true;
+    return false;
+  }
+
+  std::vector<SkillView>& skills_;
+  const Names& goal_;
+  std::map<std::string, bool> holds_;
+};
+
+json StopGroup(const Names& preds) {
+  json g = json::array();
+  for (const auto& p : preds) g.push_back({{"metric", p}, {"op", "=="}, {"value", 1}});
+  return g;
+}
+
+}  // namespace
+
+ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) {
+  options.Validate();
+  ComposerResult result;
+  if (session.finished()) return result;
+  auto finish = [&](const std::string& reason) {
+    result.finish_reason = reason;
+    session.Request("finish", {{"reason", reason}});
+    result.goal_reached = session.executor().goal_reached();
+    result.episode_steps = session.executor().steps();
+    return result;
+  };
+
+  const agent::ToolResult cat = session.Request("catalogue", json::object());
+  const agent::ToolResult obs = session.Request("observe", {{"observation", false}});
+  if (!cat.ok || !obs.ok) return finish("could not read the catalogue or the episode");
+  std::vector<SkillView> skills = ReadSkills(cat.value);
+  const Names goal = NamesOf(obs.value.at("goal"));
+  Planner planner(skills, goal);
+  planner.SetPredicates(obs.value.at("predicates"));
+  bool goal_holds = obs.value.at("goal_holds");
+  bool episode_over = obs.value.at("finished");
+
+  std::set<std::string> held;  // goal predicates that have held
+  std::set<std::string> lost;  // held, then lost (reported once until restored)
+  std::string last;            // what the previous call did
+  auto note_held = [&] {
+    for (const auto& p : goal)
+      if (planner.Holds(p)) {
+        held.insert(p);
+        lost.erase(p);
+      }
+  };
+  note_held();
+
+  while (!goal_holds && !episode_over) {
+    if (session.requests_left() < 3) return finish("request budget spent (" + std::to_string(session.requests()) + " used)");
+    std::string regress;
+    for (const auto& p : goal)
+      if (held.count(p) && !planner.Holds(p) && lost.insert(p).second) {
+        ++result.regressions;
+        regress += (regress.empty() ? "" : ", ") + p;
+      }
+    const Names targets = planner.Unmet(goal);
+    const Choice choice = planner.Choose(targets);
+    if (choice.skill < 0) return finish("nothing left to try for " + List(targets) + "; " + last);
+
+    SkillView& s = skills[choice.skill];
+    const PolicyView& p = s.policies[s.current];
+    const int duration =
+        s.max_steps > 0 ? std::min(exec::kMaxCallSteps, static_cast<int>(std::ceil(options.duration_factor * s.max_steps)))
+                        : exec::kMaxCallSteps;
+    json stop = json::array({StopGroup(s.criterion)});
+    if (choice.aims != s.criterion) stop.push_back(StopGroup(choice.aims));
+    const json call = {{"policy", p.name}, {"args", json::object()}, {"duration", duration}, {"stop_when", stop}};
+
+    std::string note = "call " + std::to_string(result.calls + 1) + ": ";
+    if (!last.empty()) note += "after " + last + "; ";
+    if (!regress.empty()) note += "regression: " + regress + " held and was lost; ";
+    note += "goal " + List(targets) + " unmet; " + choice.why + "; policy " + p.name + " (verified " +
+            std::to_string(p.passed) + "/" + std::to_string(p.runs) +
+            (s.failures > 0 ? ", retry " + std::to_string(s.failures) : "") + "), duration " +
+            std::to_string(duration) + ", stop when " + List(s.criterion) +
+            (choice.aims != s.criterion ? " or " + List(choice.aims) : "") + " hold";
+    session.Request("notebook", {{"append", note.substr(0, session.options().max_note_chars)}});
+
+    const agent::ToolResult out = session.Request("call_policy", call);
+    ++result.calls;
+    ++s.calls;
+    result.called.push_back(p.name);
+    bool achieved = false;
+    if (!out.ok) {
+      if (out.error.rule == "episode-finished") return finish("the episode is over (" + out.error.message + ")");
+      last = p.name + " was refused (" + out.error.rule + ": " + out.error.message + ")";
+      s.failures = options.retries + 1;  // a refused policy is not retried
+    } else {
+      const json& state = out.value.at("state");
+      planner.SetPredicates(state.at("predicates"));
+      goal_holds = out.value.at("goal_holds");
+      episode_over = state.at("finished");
+      achieved = goal_holds || planner.Unmet(choice.aims).empty();
+      last = p.name + " (" + out.value.at("stop_reason").get<std::string>() + ", " +
+             std::to_string(out.value.at("steps").get<int>()) + " steps) " +
+             (achieved ? "achieved " + List(choice.aims) : "left " + List(planner.Unmet(choice.aims)) + " unmet");
+      s.failures = achieved ? 0 : s.failures + 1;
+    }
+    if (s.failures > options.retries) {
+      s.failures = 0;
+      if (++s.current >= s.policies.size()) {
+        s.dropped = true;
+        last += "; " + s.name + " has no policy left";
+      } else {
+        ++result.switches;
+        last += "; switching to " + s.policies[s.current].name;
+      }
+    }
+    if (s.calls >= options.max_calls_per_skill && !s.dropped) {
+      s.dropped = true;
+      last += "; " + s.name + " was called " + std::to_string(s.calls) + " times and is set aside";
+    }
+    note_held();
+  }
+  return finish(goal_holds ? "the goal holds" : "the episode is over (step cap)");
+}
+
+}  // namespace appl::runtime

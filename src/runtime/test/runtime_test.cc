@@ -1,0 +1,488 @@
+// The runtime module on drawer-exchange and buffer-exchange: the catalogue read from a
+// library directory, the runtime tools (request cap, malformed requests, transcript), and
+// the embedded composer on frozen task-level and composition cases.  The skill policies
+// here are doubles: the task's planner pursuing each skill's exit criterion (its
+// `success` left out when the criterion names more, so a skill's policy does only its own
+// part), named like library policies, plus deliberately bad policies.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <set>
+#include <unistd.h>
+
+#include "appl/core/atomic_file.h"
+#include "appl/core/error.h"
+#include "appl/library/segmentation.h"
+#include "appl/runtime/composer.h"
+#include "appl/tasks/panda/cases.h"
+#include "appl/tasks/registry.h"
+#include "appl/test_config.h"
+#include "appl/testing/expect_throws.h"
+
+namespace appl::runtime {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using tasks::panda::CaseSpec;
+using tasks::panda::LongHorizonTask;
+using tasks::panda::PandaEnv;
+
+const LongHorizonTask& Task(const std::string& name) { return tasks::panda::FindLongHorizonTask(name); }
+
+fs::path Results(const std::string& task) { return fs::path(APPL_SOURCE_DIR) / "docs/results/exp2" / task; }
+
+json ReadJson(const fs::path& p) { return json::parse(ReadFile(p)); }
+
+// The task's planner pursuing fixed predicates, called with args {} like a skill policy.
+class PlannerDouble final : public exec::CallablePolicy {
+ public:
+  PlannerDouble(const LongHorizonTask& task, std::string name, std::vector<std::string> goal)
+      : task_(task), name_(std::move(name)), goal_(std::move(goal)) {}
+  const std::string& name() const override { return name_; }
+  const json& args_schema() const override { return schema_; }
+  std::unique_ptr<tasks::Controller> Bind(const json&, const tasks::Env&) const override {
+    return task_.MakeScripted(goal_);
+  }
+
+ private:
+  const LongHorizonTask& task_;
+  std::string name_;
+  std::vector<std::string> goal_;
+  json schema_ = json{{"type", "object"}, {"additionalProperties", false}};
+};
+
+// Holds the TCP where it is with the gripper open: a policy that never achieves anything.
+class HoldStill final : public exec::CallablePolicy {
+ public:
+  explicit HoldStill(std::string name) : name_(std::move(name)) {}
+  const std::string& name() const override { return name_; }
+  const json& args_schema() const override { return schema_; }
+  std::unique_ptr<tasks::Controller> Bind(const json&, const tasks::Env&) const override {
+    struct C final : tasks::Controller {
+      std::vector<double> pose;
+      void Reset(const tasks::Env& env) override {
+        pose = env.last_realized();
+        if (!pose.empty()) return;
+        // A freshly prepared case has realized no action yet: the action fields the
+        // observation shows (the TCP pose) as they are, and the gripper.
+        for (const auto& f : env.spec().action_schema->fields()) {
+          if (f.dim == 1) {
+            pose.push_back(-1.0);
+          } else {
+            const std::vector<double> v = env.Field(f.name);
+            pose.insert(pose.end(), v.begin(), v.end());
+          }
+        }
+      }
+      std::vector<double> Act(const tasks::Env&) override {
+        std::vector<double> a = pose;
+        a.back() = -1.0;
+        return a;
+      }
+    };
+    return std::make_unique<C>();
+  }
+
+ private:
+  std::string name_;
+  json schema_ = json{{"type", "object"}, {"additionalProperties", false}};
+};
+
+// The criterion predicates the task's planner pursues as goals, `success` only when it is
+// the skill's one pursuable predicate.
+std::vector<std::string> SkillGoal(const LongHorizonTask& task, const CatalogueSkill& s) {
+  auto pursued = [&](const std::string& p) {
+    try {
+      (void)task.MakeScripted({p});
+      return true;
+    } catch (const Error&) {
+      return false;
+    }
+  };
+  std::vector<std::string> g;
+  for (const auto& p : s.criterion)
+    if (p != "success" && pursued(p)) g.push_back(p);
+  if (g.empty()) g.push_back("success");
+  return g;
+}
+
+// A catalogue of the task's segmented skills (its committed segmentation.json), each with
+// one planner double "<skill>.planner" verified 10/12, and the policies it names.
+struct Library {
+  Catalogue catalogue;
+  exec::PolicySet policies;
+};
+
+Library PlannerLibrary(const std::string& task) {
+  Library lib;
+  lib.catalogue = CatalogueFromSegmentation(ReadJson(Results(task) / "segmentation.json"));
+  for (auto& s : lib.catalogue.skills) {
+    CataloguePolicy p;
+    p.name = s.name + ".planner";
+    p.prior = "planner";
+    p.passed = 10;
+    p.runs = 12;
+    s.policies.push_back(p);
+    lib.policies.Add(std::make_unique<PlannerDouble>(Task(task), p.name, SkillGoal(Task(task), s)));
+  }
+  return lib;
+}
+
+// Puts a bad policy first in `skill`'s list with a better verification record.
+void AddBadPolicyFirst(Library& lib, const std::string& skill, std::unique_ptr<exec::CallablePolicy> bad) {
+  for (auto& s : lib.catalogue.skills) {
+    if (s.name != skill) continue;
+    CataloguePolicy p;
+    p.name = bad->name();
+    p.prior = "bad";
+    p.passed = 12;
+    p.runs = 12;
+    s.policies.insert(s.policies.begin(), p);
+  }
+  lib.policies.Add(std::move(bad));
+}
+
+CaseSpec FindCase(const std::string& task, const std::string& id) {
+  for (const auto& c : tasks::panda::ReadCaseFile((fs::path(APPL_SOURCE_DIR) / "cases" / (task + ".json")).string()))
+    if (c.id == id) return c;
+  throw Error("no case " + id + " of " + task);
+}
+
+// One prepared case with its executor.
+struct Episode {
+  Episode(const std::string& task, const std::string& case_id, const exec::PolicySet& policies)
+      : spec(FindCase(task, case_id)), env(Task(task), spec.layout) {
+    tasks::panda::PrepareCase(env, spec);
+    executor = std::make_unique<exec::Executor>(env, policies, spec.goal);
+  }
+  CaseSpec spec;
+  PandaEnv env;
+  std::unique_ptr<exec::Executor> executor;
+};
+
+TEST(CatalogueTest, ReadsALibrarysInterfaceFiles) {
+  // The committed quick library of drawer-exchange holds every interface file but not
+  // the weights; a copy whose catalogue lists only the files present loads.
+  const fs::path src = Results("drawer-exchange") / "library-quick";
+  const fs::path dir = fs::temp_directory_path() / ("appl_runtime_catalogue_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "policies");
+  fs::copy_file(Results("drawer-exchange") / "segmentation.json", dir / "segmentation.json");
+  json cat = ReadJson(src / "catalogue.json");
+  cat["segmentation_sha256"] = library::FileSha256(dir / "segmentation.json");
+  for (auto& s : cat["skills"])
+    for (auto& p : s["policies"]) {
+      const std::string name = p["name"];
+      fs::copy(src / name, dir / "policies" / name);
+      json files = json::object();
+      for (const auto& f : fs::directory_iterator(dir / "policies" / name))
+        files[f.path().filename().string()] = library::FileSha256(f.path());
+      p["files"] = files;
+    }
+  WriteFileAtomic(dir / "catalogue.json", cat.dump(1));
+  const Catalogue c = CatalogueFromLibrary(library::LoadLibrary(dir));
+  c.Validate(Task("drawer-exchange").spec());
+  ASSERT_EQ(c.skills.size(), 3u);
+  EXPECT_EQ(c.skills[0].name, "drawer_open");
+  EXPECT_EQ(c.skills[1].name, "red_to_pad");
+  EXPECT_EQ(c.skills[2].name, "blue_to_drawer");
+  const CatalogueSkill& r = c.skills[1];
+  EXPECT_EQ(r.order, 1);
+  EXPECT_EQ(r.entry, (std::vector<std::string>{"drawer_open", "red_in_drawer"}));
+  EXPECT_EQ(r.criterion, (std::vector<std::string>{"red_on_pad"}));
+  EXPECT_EQ(r.Consumes(), (std::vector<std::string>{"red_in_drawer"}));
+  EXPECT_EQ(r.max_steps, 177);
+  EXPECT_NE(r.handoff.find("blue_to_drawer"), std::string::npos);
+  ASSERT_EQ(r.policies.size(), 1u);
+  const CataloguePolicy& p = r.policies[0];
+  EXPECT_EQ(p.name, "red_to_pad.B0");
+  EXPECT_EQ(p.prior, "B0");
+  EXPECT_EQ(p.passed, 0);
+  EXPECT_EQ(p.runs, 12);
+  EXPECT_EQ(p.usage.rfind("# red_to_pad.B0", 0), 0u);
+  EXPECT_NE(p.description.find("Prior `drawer-exchange.B0`"), std::string::npos);
+  EXPECT_EQ(p.args_schema.at("type"), "object");
+  EXPECT_EQ(c.FindPolicy("blue_to_drawer.B0").first, &c.skills[2]);
+  EXPECT_EQ(c.FindPolicy("nope").second, nullptr);
+  fs::remove_all(dir);
+}
+
+TEST(CatalogueTest, ValidateNamesTheProblem) {
+  Library lib = PlannerLibrary("drawer-exchange");
+  const auto& spec = Task("drawer-exchange").spec();
+  Catalogue c = lib.catalogue;
+  c.skills[1].entry.push_back("drawer_ajar");
+  APPL_EXPECT_THROWS_MESSAGE(c.Validate(spec), Error, "drawer_ajar");
+  c = lib.catalogue;
+  c.skills[2].policies[0].name = c.skills[0].policies[0].name;
+  APPL_EXPECT_THROWS_MESSAGE(c.Validate(spec), Error, "catalogue.skills[2].policies[0].name = \"drawer_open.planner\": must be unique");
+  c = lib.catalogue;
+  c.skills[0].policies[0].passed = 13;
+  APPL_EXPECT_THROWS_MESSAGE(c.Validate(spec), Error, "passed + transient <= runs");
+  APPL_EXPECT_THROWS_MESSAGE(SkillFromCues(json{{"name", "x"}}, 0, "cues"), Error, "cues.description = (missing)");
+}
+
+TEST(RuntimeToolsTest, ToolsAnswerFromTheCatalogueAndTheEpisode) {
+  Library lib = PlannerLibrary("drawer-exchange");
+  Episode ep("drawer-exchange", "task/open-drawer", lib.policies);
+  RuntimeSession session(*ep.executor, lib.catalogue);
+  const json tools = session.DescribeTools();
+  ASSERT_EQ(tools.size(), 6u);
+  for (const auto& t : tools) EXPECT_TRUE(t.at("schema").is_object()) << t.at("name");
+
+  const auto cat = session.Request("catalogue", json::object());
+  ASSERT_TRUE(cat.ok);
+  EXPECT_EQ(cat.value.at("skills").at(1).at("name"), "red_to_pad");
+  EXPECT_EQ(cat.value.at("skills").at(1).at("policies").at(0).at("verification").at("passed"), 10);
+
+  const auto contract = session.Request("read_contract", {{"policy", "red_to_pad.planner"}});
+  ASSERT_TRUE(contract.ok);
+  for (const char* key : {"d", "h", "s", "v", "usage", "args_schema"}) EXPECT_TRUE(contract.value.contains(key)) << key;
+  EXPECT_EQ(contract.value.at("h").at("predecessor"), "drawer_open");
+  EXPECT_EQ(contract.value.at("h").at("successor"), "blue_to_drawer");
+
+  const auto obs = session.Request("observe", {{"observation", false}});
+  ASSERT_TRUE(obs.ok);
+  EXPECT_FALSE(obs.value.contains("observation"));
+  EXPECT_EQ(obs.value.at("goal"), json::array({"drawer_open"}));
+  EXPECT_FALSE(obs.value.at("predicates").at("drawer_open").get<bool>());
+
+  const json call = {{"policy", "drawer_open.planner"},
+                     {"duration", 300},
+                     {"stop_when", json::parse(R"([[{"metric":"drawer_open","op":"==","value":1}]])")}};
+  const auto out = session.Request("call_policy", call);
+  ASSERT_TRUE(out.ok) << out.error.ToString();
+  EXPECT_EQ(out.value.at("stop_reason"), "goal");  // the case's goal is the stop condition
+  EXPECT_TRUE(out.value.at("goal_holds").get<bool>());
+  const auto refused = session.Request("call_policy", call);
+  ASSERT_FALSE(refused.ok);
+  EXPECT_EQ(refused.error.rule, "episode-finished");
+
+  EXPECT_TRUE(session.Request("notebook", {{"append", "first"}}).ok);
+  const auto notes = session.Request("notebook", {{"append", "second"}});
+  EXPECT_EQ(notes.value.at("notes"), json::array({"first", "second"}));
+  const auto fin = session.Request("finish", {{"reason", "done"}});
+  ASSERT_TRUE(fin.ok);
+  EXPECT_TRUE(fin.value.at("goal_reached").get<bool>());
+  EXPECT_TRUE(session.finished());
+  const auto after = session.Request("observe", json::object());
+  EXPECT_EQ(after.error.rule, "session-finished");
+  EXPECT_EQ(session.requests(), 9);
+}
+
+TEST(RuntimeToolsTest, TheRequestCapHolds) {
+  Library lib = PlannerLibrary("drawer-exchange");
+  Episode ep("drawer-exchange", "task/open-drawer", lib.policies);
+  RuntimeSession session(*ep.executor, lib.catalogue);
+  for (int i = 0; i < 200; ++i) {
+    const auto r = session.Request(i % 2 ? "observe" : "notebook", i % 2 ? json::object() : json{{"append", "n"}});
+    if (i < 128) {
+      EXPECT_TRUE(r.ok) << i << ": " << r.error.ToString();
+    } else {
+      ASSERT_FALSE(r.ok) << i;
+      EXPECT_EQ(r.error.rule, "request-limit");
+      EXPECT_NE(r.error.message.find("128"), std::string::npos);
+    }
+  }
+  EXPECT_EQ(session.requests(), 200);  // every request is in the transcript
+  EXPECT_EQ(session.notes().size(), 64u);
+  EXPECT_EQ(session.requests_left(), 0);
+
+  // The composer stops when its budget cannot hold another call.
+  Episode ep2("drawer-exchange", "task/red-to-pad", lib.policies);
+  SessionOptions small;
+  small.max_requests = 6;
+  RuntimeSession s2(*ep2.executor, lib.catalogue, small);
+  const ComposerResult r = Compose(s2);
+  EXPECT_FALSE(r.goal_reached);
+  EXPECT_LE(s2.requests(), 6);
+  EXPECT_EQ(r.calls, 1);
+  EXPECT_EQ(r.finish_reason.rfind("request budget spent", 0), 0u) << r.finish_reason;
+  APPL_EXPECT_THROWS_MESSAGE(RuntimeSession(*ep2.executor, lib.catalogue, SessionOptions{0}), Error,
+                             "max_requests = 0: must be >= 1");
+}
+
+// A request that breaks exactly one rule (or names no tool), drawn at random.
+std::pair<std::string, json> MalformedRequest(std::mt19937& rng) {
+  auto pick = [&](int n) { return static_cast<int>(rng() % n); };
+  const json good_call = {{"policy", "drawer_open.planner"},
+                          {"args", json::object()},
+                          {"duration", 50},
+                          {"stop_when", json::parse(R"([[{"metric":"drawer_disp","op":">","value":0.01}]])")}};
+  const std::vector<json> junk = {nullptr, 1, -3.5, "x", json::array(), json::array({1, 2}), true, json::object()};
+  switch (pick(9)) {
+    case 0: {
+      const std::vector<std::string> names = {"", "Observe", "call", "catalogue ", "rm -rf", "finish\n", "notebooks"};
+      return {names[pick(names.size())], json::object()};
+    }
+    case 1: {  // arguments that are not an object, or with an unknown key
+      const std::vector<std::string> tools = {"catalogue", "read_contract", "observe", "call_policy", "notebook", "finish"};
+      const std::string t = tools[pick(tools.size())];
+      if (pick(2)) return {t, json{{"zzz", junk[pick(junk.size())]}}};
+      json j = junk[pick(junk.size() - 1)];  // never {} (valid for some tools)
+      return {t, j};
+    }
+    case 2:
+      return {"read_contract", pick(2) ? json{{"policy", "drawer_open.B0"}} : json{{"policy", junk[pick(4)]}}};
+    case 3:
+      return {"observe", json{{"observation", pick(2) ? json("yes") : json(1)}}};
+    case 4:
+      return {"notebook", pick(2) ? json{{"append", ""}} : json{{"append", std::string(2001, 'a')}}};
+    case 5:
+      return {"finish", pick(2) ? json::object() : json{{"reason", pick(2) ? junk[pick(3)] : json("")}}};
+    default: {  // a call with one field broken
+      json c = good_call;
+      switch (pick(9)) {
+        case 0: c["policy"] = pick(2) ? json("planner") : json("red_to_pad.B0"); break;
+        case 1: c["duration"] = std::vector<int>{0, -1, 301, 100000}[pick(4)]; break;
+        case 2: c["duration"] = std::vector<json>{nullptr, -3.5, 2.5, "50", json::array(), true}[pick(6)]; break;
+        case 3: c["args"] = json{{"goal", {"drawer_open"}}}; break;
+        case 4: c["stop_when"][0][0]["metric"] = "drawer_speed"; break;
+        case 5: c["stop_when"][0][0]["op"] = "=>"; break;
+        case 6: c["stop_when"][0][0]["reference"] = "call_start"; break;
+        case 7: c.erase("duration"); break;
+        default: c["extra"] = junk[pick(junk.size())]; break;
+      }
+      return {"call_policy", c};
+    }
+  }
+}
+
+TEST(RuntimeToolsTest, MalformedRequestsAreAnsweredAndLeaveTheEpisodeUntouched) {
+  Library lib = PlannerLibrary("drawer-exchange");
+  Episode ep("drawer-exchange", "task/red-to-pad", lib.policies);
+  SessionOptions opt;
+  opt.max_requests = 1000;
+  RuntimeSession session(*ep.executor, lib.catalogue, opt);
+  // Move the episode first, so a refused call could disturb a running controller.
+  const json call = {{"policy", "drawer_open.planner"}, {"duration", 20}};
+  ASSERT_TRUE(session.Request("call_policy", call).ok);
+  const std::vector<double> state = ep.env.GetState();
+  const int steps = ep.executor->steps();
+  std::mt19937 rng(1234);
+  std::set<std::string> rules;
+  for (int i = 0; i < 600; ++i) {
+    const auto [tool, args] = MalformedRequest(rng);
+    const agent::ToolResult r = session.Request(tool, args);
+    ASSERT_FALSE(r.ok) << i << ": " << tool << " " << args.dump();
+    EXPECT_FALSE(r.error.field.empty());
+    EXPECT_FALSE(r.error.rule.empty());
+    EXPECT_FALSE(r.error.message.empty());
+    rules.insert(r.error.rule);
+    ASSERT_EQ(ep.env.GetState(), state) << i << ": " << tool << " " << args.dump();  // bit for bit
+  }
+  EXPECT_EQ(ep.executor->steps(), steps);
+  EXPECT_TRUE(session.notes().empty());
+  EXPECT_FALSE(session.finished());
+  for (const char* rule : {"unknown-tool", "unknown-policy", "unknown-metric", "schema-additional-property", "schema-enum",
+                           "schema-type", "schema-maximum", "schema-required", "schema-max-length", "schema-min-length"})
+    EXPECT_TRUE(rules.count(rule)) << rule << " not among " << ::testing::PrintToString(rules);
+  // The running controller survived the refusals: the same call continues it.
+  const auto again = session.Request("call_policy", call);
+  ASSERT_TRUE(again.ok);
+  EXPECT_TRUE(again.value.at("continued").get<bool>());
+}
+
+TEST(RuntimeToolsTest, TheTranscriptRoundTrips) {
+  Library lib = PlannerLibrary("drawer-exchange");
+  Episode ep("drawer-exchange", "task/open-drawer", lib.policies);
+  RuntimeSession session(*ep.executor, lib.catalogue);
+  const ComposerResult r = Compose(session);
+  ASSERT_TRUE(r.goal_reached);
+  session.Request("observe", json{{"bad", 1}});  // a refusal is recorded too
+  const std::string text = TranscriptToJsonl(session.transcript());
+  const std::vector<TranscriptEntry> back = TranscriptFromJsonl(text);
+  ASSERT_EQ(back.size(), session.transcript().size());
+  for (size_t i = 0; i < back.size(); ++i) {
+    EXPECT_EQ(back[i].turn, static_cast<int>(i) + 1);
+    EXPECT_EQ(back[i].ToJson(), session.transcript()[i].ToJson()) << i;
+  }
+  EXPECT_EQ(TranscriptToJsonl(back), text);
+  EXPECT_EQ(back.front().tool, "catalogue");
+  EXPECT_EQ(back[back.size() - 2].tool, "finish");
+  EXPECT_FALSE(back.back().result.ok);
+  APPL_EXPECT_THROWS_MESSAGE(TranscriptFromJsonl(text + "{\"turn\": 1}\n"), Error,
+                             "transcript line " + std::to_string(back.size() + 1));
+}
+
+struct Composed {
+  ComposerResult result;
+  std::vector<std::string> notes;
+};
+
+Composed ComposeCase(const std::string& task, const std::string& case_id, const Library& lib) {
+  Episode ep(task, case_id, lib.policies);
+  RuntimeSession session(*ep.executor, lib.catalogue);
+  Composed c{Compose(session), session.notes()};
+  EXPECT_TRUE(session.finished());
+  EXPECT_EQ(c.result.goal_reached, tasks::panda::GoalHolds(ep.env, ep.spec.goal)) << case_id;
+  EXPECT_EQ(static_cast<int>(c.notes.size()), c.result.calls) << "one reasoning note per call";
+  return c;
+}
+
+using Calls = std::vector<std::string>;
+
+TEST(ComposerTest, ReachesDrawerExchangeGoals) {
+  const Library lib = PlannerLibrary("drawer-exchange");
+  // Sub-goals in dependency order: the drawer first, then the block that needs it.
+  Composed c = ComposeCase("drawer-exchange", "task/red-to-pad", lib);
+  EXPECT_TRUE(c.result.goal_reached);
+  EXPECT_EQ(c.result.called, (Calls{"drawer_open.planner", "red_to_pad.planner"}));
+  EXPECT_NE(c.notes[1].find("red_to_pad achieves {red_on_pad}"), std::string::npos) << c.notes[1];
+  // success is blue_to_drawer's criterion; its entry needs red_on_pad, which holds here.
+  c = ComposeCase("drawer-exchange", "task/resume-red-on-pad", lib);
+  EXPECT_TRUE(c.result.goal_reached);
+  EXPECT_EQ(c.result.called, (Calls{"blue_to_drawer.planner"}));
+  // red_lifted is no skill's criterion: red_to_pad passes through it.
+  c = ComposeCase("drawer-exchange", "task/lift-red", lib);
+  EXPECT_TRUE(c.result.goal_reached);
+  EXPECT_EQ(c.result.called, (Calls{"drawer_open.planner", "red_to_pad.planner"}));
+  // A new composition: red_to_pad would undo red_in_drawer, so blue_to_drawer is called
+  // without its demonstrated predecessor.
+  c = ComposeCase("drawer-exchange", "composition/store-blue-keep-red", lib);
+  EXPECT_TRUE(c.result.goal_reached);
+  EXPECT_EQ(c.result.called, (Calls{"drawer_open.planner", "blue_to_drawer.planner"}));
+}
+
+TEST(ComposerTest, SwitchesFromAFailingPolicyAndRestoresRegressions) {
+  Library lib = PlannerLibrary("drawer-exchange");
+  AddBadPolicyFirst(lib, "drawer_open", std::make_unique<HoldStill>("drawer_open.still"));
+  // A policy of red_to_pad that closes the drawer instead: a regression of drawer_open.
+  AddBadPolicyFirst(lib, "red_to_pad",
+                    std::make_unique<PlannerDouble>(Task("drawer-exchange"), "red_to_pad.closer",
+                                                    std::vector<std::string>{"drawer_closed"}));
+  const Composed c = ComposeCase("drawer-exchange", "task/red-to-pad", lib);
+  EXPECT_TRUE(c.result.goal_reached);
+  EXPECT_EQ(c.result.called, (Calls{"drawer_open.still", "drawer_open.still", "drawer_open.planner",
+                                    "red_to_pad.closer", "drawer_open.planner", "red_to_pad.closer",
+                                    "drawer_open.planner", "red_to_pad.planner"}));
+  EXPECT_EQ(c.result.switches, 2);
+  EXPECT_EQ(c.result.regressions, 2);
+  EXPECT_NE(c.notes[2].find("switching to drawer_open.planner"), std::string::npos) << c.notes[2];
+  EXPECT_NE(c.notes[4].find("regression: drawer_open held and was lost"), std::string::npos) << c.notes[4];
+}
+
+TEST(ComposerTest, ReachesBufferExchangeGoals) {
+  const Library lib = PlannerLibrary("buffer-exchange");
+  Composed c = ComposeCase("buffer-exchange", "task/resume-blue-placed", lib);
+  EXPECT_TRUE(c.result.goal_reached);
+  EXPECT_EQ(c.result.called, (Calls{"red_to_blue_region.planner"}));
+  c = ComposeCase("buffer-exchange", "task/prefix-hold-blue", lib);
+  EXPECT_TRUE(c.result.goal_reached);
+  EXPECT_EQ(c.result.called, (Calls{"red_to_buffer.planner", "blue_to_red_region.planner"}));
+  c = ComposeCase("buffer-exchange", "composition/red-to-blue-region", lib);
+  EXPECT_TRUE(c.result.goal_reached) << c.result.finish_reason;
+}
+
+TEST(ComposerTest, FinishesWhenNothingIsLeftToTry) {
+  // drawer_closed is no skill's criterion and no skill passes through it.
+  Library lib = PlannerLibrary("drawer-exchange");
+  const Composed c = ComposeCase("drawer-exchange", "composition/store-blue-keep-red-close", lib);
+  EXPECT_FALSE(c.result.goal_reached);
+  EXPECT_EQ(c.result.finish_reason.rfind("nothing left to try for {drawer_closed}", 0), 0u) << c.result.finish_reason;
+}
+
+}  // namespace
+}  // namespace appl::runtime
