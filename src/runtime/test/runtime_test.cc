@@ -1,9 +1,8 @@
 // The runtime module on drawer-exchange and buffer-exchange: the catalogue read from a
 // library directory, the runtime tools (request cap, malformed requests, transcript), and
 // the embedded composer on frozen task-level and composition cases.  The skill policies
-// here are doubles: the task's planner pursuing each skill's exit criterion (its
-// `success` left out when the criterion names more, so a skill's policy does only its own
-// part), named like library policies, plus deliberately bad policies.
+// are the reference planner skills (planner_skills.h: the task's planner pursuing each
+// skill's exit criterion, named like library policies), plus deliberately bad ones.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -15,6 +14,7 @@
 #include "appl/core/error.h"
 #include "appl/library/segmentation.h"
 #include "appl/runtime/composer.h"
+#include "appl/runtime/planner_skills.h"
 #include "appl/tasks/panda/cases.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
@@ -34,24 +34,6 @@ const LongHorizonTask& Task(const std::string& name) { return tasks::panda::Find
 fs::path Results(const std::string& task) { return fs::path(APPL_SOURCE_DIR) / "docs/results/exp2" / task; }
 
 json ReadJson(const fs::path& p) { return json::parse(ReadFile(p)); }
-
-// The task's planner pursuing fixed predicates, called with args {} like a skill policy.
-class PlannerDouble final : public exec::CallablePolicy {
- public:
-  PlannerDouble(const LongHorizonTask& task, std::string name, std::vector<std::string> goal)
-      : task_(task), name_(std::move(name)), goal_(std::move(goal)) {}
-  const std::string& name() const override { return name_; }
-  const json& args_schema() const override { return schema_; }
-  std::unique_ptr<tasks::Controller> Bind(const json&, const tasks::Env&) const override {
-    return task_.MakeScripted(goal_);
-  }
-
- private:
-  const LongHorizonTask& task_;
-  std::string name_;
-  std::vector<std::string> goal_;
-  json schema_ = json{{"type", "object"}, {"additionalProperties", false}};
-};
 
 // Holds the TCP where it is with the gripper open: a policy that never achieves anything.
 class HoldStill final : public exec::CallablePolicy {
@@ -90,24 +72,6 @@ class HoldStill final : public exec::CallablePolicy {
   json schema_ = json{{"type", "object"}, {"additionalProperties", false}};
 };
 
-// The criterion predicates the task's planner pursues as goals, `success` only when it is
-// the skill's one pursuable predicate.
-std::vector<std::string> SkillGoal(const LongHorizonTask& task, const CatalogueSkill& s) {
-  auto pursued = [&](const std::string& p) {
-    try {
-      (void)task.MakeScripted({p});
-      return true;
-    } catch (const Error&) {
-      return false;
-    }
-  };
-  std::vector<std::string> g;
-  for (const auto& p : s.criterion)
-    if (p != "success" && pursued(p)) g.push_back(p);
-  if (g.empty()) g.push_back("success");
-  return g;
-}
-
 // A catalogue of the task's segmented skills (its committed segmentation.json), each with
 // one planner double "<skill>.planner" verified 10/12, and the policies it names.
 struct Library {
@@ -116,16 +80,11 @@ struct Library {
 };
 
 Library PlannerLibrary(const std::string& task) {
-  Library lib;
-  lib.catalogue = CatalogueFromSegmentation(ReadJson(Results(task) / "segmentation.json"));
+  PlannerSkills ps = MakePlannerSkills(Task(task), CatalogueFromSegmentation(ReadJson(Results(task) / "segmentation.json")));
+  Library lib{std::move(ps.catalogue), std::move(ps.policies)};
   for (auto& s : lib.catalogue.skills) {
-    CataloguePolicy p;
-    p.name = s.name + ".planner";
-    p.prior = "planner";
-    p.passed = 10;
-    p.runs = 12;
-    s.policies.push_back(p);
-    lib.policies.Add(std::make_unique<PlannerDouble>(Task(task), p.name, SkillGoal(Task(task), s)));
+    s.policies.at(0).passed = 10;
+    s.policies.at(0).runs = 12;
   }
   return lib;
 }
@@ -222,6 +181,20 @@ TEST(CatalogueTest, ValidateNamesTheProblem) {
   c.skills[0].policies[0].passed = 13;
   APPL_EXPECT_THROWS_MESSAGE(c.Validate(spec), Error, "passed + transient <= runs");
   APPL_EXPECT_THROWS_MESSAGE(SkillFromCues(json{{"name", "x"}}, 0, "cues"), Error, "cues.description = (missing)");
+}
+
+TEST(CatalogueTest, PlannerSkillsPursueWhatThePlannerCanOfEachCriterion) {
+  const Catalogue d = PlannerLibrary("drawer-exchange").catalogue;
+  EXPECT_EQ(PlannerGoalOf(Task("drawer-exchange"), d.skills[2]), (std::vector<std::string>{"blue_in_drawer"}));
+  const Catalogue b = PlannerLibrary("buffer-exchange").catalogue;
+  ASSERT_EQ(b.skills[2].criterion, (std::vector<std::string>{"red_in_blue_region", "buffer_free", "success"}));
+  EXPECT_EQ(PlannerGoalOf(Task("buffer-exchange"), b.skills[2]), (std::vector<std::string>{"red_in_blue_region"}));
+  CatalogueSkill only_free = b.skills[2];
+  only_free.criterion = {"buffer_free"};
+  APPL_EXPECT_THROWS_MESSAGE(PlannerGoalOf(Task("buffer-exchange"), only_free), Error, "pursues none of its criterion");
+  CatalogueSkill only_success = b.skills[2];
+  only_success.criterion = {"success"};
+  EXPECT_EQ(PlannerGoalOf(Task("buffer-exchange"), only_success), (std::vector<std::string>{"success"}));
 }
 
 TEST(RuntimeToolsTest, ToolsAnswerFromTheCatalogueAndTheEpisode) {
@@ -451,8 +424,7 @@ TEST(ComposerTest, SwitchesFromAFailingPolicyAndRestoresRegressions) {
   AddBadPolicyFirst(lib, "drawer_open", std::make_unique<HoldStill>("drawer_open.still"));
   // A policy of red_to_pad that closes the drawer instead: a regression of drawer_open.
   AddBadPolicyFirst(lib, "red_to_pad",
-                    std::make_unique<PlannerDouble>(Task("drawer-exchange"), "red_to_pad.closer",
-                                                    std::vector<std::string>{"drawer_closed"}));
+                    MakeFixedGoalPlanner(Task("drawer-exchange"), "red_to_pad.closer", {"drawer_closed"}));
   const Composed c = ComposeCase("drawer-exchange", "task/red-to-pad", lib);
   EXPECT_TRUE(c.result.goal_reached);
   EXPECT_EQ(c.result.called, (Calls{"drawer_open.still", "drawer_open.still", "drawer_open.planner",
