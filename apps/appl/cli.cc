@@ -199,6 +199,7 @@ const std::vector<Command>& Commands() {
       MakeDesignCommand(),
       MakeExp1Command(),
       MakeLibraryCommand(),
+      MakeComposeCommand(),
       MakeHelpCommand(),
   };
   return commands;

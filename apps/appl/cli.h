@@ -90,6 +90,7 @@ Command MakeLibraryCommand();
 Command MakeCasesCommand();
 Command MakePlannerCommand();
 Command MakeExecCommand();
+Command MakeComposeCommand();
 Command MakeHelpCommand();
 
 }  // namespace appl::cli

@@ -16,20 +16,6 @@ namespace appl::cli {
 namespace {
 using json = nlohmann::json;
 
-// The case named `id` among the task's frozen cases or a user's case file.
-tasks::panda::CaseSpec FindCase(const tasks::panda::LongHorizonTask& task, const std::string& id,
-                                const std::string& cases_file) {
-  const auto cases = cases_file.empty() ? tasks::panda::GenerateCases(task) : tasks::panda::ReadCaseFile(cases_file);
-  std::vector<std::string> ids;
-  for (const auto& c : cases) {
-    if (c.task != task.name()) continue;
-    if (c.id == id) return c;
-    ids.push_back(c.id);
-  }
-  throw Error("--case " + id + ": no case of that id for " + task.name() +
-              (cases_file.empty() ? "" : " in " + cases_file) + " (cases: " + Join(ids, ", ") + ")");
-}
-
 std::string Describe(const exec::CallOutcome& o) {
   if (!o.ok) return "refused  " + o.error.ToString();
   std::string s = std::string(exec::StopReasonName(o.reason));

@@ -203,4 +203,17 @@ std::string Pad(std::string s, size_t width) {
   return s;
 }
 
+tasks::panda::CaseSpec FindCase(const tasks::panda::LongHorizonTask& task, const std::string& id,
+                                const std::string& cases_file) {
+  const auto cases = cases_file.empty() ? tasks::panda::GenerateCases(task) : tasks::panda::ReadCaseFile(cases_file);
+  std::vector<std::string> ids;
+  for (const auto& c : cases) {
+    if (c.task != task.name()) continue;
+    if (c.id == id) return c;
+    ids.push_back(c.id);
+  }
+  throw Error("--case " + id + ": no case of that id for " + task.name() +
+              (cases_file.empty() ? "" : " in " + cases_file) + " (cases: " + Join(ids, ", ") + ")");
+}
+
 }  // namespace appl::cli

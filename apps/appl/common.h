@@ -7,6 +7,7 @@
 #include "appl/agent/backend.h"
 #include "appl/tasks/evaluate.h"
 #include "appl/tasks/layout.h"
+#include "appl/tasks/panda/cases.h"
 #include "appl/tasks/task.h"
 #include "cli.h"
 
@@ -43,5 +44,10 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args, bool rep
 
 /// Pads `s` to `width` characters (left-aligned).
 std::string Pad(std::string s, size_t width);
+
+/// The case named `id` among the task's cases, or a user's case file when `cases_file`
+/// is not empty; throws appl::Error listing the ids there are.
+tasks::panda::CaseSpec FindCase(const tasks::panda::LongHorizonTask& task, const std::string& id,
+                                const std::string& cases_file);
 
 }  // namespace appl::cli
