@@ -72,7 +72,8 @@ int Run(const Args& args) {
   if (args.Has("suite")) {
     const std::string suite = args.Get("suite");
     const auto all = cases_file.empty() ? tasks::panda::GenerateCases(task) : tasks::panda::ReadCaseFile(cases_file);
-    if (suite != "all") tasks::panda::CheckSuiteName(suite);
+    APPL_CHECK(suite == "all" || suite == "motion" || suite == "task" || suite == "composition", "--suite ", suite,
+               ": must be motion, task, composition or all");
     for (const auto& c : all)
       if (c.task == task.name() && (suite == "all" || c.suite == suite)) cases.push_back(c);
   }

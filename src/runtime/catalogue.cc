@@ -53,7 +53,7 @@ std::string ReadIfPresent(const fs::path& path) {
 
 }  // namespace
 
-std::vector<std::string> CatalogueSkill::Consumes() const {
+std::vector<std::string> CatalogueSkill::Undoes() const {
   std::vector<std::string> out;
   for (const auto& p : entry)
     if (!Contains(exit, p) && !Contains(exit_varies, p)) out.push_back(p);
@@ -93,6 +93,50 @@ json Catalogue::ToJson() const {
                           {"policies", policies}});
   }
   return {{"task", task}, {"skills", out_skills}};
+}
+
+Catalogue Catalogue::FromJson(const json& j) {
+  Catalogue c;
+  c.task = Text(j, "task", "catalogue");
+  const json& skills = Key(j, "skills", "catalogue");
+  APPL_CHECK(skills.is_array(), "catalogue.skills = ", skills.dump(), ": must be an array");
+  for (size_t k = 0; k < skills.size(); ++k) {
+    const std::string where = "catalogue.skills[" + std::to_string(k) + "]";
+    const json& sj = skills[k];
+    CatalogueSkill s;
+    s.name = Text(sj, "name", where);
+    s.description = Text(sj, "description", where);
+    s.handoff = Text(sj, "handoff", where);
+    s.entry = Names(Key(sj, "entry", where), where + ".entry");
+    s.criterion = Names(Key(sj, "criterion", where), where + ".criterion");
+    s.exit = Names(Key(sj, "exit", where), where + ".exit");
+    s.exit_varies = Names(Key(sj, "exit_varies", where), where + ".exit_varies");
+    const json& order = Key(sj, "order", where);
+    APPL_CHECK(order.is_number_integer(), where, ".order = ", order.dump(), ": must be an integer");
+    s.order = order.get<int>();
+    const json& cs = Key(sj, "criterion_steps", where);
+    APPL_CHECK(cs.is_array() && cs.size() == 2 && cs[0].is_number_integer() && cs[1].is_number_integer(), where,
+               ".criterion_steps = ", cs.dump(), ": must be two integers [min, max]");
+    s.min_steps = cs[0].get<int>();
+    s.max_steps = cs[1].get<int>();
+    const json& policies = Key(sj, "policies", where);
+    APPL_CHECK(policies.is_array(), where, ".policies = ", policies.dump(), ": must be an array");
+    for (size_t i = 0; i < policies.size(); ++i) {
+      const std::string pw = where + ".policies[" + std::to_string(i) + "]";
+      CataloguePolicy p;
+      p.name = Text(policies[i], "name", pw);
+      p.prior = Text(policies[i], "prior", pw);
+      const json& v = Key(policies[i], "verification", pw);
+      for (auto [key, field] : {std::pair<const char*, int*>{"passed", &p.passed}, {"runs", &p.runs}, {"transient", &p.transient}}) {
+        const json& n = Key(v, key, pw + ".verification");
+        APPL_CHECK(n.is_number_integer(), pw, ".verification.", key, " = ", n.dump(), ": must be an integer");
+        *field = n.get<int>();
+      }
+      s.policies.push_back(std::move(p));
+    }
+    c.skills.push_back(std::move(s));
+  }
+  return c;
 }
 
 void Catalogue::Validate(const tasks::TaskSpec& spec) const {

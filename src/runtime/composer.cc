@@ -27,54 +27,21 @@ bool Has(const Names& v, const std::string& x) { return std::find(v.begin(), v.e
 
 std::string List(const Names& v) { return v.empty() ? std::string("(none)") : "{" + Join(v, ", ") + "}"; }
 
-struct PolicyView {
-  std::string name;
-  int passed = 0, runs = 0;
-  double rate() const { return runs > 0 ? static_cast<double>(passed) / runs : 0.0; }
-};
-
-// One skill as the catalogue tool describes it, with the composer's bookkeeping.
-struct SkillView {
-  std::string name;
-  int order = 0;
-  Names entry, criterion, exit, exit_varies;
-  int max_steps = 0;
-  std::vector<PolicyView> policies;  // best verification first (ties: catalogue order)
-  size_t current = 0;                // the policy in use
-  int failures = 0;                  // failed calls of the current policy in a row
+// A skill as the catalogue tool describes it, its policies best verification first (ties:
+// catalogue order), with the composer's bookkeeping.
+struct SkillView : CatalogueSkill {
+  explicit SkillView(CatalogueSkill s) : CatalogueSkill(std::move(s)) {
+    std::stable_sort(policies.begin(), policies.end(),
+                     [](const CataloguePolicy& a, const CataloguePolicy& b) { return a.pass_rate() > b.pass_rate(); });
+    dropped = policies.empty();
+  }
+  size_t current = 0;  // the policy in use
+  int failures = 0;    // failed calls of the current policy in a row
   int calls = 0;
   bool dropped = false;
-
-  Names Undoes() const {  // held at entry, not (always) at exit
-    Names out;
-    for (const auto& p : entry)
-      if (!Has(exit, p) && !Has(exit_varies, p)) out.push_back(p);
-    return out;
-  }
 };
 
 Names NamesOf(const json& j) { return j.get<Names>(); }
-
-std::vector<SkillView> ReadSkills(const json& catalogue) {
-  std::vector<SkillView> skills;
-  for (const auto& s : catalogue.at("skills")) {
-    SkillView v;
-    v.name = s.at("name");
-    v.order = s.at("order");
-    v.entry = NamesOf(s.at("entry"));
-    v.criterion = NamesOf(s.at("criterion"));
-    v.exit = NamesOf(s.at("exit"));
-    v.exit_varies = NamesOf(s.value("exit_varies", json::array()));
-    v.max_steps = s.at("criterion_steps").at(1);
-    for (const auto& p : s.at("policies"))
-      v.policies.push_back({p.at("name"), p.at("verification").at("passed"), p.at("verification").at("runs")});
-    std::stable_sort(v.policies.begin(), v.policies.end(),
-                     [](const PolicyView& a, const PolicyView& b) { return a.rate() > b.rate(); });
-    v.dropped = v.policies.empty();
-    skills.push_back(std::move(v));
-  }
-  return skills;
-}
 
 struct Choice {
   int skill = -1;
@@ -161,8 +128,13 @@ class Planner {
       Names prereq;
       for (const auto& p : s.entry)
         if (!Holds(p) && Achievable(p, s, chain)) prereq.push_back(p);
-      if (prereq.empty())
-        return {k, aims_of(s), s.name + " achieves " + List(aims_of(s)) + " and its entry holds"};
+      if (prereq.empty()) {
+        const Names unmet = Unmet(s.entry);
+        return {k, aims_of(s),
+                s.name + " achieves " + List(aims_of(s)) +
+                    (unmet.empty() ? " and its entry holds"
+                                   : "; its missing entry " + List(unmet) + " is no usable skill's to bring about")};
+      }
       chain.push_back(k);
       Choice sub = Resolve(prereq, chain);
       chain.pop_back();
@@ -212,7 +184,12 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
   const agent::ToolResult cat = session.Request("catalogue", json::object());
   const agent::ToolResult obs = session.Request("observe", {{"observation", false}});
   if (!cat.ok || !obs.ok) return finish("could not read the catalogue or the episode");
-  std::vector<SkillView> skills = ReadSkills(cat.value);
+  std::vector<SkillView> skills;
+  try {
+    for (auto& s : Catalogue::FromJson(cat.value).skills) skills.emplace_back(std::move(s));
+  } catch (const Error& e) {
+    return finish(std::string("the catalogue's answer does not read: ") + e.what());
+  }
   const Names goal = NamesOf(obs.value.at("goal"));
   Planner planner(skills, goal);
   planner.SetPredicates(obs.value.at("predicates"));
@@ -244,7 +221,7 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
     if (choice.skill < 0) return finish("nothing left to try for " + List(targets) + "; " + last);
 
     SkillView& s = skills[choice.skill];
-    const PolicyView& p = s.policies[s.current];
+    const CataloguePolicy& p = s.policies[s.current];
     const int duration =
         s.max_steps > 0 ? std::min(exec::kMaxCallSteps, static_cast<int>(std::ceil(options.duration_factor * s.max_steps)))
                         : exec::kMaxCallSteps;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -40,9 +41,9 @@ struct CatalogueSkill {
   int order = 0;                       ///< position in the demonstrations, from 0
   std::vector<CataloguePolicy> policies;  ///< in catalogue order
 
-  /// Predicates that held at entry but not at exit in any demonstration: what the skill
-  /// undoes (red_to_pad undoes red_in_drawer).
-  std::vector<std::string> Consumes() const;
+  /// Predicates that held at entry but at no demonstrated exit: what the skill undoes
+  /// (red_to_pad undoes red_in_drawer).
+  std::vector<std::string> Undoes() const;
 };
 
 struct Catalogue {
@@ -57,6 +58,10 @@ struct Catalogue {
   /// "entry", "criterion", "exit", "exit_varies", "criterion_steps", "handoff", "policies": [{"name", "prior",
   /// "verification": {"passed", "runs", "transient"}}]}]}.
   nlohmann::json ToJson() const;
+  /// Reads ToJson's form back (what a composer does with the `catalogue` tool's answer;
+  /// usage, PRIOR.md, support and argument schemas are not part of it).  Throws
+  /// appl::Error naming the missing or mistyped key.
+  static Catalogue FromJson(const nlohmann::json& j);
   /// Throws appl::Error naming the first problem: no skills, an empty or repeated skill or
   /// policy name, a predicate the task does not have, verification counts out of range.
   void Validate(const tasks::TaskSpec& spec) const;

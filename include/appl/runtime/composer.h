@@ -5,24 +5,29 @@
 // what each skill undoes, and the policies' verification records.
 //
 // Rules (docs/runtime.md, "The embedded composer"):
-//   1. Targets are the goal predicates that do not hold.  The candidates are the skills
-//      whose exit criterion names a target, most targets first, then demonstrated order.
-//   2. A candidate's entry predicates that do not hold and that some other skill achieves
-//      are its prerequisites; a skill that would undo a goal predicate that holds is never
-//      used for a prerequisite.  Prerequisites are resolved the same way, recursively (no
-//      skill twice on one chain); a candidate whose prerequisites hold, or cannot be
-//      resolved, is called.
-//   3. Among a skill's usable policies the one with the highest verification pass rate is
-//      called (ties: catalogue order), with args {}, a duration of 1.5 × the demonstrated
-//      criterion steps (the longest call when unknown), and stop_when: one group with
-//      every exit-criterion predicate == 1, and one with the predicates it was called for.
-//   4. A call failed when those predicates do not hold after it.  The same call is
-//      repeated once (the executor continues the policy), then the skill's next policy is
-//      tried; a skill with no policy left, or called too often, is dropped.
-//   5. A goal predicate that held and was lost is a regression: it becomes a target again,
-//      so rule 1 chooses a skill that restores it.
-//   6. It finishes when the goal holds, when nothing is left to try, or when the request
-//      budget would not allow another call.
+//   1. Targets are the goal predicates that do not hold.  The candidates are the usable
+//      skills whose exit criterion names a target: those that would undo a goal predicate
+//      that holds last, then most targets first, then demonstrated order.
+//   2. A candidate's entry predicates that do not hold, and that another usable skill
+//      achieves without undoing a held goal predicate, are its prerequisites; they are
+//      resolved the same way, recursively (no skill twice on one chain).  The first
+//      candidate whose prerequisites hold, or the skill that brings them about, is called;
+//      when none resolves, the first candidate as it is.
+//   3. When no skill's criterion names a target, a usable skill whose criterion does not
+//      hold yet and that undoes no held goal predicate is tried, in demonstrated order:
+//      its course may pass through the target (the executor stops at the goal).
+//   4. The skill's policy with the highest verification pass rate is called (ties:
+//      catalogue order), with args {}, a duration of 1.5 x the demonstrated criterion
+//      steps (at most, and when unknown, the longest call), and stop_when: one group with
+//      every exit-criterion predicate == 1, one with the predicates it was called for.
+//   5. A call failed when those predicates do not hold after it.  The same call is made
+//      once more (the executor continues the policy), then the skill's next policy is
+//      tried; a refused call switches at once; a skill with no policy left, or called too
+//      often, is dropped.
+//   6. A goal predicate that held and was lost is a regression: a target again, so rule 1
+//      chooses a skill that restores it.
+//   7. It finishes when the goal holds, when nothing is left to try, when the episode is
+//      over, or when the request budget would not allow another call.
 // Before every call it writes its reasoning to the episode's notebook.
 #pragma once
 

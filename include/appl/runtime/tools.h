@@ -20,6 +20,7 @@
 //   {"turn": 1, "tool": "observe", "args": {...}, "result": {"ok": true, "value": ...}}
 #pragma once
 
+#include <algorithm>
 #include <string>
 #include <vector>
 

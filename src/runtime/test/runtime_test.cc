@@ -151,7 +151,12 @@ TEST(CatalogueTest, ReadsALibrarysInterfaceFiles) {
   EXPECT_EQ(r.order, 1);
   EXPECT_EQ(r.entry, (std::vector<std::string>{"drawer_open", "red_in_drawer"}));
   EXPECT_EQ(r.criterion, (std::vector<std::string>{"red_on_pad"}));
-  EXPECT_EQ(r.Consumes(), (std::vector<std::string>{"red_in_drawer"}));
+  EXPECT_EQ(r.Undoes(), (std::vector<std::string>{"red_in_drawer"}));
+  // The catalogue tool's form reads back to the same skills and verification.
+  const Catalogue back = Catalogue::FromJson(c.ToJson());
+  EXPECT_EQ(back.ToJson(), c.ToJson());
+  APPL_EXPECT_THROWS_MESSAGE(Catalogue::FromJson(json{{"task", "t"}, {"skills", {{{"name", "x"}}}}}), Error,
+                             "catalogue.skills[0].description = (missing): required");
   EXPECT_EQ(r.max_steps, 177);
   EXPECT_NE(r.handoff.find("blue_to_drawer"), std::string::npos);
   ASSERT_EQ(r.policies.size(), 1u);
