@@ -13,6 +13,7 @@
 #include "appl/library/segmenter.h"
 #include "appl/library/skill_data.h"
 #include "appl/library/verify.h"
+#include "appl/testing/hold_still.h"
 #include "recorded.h"
 
 namespace appl::library {
@@ -107,29 +108,6 @@ TEST(SkillDataTest, BadRequestsNameWhatIsWrong) {
   std::filesystem::remove(p);
 }
 
-// Holds the TCP where it is with the gripper open.
-class HoldStill final : public exec::CallablePolicy {
- public:
-  const std::string& name() const override { return name_; }
-  const json& args_schema() const override { return schema_; }
-  std::unique_ptr<tasks::Controller> Bind(const json&, const tasks::Env&) const override {
-    struct C final : tasks::Controller {
-      std::vector<double> pose;
-      void Reset(const tasks::Env& env) override { pose = env.last_realized(); }
-      std::vector<double> Act(const tasks::Env&) override {
-        std::vector<double> a = pose;
-        a.back() = -1.0;
-        return a;
-      }
-    };
-    return std::make_unique<C>();
-  }
-
- private:
-  std::string name_ = "hold_still";
-  json schema_ = json{{"type", "object"}};
-};
-
 TEST(SkillVerifyTest, ReplayedEntriesRememberThePastAndTheCriterionIsScoredAtTheEnd) {
   const data::DemoReader reader(Demos());
   const json seg = Seg();
@@ -165,7 +143,7 @@ TEST(SkillVerifyTest, ReplayedEntriesRememberThePastAndTheCriterionIsScoredAtThe
     EXPECT_FALSE(r.transient);
     EXPECT_NE(std::find(r.end_predicates.begin(), r.end_predicates.end(), "red_on_pad"), r.end_predicates.end());
   }
-  const HoldStill still;
+  const appl::testing::HoldStill still;
   const Verification fail = VerifySkill(reader, seg, "red_to_pad", still, json::object(), {});
   EXPECT_EQ(fail.passed(), 0) << fail.Table();
   EXPECT_EQ(fail.transient(), 0);

@@ -19,6 +19,7 @@
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
 #include "appl/testing/expect_throws.h"
+#include "appl/testing/hold_still.h"
 
 namespace appl::runtime {
 namespace {
@@ -34,43 +35,6 @@ const LongHorizonTask& Task(const std::string& name) { return tasks::panda::Find
 fs::path Results(const std::string& task) { return fs::path(APPL_SOURCE_DIR) / "docs/results/exp2" / task; }
 
 json ReadJson(const fs::path& p) { return json::parse(ReadFile(p)); }
-
-// Holds the TCP where it is with the gripper open: a policy that never achieves anything.
-class HoldStill final : public exec::CallablePolicy {
- public:
-  explicit HoldStill(std::string name) : name_(std::move(name)) {}
-  const std::string& name() const override { return name_; }
-  const json& args_schema() const override { return schema_; }
-  std::unique_ptr<tasks::Controller> Bind(const json&, const tasks::Env&) const override {
-    struct C final : tasks::Controller {
-      std::vector<double> pose;
-      void Reset(const tasks::Env& env) override {
-        pose = env.last_realized();
-        if (!pose.empty()) return;
-        // A freshly prepared case has realized no action yet: the action fields the
-        // observation shows (the TCP pose) as they are, and the gripper.
-        for (const auto& f : env.spec().action_schema->fields()) {
-          if (f.dim == 1) {
-            pose.push_back(-1.0);
-          } else {
-            const std::vector<double> v = env.Field(f.name);
-            pose.insert(pose.end(), v.begin(), v.end());
-          }
-        }
-      }
-      std::vector<double> Act(const tasks::Env&) override {
-        std::vector<double> a = pose;
-        a.back() = -1.0;
-        return a;
-      }
-    };
-    return std::make_unique<C>();
-  }
-
- private:
-  std::string name_;
-  json schema_ = json{{"type", "object"}, {"additionalProperties", false}};
-};
 
 // A catalogue of the task's segmented skills (its committed segmentation.json), each with
 // one planner double "<skill>.planner" verified 10/12, and the policies it names.
@@ -426,7 +390,7 @@ TEST(ComposerTest, ReachesDrawerExchangeGoals) {
 
 TEST(ComposerTest, SwitchesFromAFailingPolicyAndRestoresRegressions) {
   Library lib = PlannerLibrary("drawer-exchange");
-  AddBadPolicyFirst(lib, "drawer_open", std::make_unique<HoldStill>("drawer_open.still"));
+  AddBadPolicyFirst(lib, "drawer_open", std::make_unique<appl::testing::HoldStill>("drawer_open.still"));
   // A policy of red_to_pad that closes the drawer instead: a regression of drawer_open.
   AddBadPolicyFirst(lib, "red_to_pad",
                     MakeFixedGoalPlanner(Task("drawer-exchange"), "red_to_pad.closer", {"drawer_closed"}));
