@@ -184,11 +184,16 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
   const agent::ToolResult cat = session.Request("catalogue", json::object());
   const agent::ToolResult obs = session.Request("observe", {{"observation", false}});
   if (!cat.ok || !obs.ok) return finish("could not read the catalogue or the episode");
-  std::vector<SkillView> skills;
+  Catalogue catalogue;
   try {
-    for (auto& s : Catalogue::FromJson(cat.value).skills) skills.emplace_back(std::move(s));
+    catalogue = Catalogue::FromJson(cat.value);
   } catch (const Error& e) {
     return finish(std::string("the catalogue's answer does not read: ") + e.what());
+  }
+  std::vector<SkillView> skills;  // indexed by order (Catalogue::Validate holds it to the index)
+  for (auto& s : catalogue.skills) {
+    if (s.order != static_cast<int>(skills.size())) return finish("the catalogue's skills are not in demonstrated order");
+    skills.emplace_back(std::move(s));
   }
   const Names goal = NamesOf(obs.value.at("goal"));
   Planner planner(skills, goal);
