@@ -38,14 +38,14 @@ json ReadJson(const fs::path& p) { return json::parse(ReadFile(p)); }
 
 // A catalogue of the task's segmented skills (its committed segmentation.json), each with
 // one planner double "<skill>.planner" verified 10/12, and the policies it names.
-struct Library {
+struct TestLibrary {
   Catalogue catalogue;
   exec::PolicySet policies;
 };
 
-Library PlannerLibrary(const std::string& task) {
+TestLibrary PlannerLibrary(const std::string& task) {
   PlannerSkills ps = MakePlannerSkills(Task(task), CatalogueFromSegmentation(ReadJson(Results(task) / "segmentation.json")));
-  Library lib{std::move(ps.catalogue), std::move(ps.policies)};
+  TestLibrary lib{std::move(ps.catalogue), std::move(ps.policies)};
   for (auto& s : lib.catalogue.skills) {
     s.policies.at(0).passed = 10;
     s.policies.at(0).runs = 12;
@@ -54,7 +54,7 @@ Library PlannerLibrary(const std::string& task) {
 }
 
 // Puts a bad policy first in `skill`'s list with a better verification record.
-void AddBadPolicyFirst(Library& lib, const std::string& skill, std::unique_ptr<exec::CallablePolicy> bad) {
+void AddBadPolicyFirst(TestLibrary& lib, const std::string& skill, std::unique_ptr<exec::CallablePolicy> bad) {
   for (auto& s : lib.catalogue.skills) {
     if (s.name != skill) continue;
     CataloguePolicy p;
@@ -138,7 +138,7 @@ TEST(CatalogueTest, ReadsALibrarysInterfaceFiles) {
 }
 
 TEST(CatalogueTest, ValidateNamesTheProblem) {
-  Library lib = PlannerLibrary("drawer-exchange");
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
   const auto& spec = Task("drawer-exchange").spec();
   Catalogue c = lib.catalogue;
   c.skills[1].entry.push_back("drawer_ajar");
@@ -167,7 +167,7 @@ TEST(CatalogueTest, PlannerSkillsPursueWhatThePlannerCanOfEachCriterion) {
 }
 
 TEST(RuntimeToolsTest, ToolsAnswerFromTheCatalogueAndTheEpisode) {
-  Library lib = PlannerLibrary("drawer-exchange");
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
   Episode ep("drawer-exchange", "task/open-drawer", lib.policies);
   RuntimeSession session(*ep.executor, lib.catalogue);
   const json tools = session.DescribeTools();
@@ -215,7 +215,7 @@ TEST(RuntimeToolsTest, ToolsAnswerFromTheCatalogueAndTheEpisode) {
 }
 
 TEST(RuntimeToolsTest, TheRequestCapHolds) {
-  Library lib = PlannerLibrary("drawer-exchange");
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
   Episode ep("drawer-exchange", "task/open-drawer", lib.policies);
   RuntimeSession session(*ep.executor, lib.catalogue);
   for (int i = 0; i < 200; ++i) {
@@ -293,7 +293,7 @@ std::pair<std::string, json> MalformedRequest(std::mt19937& rng) {
 }
 
 TEST(RuntimeToolsTest, MalformedRequestsAreAnsweredAndLeaveTheEpisodeUntouched) {
-  Library lib = PlannerLibrary("drawer-exchange");
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
   Episode ep("drawer-exchange", "task/red-to-pad", lib.policies);
   SessionOptions opt;
   opt.max_requests = 1000;
@@ -328,7 +328,7 @@ TEST(RuntimeToolsTest, MalformedRequestsAreAnsweredAndLeaveTheEpisodeUntouched) 
 }
 
 TEST(RuntimeToolsTest, TheTranscriptRoundTrips) {
-  Library lib = PlannerLibrary("drawer-exchange");
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
   Episode ep("drawer-exchange", "task/open-drawer", lib.policies);
   RuntimeSession session(*ep.executor, lib.catalogue);
   const ComposerResult r = Compose(session);
@@ -354,7 +354,7 @@ struct Composed {
   std::vector<std::string> notes;
 };
 
-Composed ComposeCase(const std::string& task, const std::string& case_id, const Library& lib) {
+Composed ComposeCase(const std::string& task, const std::string& case_id, const TestLibrary& lib) {
   Episode ep(task, case_id, lib.policies);
   RuntimeSession session(*ep.executor, lib.catalogue);
   Composed c{Compose(session), session.notes()};
@@ -367,7 +367,7 @@ Composed ComposeCase(const std::string& task, const std::string& case_id, const 
 using Calls = std::vector<std::string>;
 
 TEST(ComposerTest, ReachesDrawerExchangeGoals) {
-  const Library lib = PlannerLibrary("drawer-exchange");
+  const TestLibrary lib = PlannerLibrary("drawer-exchange");
   // Sub-goals in dependency order: the drawer first, then the block that needs it.
   Composed c = ComposeCase("drawer-exchange", "task/red-to-pad", lib);
   EXPECT_TRUE(c.result.goal_reached);
@@ -389,7 +389,7 @@ TEST(ComposerTest, ReachesDrawerExchangeGoals) {
 }
 
 TEST(ComposerTest, SwitchesFromAFailingPolicyAndRestoresRegressions) {
-  Library lib = PlannerLibrary("drawer-exchange");
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
   AddBadPolicyFirst(lib, "drawer_open", std::make_unique<appl::testing::HoldStill>("drawer_open.still"));
   // A policy of red_to_pad that closes the drawer instead: a regression of drawer_open.
   AddBadPolicyFirst(lib, "red_to_pad",
@@ -406,7 +406,7 @@ TEST(ComposerTest, SwitchesFromAFailingPolicyAndRestoresRegressions) {
 }
 
 TEST(ComposerTest, ReachesBufferExchangeGoals) {
-  const Library lib = PlannerLibrary("buffer-exchange");
+  const TestLibrary lib = PlannerLibrary("buffer-exchange");
   Composed c = ComposeCase("buffer-exchange", "task/resume-blue-placed", lib);
   EXPECT_TRUE(c.result.goal_reached);
   EXPECT_EQ(c.result.called, (Calls{"red_to_blue_region.planner"}));
@@ -419,7 +419,7 @@ TEST(ComposerTest, ReachesBufferExchangeGoals) {
 
 TEST(ComposerTest, FinishesWhenNothingIsLeftToTry) {
   // drawer_closed is no skill's criterion and no skill passes through it.
-  Library lib = PlannerLibrary("drawer-exchange");
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
   const Composed c = ComposeCase("drawer-exchange", "composition/store-blue-keep-red-close", lib);
   EXPECT_FALSE(c.result.goal_reached);
   EXPECT_EQ(c.result.finish_reason.rfind("nothing left to try for {drawer_closed}", 0), 0u) << c.result.finish_reason;
