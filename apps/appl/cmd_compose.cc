@@ -143,7 +143,7 @@ Command MakeComposeCommand() {
   c.flags = {{"library", "DIR", "a skill library (appl library build)", "", false},
              {"segmentation", "FILE", "a segmentation.json: compose its skills as reference planner skills", "", false},
              {"task", "NAME", "check that the library or segmentation is of this task", "", false},
-             {"case", "ID", "a case id, e.g. task/red-to-pad (repeatable)", "", false, true},
+             {"case", "ID", "a case id, e.g. task/red-to-pad", "", false, true},
              {"suite", "NAME", "every case of a suite: motion, task, composition or all", "", false},
              {"cases", "FILE", "read cases from this case file instead of the task's frozen cases", "", false},
              {"max-requests", "N", "runtime tool requests per episode", "128", false},
