@@ -38,6 +38,16 @@ std::string Text(const json& j, const char* key, const std::string& where) {
   return v.get<std::string>();
 }
 
+// criterion_steps: [min, max] with 0 <= min <= max.
+void ReadSteps(const json& cs, const std::string& where, CatalogueSkill& s) {
+  APPL_CHECK(cs.is_array() && cs.size() == 2 && cs[0].is_number_integer() && cs[1].is_number_integer(), where,
+             ".criterion_steps = ", cs.dump(), ": must be two integers [min, max]");
+  s.min_steps = cs[0].get<int>();
+  s.max_steps = cs[1].get<int>();
+  APPL_CHECK(0 <= s.min_steps && s.min_steps <= s.max_steps, where, ".criterion_steps = ", cs.dump(),
+             ": must satisfy 0 <= min <= max");
+}
+
 json ReadJsonFile(const fs::path& path) {
   try {
     return json::parse(ReadFile(path));
@@ -114,11 +124,7 @@ Catalogue Catalogue::FromJson(const json& j) {
     const json& order = Key(sj, "order", where);
     APPL_CHECK(order.is_number_integer(), where, ".order = ", order.dump(), ": must be an integer");
     s.order = order.get<int>();
-    const json& cs = Key(sj, "criterion_steps", where);
-    APPL_CHECK(cs.is_array() && cs.size() == 2 && cs[0].is_number_integer() && cs[1].is_number_integer(), where,
-               ".criterion_steps = ", cs.dump(), ": must be two integers [min, max]");
-    s.min_steps = cs[0].get<int>();
-    s.max_steps = cs[1].get<int>();
+    ReadSteps(Key(sj, "criterion_steps", where), where, s);
     const json& policies = Key(sj, "policies", where);
     APPL_CHECK(policies.is_array(), where, ".policies = ", policies.dump(), ": must be an array");
     for (size_t i = 0; i < policies.size(); ++i) {
@@ -175,15 +181,7 @@ CatalogueSkill SkillFromCues(const json& cues, int order, const std::string& whe
   s.exit = Names(Key(exit, "holds", where + ".exit"), where + ".exit.holds");
   if (exit.contains("varies")) s.exit_varies = Names(exit.at("varies"), where + ".exit.varies");
   s.criterion = Names(Key(cues, "criterion", where), where + ".criterion");
-  if (cues.contains("criterion_steps")) {
-    const json& cs = cues.at("criterion_steps");
-    APPL_CHECK(cs.is_array() && cs.size() == 2 && cs[0].is_number_integer() && cs[1].is_number_integer(), where,
-               ".criterion_steps = ", cs.dump(), ": must be two integers [min, max]");
-    s.min_steps = cs[0].get<int>();
-    s.max_steps = cs[1].get<int>();
-    APPL_CHECK(0 <= s.min_steps && s.min_steps <= s.max_steps, where, ".criterion_steps = ", cs.dump(),
-               ": must satisfy 0 <= min <= max");
-  }
+  if (cues.contains("criterion_steps")) ReadSteps(cues.at("criterion_steps"), where, s);
   s.order = order;
   return s;
 }
