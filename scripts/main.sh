@@ -9,13 +9,15 @@
 # after segmenting its demonstrations into skills (the construction agent's first step),
 # and building its skill library (per skill the plain policy B0 and the embedded designer's
 # three priors, trained on its segments with recipe exp2-quick, verified from the
-# demonstrated entry states, frozen and catalogued).
+# demonstrated entry states, frozen and catalogued), and composing the library's policies
+# on every drawer-exchange case with the embedded runtime composer.
 #   scripts/main.sh                         every task
 #   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
 # Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
 #          runs/policies/drawer-open-quick-d5/ (a policy package), runs/exec/*.json (traces),
 #          runs/library/drawer-exchange/{segmentation,events}.json,
-#          runs/library/drawer-exchange-quick/ (catalogue.json, policies/<skill>.{B0,A1,A2,A3}/).
+#          runs/library/drawer-exchange-quick/ (catalogue.json, policies/<skill>.{B0,A1,A2,A3}/),
+#          runs/compose/drawer-exchange-quick/ (summary.json, one transcript per case).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -51,6 +53,8 @@ if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
   "$APPL" library build --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
     --out runs/library/drawer-exchange-quick
   "$APPL" library verify runs/library/drawer-exchange-quick
+  echo "== runtime: the embedded composer on every drawer-exchange case (motion, task, composition) with the library's policies"
+  "$APPL" compose --library runs/library/drawer-exchange-quick --suite all --out runs/compose/drawer-exchange-quick
   echo "== executor: drawer-exchange composed from planner calls on its motion cases"
   mkdir -p runs/exec
   for k in 0 1 2 3 4 5 6 7; do

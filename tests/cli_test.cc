@@ -173,6 +173,16 @@ TEST(CliTest, TrainPolicyInfoAndRollout) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("iid "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("/2)"), std::string::npos) << r.out;  // two layouts ran
+  r = Cli("policy fit " + dir.string() + " --data " + h5.string() + " --every 20 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("open-loop fit of " + dir.string()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\nmove "), std::string::npos) << r.out;  // one row per action field
+  EXPECT_NE(r.out.find("\ngrip "), std::string::npos) << r.out;
+  ExpectError(Cli("policy fit " + dir.string()), "appl policy fit: --data FILE is required");
+  ExpectError(Cli("policy info " + dir.string() + " --data " + h5.string()),
+              "--data, --segmentation and --skill belong to appl policy fit");
+  ExpectError(Cli("policy fit " + dir.string() + " --data " + h5.string() + " --skill grasp"),
+              "--segmentation and --skill go together");
   // bad input
   ExpectError(Cli("train --data " + h5.string() + " --out " + dir.string() + tiny), "already holds a trained policy");
   ExpectError(Cli("train --data " + h5.string() + " --out " + (Scratch() / "p2").string() + " --set horizon=10"),
@@ -182,7 +192,7 @@ TEST(CliTest, TrainPolicyInfoAndRollout) {
   ExpectError(Cli("rollout --policy " + dir.string() + " --task drawer-open"),
               "policy was trained on task 'pick-place-wall'");
   ExpectError(Cli("policy info " + (Scratch() / "nothing").string()), "is not a complete policy package");
-  ExpectError(Cli("policy frob " + dir.string()), "unknown action 'frob' (known: info, freeze)");
+  ExpectError(Cli("policy frob " + dir.string()), "unknown action 'frob' (known: info, freeze, fit)");
   ExpectError(Cli("policy info"), "missing DIR", 2);
 }
 
