@@ -123,7 +123,8 @@ TEST(CatalogueTest, ReadsALibrarysInterfaceFiles) {
                              "catalogue.skills[0].description = (missing): required");
   EXPECT_EQ(r.max_steps, 177);
   EXPECT_NE(r.handoff.find("blue_to_drawer"), std::string::npos);
-  ASSERT_EQ(r.policies.size(), 1u);
+  ASSERT_EQ(r.policies.size(), 4u);  // B0 and the embedded designer's A1-A3
+  for (size_t i = 1; i < 4; ++i) EXPECT_EQ(r.policies[i].name, "red_to_pad.A" + std::to_string(i));
   const CataloguePolicy& p = r.policies[0];
   EXPECT_EQ(p.name, "red_to_pad.B0");
   EXPECT_EQ(p.prior, "B0");
@@ -133,6 +134,8 @@ TEST(CatalogueTest, ReadsALibrarysInterfaceFiles) {
   EXPECT_NE(p.description.find("Prior `drawer-exchange.B0`"), std::string::npos);
   EXPECT_EQ(p.args_schema.at("type"), "object");
   EXPECT_EQ(c.FindPolicy("blue_to_drawer.B0").first, &c.skills[2]);
+  ASSERT_NE(c.FindPolicy("drawer_open.A1").second, nullptr);  // the verified one
+  EXPECT_EQ(c.FindPolicy("drawer_open.A1").second->passed, 12);
   EXPECT_EQ(c.FindPolicy("nope").second, nullptr);
   fs::remove_all(dir);
 }
