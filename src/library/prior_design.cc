@@ -11,9 +11,7 @@ namespace appl::library {
 namespace {
 using nlohmann::json;
 
-// The arm's own observation fields (shared by every long-horizon task: the Panda's joints,
-// fingers and TCP); the rest of a schema is the scene.
-constexpr const char* kArmFields[] = {"joint_pos", "joint_vel", "finger_pos", "tcp_pos", "tcp_quat"};
+// The arm's finger and TCP orientation fields (shared by every long-horizon task).
 constexpr const char* kFingers = "finger_pos";
 constexpr const char* kTcpRot = "tcp_quat";
 constexpr double kDestinationRadius = 0.03;  // m: the object rests this close to its destination
@@ -53,8 +51,6 @@ SkillAnatomy ReadAnatomy(const json& skill, const policy::TrainingSet& s) {
     if (IsWorldPoint(f) && s.schema.Has(f.name)) a.tcp = f.name;
   APPL_CHECK(!a.tcp.empty(), "prior design: the action layout '", s.action_schema.name(),
              "' has no world point field that is also observed (the TCP)");
-  for (const char* f : kArmFields)
-    if (s.schema.Has(f)) a.robot_fields.push_back(f);
   // The object: the grasped one's point, else the world point that moves most.
   const std::string grasped = skill.value("grasped", "");
   if (!grasped.empty() && s.schema.Has(grasped + "_pos") && IsWorldPoint(s.schema.Field(grasped + "_pos")))

@@ -41,7 +41,6 @@ struct SkillAnatomy {
   std::string object;       ///< the skill's object's world point field
   std::string destination;  ///< where the object comes to rest, or "" if nowhere
   double destination_distance = 0;  ///< median over segments, metres
-  std::vector<std::string> robot_fields;  ///< the arm's own fields (joint, finger, TCP)
 };
 
 struct DesignedPrior {
