@@ -196,6 +196,44 @@ TEST(CliTest, TrainPolicyInfoAndRollout) {
   ExpectError(Cli("policy info"), "missing DIR", 2);
 }
 
+// appl compose with the reference planner skills of a committed segmentation (no training):
+// a case reached, its transcript and summary written; a case file read by --cases; bad flags
+// refused before anything is written.
+TEST(CliTest, ComposeReachesACaseAndRefusesBadFlags) {
+  const std::string seg = std::string(APPL_SOURCE_DIR) + "/docs/results/exp2/drawer-exchange/segmentation.json";
+  const fs::path out = Scratch() / "compose";
+  Result r = Cli("compose --segmentation " + seg + " --case task/open-drawer --out " + out.string() + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("task/open-drawer"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("drawer_open.planner"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("goal reached in 1 of 1 cases (reference planner skills)"), std::string::npos) << r.out;
+  EXPECT_NE(Slurp(out / "summary.json").find("\"goal_reached\": true"), std::string::npos);
+  EXPECT_NE(Slurp(out / "task_open-drawer.transcript.jsonl").find("call_policy"), std::string::npos);
+  // --cases reads a case file: the task's cases written by appl cases.
+  const fs::path cases = Scratch() / "cases.json";
+  ASSERT_EQ(Cli("cases --task drawer-exchange --write " + cases.string() + " --quiet").code, 0);
+  r = Cli("compose --segmentation " + seg + " --cases " + cases.string() + " --case task/open-drawer --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("goal reached in 1 of 1 cases"), std::string::npos) << r.out;
+
+  const fs::path never = Scratch() / "compose-never";
+  const std::string tail = " --out " + never.string() + " --quiet";
+  ExpectError(Cli("compose --case task/open-drawer" + tail), "give exactly one of --library DIR");
+  ExpectError(Cli("compose --segmentation " + seg + " --library x --case task/open-drawer" + tail),
+              "give exactly one of --library DIR");
+  ExpectError(Cli("compose --segmentation " + seg + tail), "no cases (give --case ID or --suite NAME)");
+  ExpectError(Cli("compose --segmentation " + seg + " --suite frob" + tail), "--suite frob: must be motion");
+  ExpectError(Cli("compose --segmentation " + seg + " --case task/nothing" + tail),
+              "--case task/nothing: no case of that id for drawer-exchange");
+  ExpectError(Cli("compose --segmentation " + seg + " --task buffer-exchange --case task/open-drawer" + tail),
+              "--task buffer-exchange: the segmentation is of drawer-exchange");
+  ExpectError(Cli("compose --segmentation " + (Scratch() / "none.json").string() + " --case task/open-drawer" + tail),
+              "--segmentation " + (Scratch() / "none.json").string());
+  ExpectError(Cli("compose --library " + (Scratch() / "nolib").string() + " --case task/open-drawer" + tail),
+              "nolib");
+  EXPECT_FALSE(fs::exists(never));
+}
+
 TEST(CliTest, DemosRefusesBadCountWithoutWriting) {
   const fs::path h5 = Scratch() / "never.h5";
   ExpectError(Cli("demos --task pick-place-wall --n 21 --out " + h5.string()),

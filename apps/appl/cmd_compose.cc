@@ -23,6 +23,7 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 json ReadJsonFile(const std::string& flag, const std::string& path) {
+  APPL_CHECK(fs::is_regular_file(path), "--", flag, " ", path, ": does not exist or is not a file");
   try {
     return json::parse(ReadFile(path));
   } catch (const json::exception& e) {

@@ -130,8 +130,15 @@ int Verify(const Args& args) {
   const auto policy = exec::LoadPackagePolicy(args.Get("policy"), skill, static_cast<uint64_t>(args.GetInt("seed")));
   library::VerifyOptions opt;
   opt.duration_factor = args.GetDouble("duration-factor");
+  if (args.Has("first")) {
+    opt.n_demos = static_cast<int>(args.GetInt("first"));
+    APPL_CHECK(opt.n_demos >= 1 && opt.n_demos <= static_cast<int>(seg.at("demos").size()), "--first ",
+               opt.n_demos, ": expected a count in [1, ", seg.at("demos").size(), "] (the segmentation's demonstrations)");
+  }
+  if (args.Has("trace")) opt.trace_dir = args.Get("trace");
   std::optional<ProgressBar> bar;
-  if (!args.Has("quiet")) opt.progress = &bar.emplace("verify " + skill, static_cast<int64_t>(seg.at("demos").size()));
+  const int64_t n_runs = opt.n_demos > 0 ? opt.n_demos : static_cast<int64_t>(seg.at("demos").size());
+  if (!args.Has("quiet")) opt.progress = &bar.emplace("verify " + skill, n_runs);
   const library::Verification v = library::VerifySkill(reader, seg, skill, *policy, call_args, opt);
   if (bar) bar->Finish();
   if (args.Has("out")) {
@@ -203,6 +210,8 @@ Command MakeLibraryCommand() {
              {"args", "JSON", "verify: the policy's call arguments, a JSON object", "{}", false},
              {"duration-factor", "X", "verify: steps the policy gets, as a multiple of the core's length", "1.5", false},
              {"seed", "N", "verify: the policy's sampling seed", "0", false},
+             {"first", "N", "verify: only the segmentation's first N demonstrations", "", false},
+             {"trace", "DIR", "verify: write one CSV per run there (trace-demoNN.csv: per step the policy's, the realized and the demonstrated action, metrics, predicates)", "", false},
              {"preset", "NAME", "build: recipe preset of every policy (exp2-quick: small and DDPM-sampled; exp2-skill: the paper's)", "exp2-quick", false},
              {"set", "KEY=VALUE", "build: override a recipe field, e.g. updates=1500", "", false, true},
              {"priors", "LIST", "build: comma-separated priors per skill (B0, designed)", "B0,designed", false},

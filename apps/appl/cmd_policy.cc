@@ -112,8 +112,7 @@ Command MakePolicyCommand() {
              {"segmentation", "FILE", "fit, with --skill: the segmentation.json of --data", "", false},
              {"skill", "NAME", "fit: that skill's segments, led by their context rows", "", false},
              {"every", "N", "fit: predict a chunk at every N-th row", "8", false},
-             {"seed", "S", "fit: seeds the chunks' noise", "0", false},
-             {"quiet", "", "no progress bar", "", false}};
+             {"seed", "S", "fit: seeds the chunks' noise", "0", false}};
   c.run = Run;
   return c;
 }

@@ -24,9 +24,53 @@ bool CriterionHolds(const tasks::Env& env, const std::vector<int>& indices) {
   return true;
 }
 
+// The header of a verification trace (VerifyOptions::trace_dir).
+std::string TraceHeader(const tasks::TaskSpec& spec) {
+  std::ostringstream os;
+  os << "step";
+  for (const char* prefix : {"act_", "real_", "demo_"})
+    for (const std::string& a : spec.action_names) os << ',' << prefix << a;
+  os << ",exact";
+  for (const auto& m : spec.metrics) os << ',' << m.name;
+  os << ",predicates\n";
+  return os.str();
+}
+
+// One trace row: the step after entry, the policy's action, the realized one, the
+// demonstration's action at the same step after entry (empty past its end), the metrics
+// and the predicates that hold, joined by '|'.
+void TraceRow(std::ostringstream& os, int step, const std::vector<double>& action, const tasks::Env& env,
+              const data::DemoEpisode& demo, int demo_row) {
+  char buf[32];
+  auto put = [&](double v) {
+    std::snprintf(buf, sizeof buf, ",%.6g", v);
+    os << buf;
+  };
+  os << step;
+  for (double v : action) put(v);
+  for (double v : env.last_realized()) put(v);
+  for (int64_t j = 0; j < demo.actions.cols; ++j) {
+    if (demo_row < demo.steps())
+      put(demo.actions.Row(demo_row)[j]);
+    else
+      os << ',';
+  }
+  os << ',' << (env.last_step_exact() ? 1 : 0);
+  for (double v : env.metrics()) put(v);
+  os << ',';
+  const tasks::TaskSpec& spec = env.spec();
+  bool first = true;
+  for (size_t k = 0; k < spec.predicates.size(); ++k)
+    if (env.predicates()[k] != 0) {
+      os << (first ? "" : "|") << spec.predicates[k].name;
+      first = false;
+    }
+  os << '\n';
+}
+
 VerificationRun VerifyFromDemo(const tasks::Task& task, const data::DemoEpisode& demo, const json& range,
                                const std::vector<int>& criterion, const exec::CallablePolicy& policy,
-                               const json& args, double duration_factor) {
+                               const json& args, double duration_factor, const std::filesystem::path& trace_dir) {
   VerificationRun run;
   run.demo = demo.index;
   run.layout_id = demo.layout_id;
@@ -42,15 +86,25 @@ VerificationRun VerifyFromDemo(const tasks::Task& task, const data::DemoEpisode&
 
   std::unique_ptr<tasks::Controller> controller = policy.Bind(args, *env);
   APPL_CHECK(controller != nullptr, "policy '", policy.name(), "' gave no controller");
+  std::ostringstream trace;
+  if (!trace_dir.empty()) trace << TraceHeader(env->spec());
   try {
     controller->Reset(*env);
     for (run.steps = 0; run.steps < run.budget;) {
-      env->Step(controller->Act(*env));
+      const std::vector<double> action = controller->Act(*env);
+      env->Step(action);
+      if (!trace_dir.empty()) TraceRow(trace, run.steps, action, *env, demo, run.entry_step + run.steps);
       ++run.steps;
       if (run.first_hold < 0 && CriterionHolds(*env, criterion)) run.first_hold = run.steps;
     }
   } catch (const std::exception& e) {
     run.error = e.what();
+  }
+  if (!trace_dir.empty()) {
+    char name[40];
+    std::snprintf(name, sizeof name, "trace-demo%02d.csv", demo.index);
+    std::filesystem::create_directories(trace_dir);
+    WriteFileAtomic(trace_dir / name, trace.str());
   }
   const bool holds = CriterionHolds(*env, criterion);
   run.passed = run.error.empty() && holds;
@@ -166,7 +220,7 @@ Verification VerifySkill(const data::DemoReader& reader, const json& segmentatio
   for (int i = 0; i < n; ++i) {
     const data::DemoEpisode demo = reader.Read(demos[i].at("index").get<int>());
     v.runs.push_back(VerifyFromDemo(task, demo, demos[i].at("ranges").at(k), indices, policy, args,
-                                    options.duration_factor));
+                                    options.duration_factor, options.trace_dir));
     if (options.progress != nullptr) {
       options.progress->SetStatus("passed " + std::to_string(v.passed()) + "/" + std::to_string(v.runs.size()));
       options.progress->Tick();

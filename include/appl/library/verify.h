@@ -32,6 +32,11 @@ struct VerifyOptions {
   double duration_factor = 1.5;  ///< steps the policy gets, as a multiple of the core's length
   int n_demos = -1;              ///< the first n demonstrations of the segmentation; -1 = all
   ProgressBar* progress = nullptr;  ///< advanced once per run (optional)
+  /// When set, every run writes `trace-demoNN.csv` there: per step the policy's action,
+  /// the action the env realized, whether the IK realized it exactly, the demonstration's
+  /// action at the same step after entry (empty past its end), the metrics and the
+  /// predicates that hold (docs/formats.md, "Verification traces").
+  std::filesystem::path trace_dir;
 };
 
 /// One verification episode.

@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <unistd.h>
 
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
+#include "appl/core/strings.h"
 #include "appl/data/replay.h"
 #include "appl/library/segmenter.h"
 #include "appl/library/skill_data.h"
@@ -152,7 +154,35 @@ TEST(SkillVerifyTest, ReplayedEntriesRememberThePastAndTheCriterionIsScoredAtThe
   EXPECT_EQ(doc["summary"]["runs"], kDemos);
   EXPECT_EQ(doc["summary"]["passed"], 0);
   EXPECT_EQ(doc["criterion"], criterion);
-  ExpectError([&] { VerifySkill(reader, seg, "red_to_pad", still, json::object(), {0.0}); }, {"duration_factor = 0"});
+  VerifyOptions zero;
+  zero.duration_factor = 0;
+  ExpectError([&] { VerifySkill(reader, seg, "red_to_pad", still, json::object(), zero); }, {"duration_factor = 0"});
+
+  // A trace of the first demonstration only: one row per step, the demonstration's actions
+  // beside the policy's.
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("appl_trace_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  VerifyOptions traced;
+  traced.n_demos = 1;
+  traced.trace_dir = dir;
+  const Verification one = VerifySkill(reader, seg, "red_to_pad", still, json::object(), traced);
+  ASSERT_EQ(one.runs.size(), 1u);
+  const std::string csv = ReadFile(dir / "trace-demo00.csv");
+  std::vector<std::string> lines;
+  for (size_t a = 0, b; (b = csv.find('\n', a)) != std::string::npos; a = b + 1) lines.push_back(csv.substr(a, b - a));
+  ASSERT_EQ(lines.size(), static_cast<size_t>(one.runs[0].budget) + 1);
+  EXPECT_EQ(lines[0].rfind("step,act_tcp_x,act_tcp_y,act_tcp_z,", 0), 0u) << lines[0];
+  EXPECT_NE(lines[0].find(",demo_gripper,exact,drawer_disp,"), std::string::npos) << lines[0];
+  EXPECT_EQ(lines[0].substr(lines[0].size() - 11), ",predicates");
+  // Row 0's demo_tcp_x is the demonstration's action at the entry step.
+  const std::vector<std::string> head = Split(lines[0], ','), row = Split(lines[1], ',');
+  ASSERT_EQ(head.size(), row.size());
+  const size_t col = static_cast<size_t>(std::find(head.begin(), head.end(), "demo_tcp_x") - head.begin());
+  ASSERT_LT(col, head.size());
+  const data::DemoEpisode demo0 = reader.Read(0);
+  EXPECT_NEAR(std::stod(row[col]), demo0.actions.Row(one.runs[0].entry_step)[0], 1e-5);
+  EXPECT_EQ(row[0], "0");
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
