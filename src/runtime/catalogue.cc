@@ -154,7 +154,6 @@ void Catalogue::Validate(const tasks::TaskSpec& spec) const {
     APPL_CHECK(!s.name.empty(), where, ".name = \"\": must not be empty");
     APPL_CHECK(skill_names.insert(s.name).second, where, ".name = \"", s.name, "\": must be unique");
     APPL_CHECK(s.order == static_cast<int>(k), where, ".order = ", s.order, ": must be the skill's index (", k, ")");
-    APPL_CHECK(!s.criterion.empty(), where, ".criterion = []: must name at least one predicate");
     for (const auto* list : {&s.entry, &s.criterion, &s.exit, &s.exit_varies})
       for (const auto& p : *list) (void)spec.PredicateIndex(p);  // throws naming the predicate
     for (size_t i = 0; i < s.policies.size(); ++i) {

@@ -222,7 +222,14 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
         regress += (regress.empty() ? "" : ", ") + p;
       }
     const Names targets = planner.Unmet(goal);
-    const Choice choice = planner.Choose(targets);
+    Choice choice = planner.Choose(targets);
+    if (choice.skill < 0)  // rule 8: a skill the catalogue gives no exit criterion, once, in order
+      for (const SkillView& u : skills)
+        if (!u.dropped && u.criterion.empty()) {
+          choice = {u.order, {}, u.name + "'s exit criterion is unknown (the catalogue gives none), so nothing can be "
+                                          "planned for it: calling it once, in catalogue order, for the longest call"};
+          break;
+        }
     if (choice.skill < 0) return finish("nothing left to try for " + List(targets) + "; " + last);
 
     SkillView& s = skills[choice.skill];
@@ -230,8 +237,9 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
     const int duration =
         s.max_steps > 0 ? std::min(exec::kMaxCallSteps, static_cast<int>(std::ceil(options.duration_factor * s.max_steps)))
                         : exec::kMaxCallSteps;
-    json stop = json::array({StopGroup(s.criterion)});
-    if (choice.aims != s.criterion) stop.push_back(StopGroup(choice.aims));
+    json stop = json::array();
+    if (!s.criterion.empty()) stop.push_back(StopGroup(s.criterion));
+    if (!choice.aims.empty() && choice.aims != s.criterion) stop.push_back(StopGroup(choice.aims));
     const json call = {{"policy", p.name}, {"args", json::object()}, {"duration", duration}, {"stop_when", stop}};
 
     std::string note = "call " + std::to_string(result.calls + 1) + ": ";
@@ -240,8 +248,11 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
     note += "goal " + List(targets) + " unmet; " + choice.why + "; policy " + p.name + " (verified " +
             std::to_string(p.passed) + "/" + std::to_string(p.runs) +
             (s.failures > 0 ? ", retry " + std::to_string(s.failures) : "") + "), duration " +
-            std::to_string(duration) + ", stop when " + List(s.criterion) +
-            (choice.aims != s.criterion ? " or " + List(choice.aims) : "") + " hold";
+            std::to_string(duration) +
+            (stop.empty() ? ", no stop condition"
+                          : ", stop when " + List(s.criterion) +
+                                (!choice.aims.empty() && choice.aims != s.criterion ? " or " + List(choice.aims) : "") +
+                                " hold");
     session.Request("notebook", {{"append", note.substr(0, session.options().max_note_chars)}});
 
     const agent::ToolResult out = session.Request("call_policy", call);
@@ -263,6 +274,10 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
              std::to_string(out.value.at("steps").get<int>()) + " steps) " +
              (achieved ? "achieved " + List(choice.aims) : "left " + List(planner.Unmet(choice.aims)) + " unmet");
       s.failures = achieved ? 0 : s.failures + 1;
+      if (s.criterion.empty() && !s.dropped) {
+        s.dropped = true;
+        last += "; " + s.name + "'s outcome cannot be judged without its criterion, so it is not called again";
+      }
     }
     if (s.failures > options.retries) {
       s.failures = 0;
@@ -281,6 +296,71 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
     note_held();
   }
   return finish(goal_holds ? "the goal holds" : "the episode is over (step cap)");
+}
+
+void FixedOrderOptions::Validate() const {
+  APPL_CHECK(failures_per_policy >= 1, "fixed order: failures_per_policy = ", failures_per_policy, ": must be >= 1");
+  APPL_CHECK(duration >= 1 && duration <= exec::kMaxCallSteps, "fixed order: duration = ", duration,
+             ": must lie in [1, ", exec::kMaxCallSteps, "]");
+}
+
+ComposerResult ComposeFixedOrder(RuntimeSession& session, const FixedOrderOptions& options) {
+  options.Validate();
+  ComposerResult result;
+  if (session.finished()) return result;
+  auto finish = [&](const std::string& reason) {
+    result.finish_reason = reason;
+    session.Request("finish", {{"reason", reason}});
+    result.goal_reached = session.executor().goal_reached();
+    result.episode_steps = session.executor().steps();
+    return result;
+  };
+  const agent::ToolResult cat = session.Request("catalogue", json::object());
+  const agent::ToolResult obs = session.Request("observe", {{"observation", false}});
+  if (!cat.ok || !obs.ok) return finish("could not read the catalogue or the episode");
+  Catalogue catalogue;
+  try {
+    catalogue = Catalogue::FromJson(cat.value);
+  } catch (const Error& e) {
+    return finish(std::string("the catalogue's answer does not read: ") + e.what());
+  }
+  if (obs.value.at("goal_holds")) return finish("the goal holds");
+  // One skill: its policies in turn until its criterion holds.  Returns a finish reason
+  // when the session must end, "" to go on with the next skill.
+  auto run_skill = [&](const SkillView& s) -> std::string {
+    for (size_t k = 0; k < s.policies.size(); ++k) {
+      if (k > 0) ++result.switches;
+      for (int failed = 0; failed < options.failures_per_policy;) {
+        if (session.requests_left() < 2) return "request budget spent (" + std::to_string(session.requests()) + " used)";
+        json stop = json::array();
+        if (!s.criterion.empty()) stop.push_back(StopGroup(s.criterion));
+        const agent::ToolResult out =
+            session.Request("call_policy", {{"policy", s.policies[k].name},
+                                            {"args", json::object()},
+                                            {"duration", options.duration},
+                                            {"stop_when", stop}});
+        ++result.calls;
+        result.called.push_back(s.policies[k].name);
+        if (!out.ok) {
+          if (out.error.rule == "episode-finished") return "the episode is over (" + out.error.message + ")";
+          break;  // a refused policy: the skill's next one
+        }
+        if (out.value.at("goal_holds")) return "the goal holds";
+        const json& state = out.value.at("state");
+        if (state.at("finished")) return "the episode is over (step cap)";
+        bool done = true;
+        for (const auto& c : s.criterion) done = done && state.at("predicates").value(c, false);
+        if (done) return "";
+        ++failed;
+      }
+    }
+    return "";
+  };
+  for (const CatalogueSkill& raw : catalogue.skills) {
+    const std::string reason = run_skill(SkillView(raw));  // policies best verification first
+    if (!reason.empty()) return finish(reason);
+  }
+  return finish("every skill was called in demonstrated order");
 }
 
 }  // namespace appl::runtime

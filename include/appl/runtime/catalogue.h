@@ -34,7 +34,9 @@ struct CatalogueSkill {
   std::string description;
   std::string handoff;                 ///< the handoff text
   std::vector<std::string> entry;      ///< predicates that held at its entry in every demonstration
-  std::vector<std::string> criterion;  ///< exit criterion: false at entry, true at exit in every demonstration
+  /// Exit criterion: false at entry, true at exit in every demonstration (empty: unknown,
+  /// as in the no-interface view, views.h).
+  std::vector<std::string> criterion;
   std::vector<std::string> exit;       ///< predicates that held at its exit in every demonstration
   std::vector<std::string> exit_varies;  ///< held at its exit in some demonstrations
   int min_steps = 0, max_steps = 0;    ///< demonstrated steps until the criterion held (0, 0: unknown)

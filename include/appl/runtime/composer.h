@@ -28,6 +28,9 @@
 //      chooses a skill that restores it.
 //   7. It finishes when the goal holds, when nothing is left to try, when the episode is
 //      over, or when the request budget would not allow another call.
+//   8. A skill the catalogue gives no exit criterion (the no-interface view) cannot be
+//      planned for: when rules 1-3 choose nothing, such skills are called once each, in
+//      catalogue order, for the longest call with no stop condition.
 // Before every call it writes its reasoning to the episode's notebook.
 #pragma once
 
@@ -60,5 +63,20 @@ struct ComposerResult {
 /// nothing is left, then calls `finish`.  Acts only through session.Request.  Throws
 /// appl::Error only for bad options; a session already finished returns at once.
 ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options = {});
+
+/// The fixed rule that stands in for the high-level agent in the "w/o HL agent" ablation:
+/// no planning.  The skills are called in demonstrated order; each skill's policies best
+/// verification first (ties: catalogue order); a call lasts `duration` steps and stops when
+/// the skill's exit criterion holds; after `failures_per_policy` failed calls of a policy
+/// the skill's next one is called, and a skill whose policies are spent is left behind for
+/// the next skill.  It finishes when the goal holds (the executor stops there), after the
+/// last skill, or when the episode or the request budget is over.
+struct FixedOrderOptions {
+  int failures_per_policy = 2;          ///< >= 1
+  int duration = exec::kMaxCallSteps;   ///< steps per call, in [1, exec::kMaxCallSteps]
+  /// Throws appl::Error naming the option, the value and the allowed range.
+  void Validate() const;
+};
+ComposerResult ComposeFixedOrder(RuntimeSession& session, const FixedOrderOptions& options = {});
 
 }  // namespace appl::runtime

@@ -15,6 +15,7 @@
 #include "appl/library/segmentation.h"
 #include "appl/runtime/composer.h"
 #include "appl/runtime/planner_skills.h"
+#include "appl/runtime/views.h"
 #include "appl/tasks/panda/cases.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
@@ -426,6 +427,132 @@ TEST(ComposerTest, FinishesWhenNothingIsLeftToTry) {
   const Composed c = ComposeCase("drawer-exchange", "composition/store-blue-keep-red-close", lib);
   EXPECT_FALSE(c.result.goal_reached);
   EXPECT_EQ(c.result.finish_reason.rfind("nothing left to try for {drawer_closed}", 0), 0u) << c.result.finish_reason;
+}
+
+// drawer-exchange's planner library with four policies for drawer_open, like a built
+// library's B0 and A1-A3: the planner and three that hold still.
+TestLibrary FourPolicyLibrary() {
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
+  for (const char* name : {"drawer_open.A3", "drawer_open.A2", "drawer_open.B0"})
+    AddBadPolicyFirst(lib, "drawer_open", std::make_unique<appl::testing::HoldStill>(name));
+  for (auto& s : lib.catalogue.skills)
+    for (auto& p : s.policies) {
+      p.passed = p.name == "drawer_open.planner" ? 11 : 3;
+      p.usage = "usage of " + p.name;
+      p.description = "prior of " + p.name;
+    }
+  return lib;
+}
+
+const CatalogueSkill& SkillOf(const Catalogue& c, const std::string& name) {
+  const CatalogueSkill* s = c.FindSkill(name);
+  if (s == nullptr) throw Error("no skill " + name);
+  return *s;
+}
+
+TEST(ViewsTest, EachViewShowsWhatItShouldAndItsPoliciesRunTheLibrarys) {
+  const TestLibrary lib = FourPolicyLibrary();
+  const CatalogueSkill& full_open = SkillOf(lib.catalogue, "drawer_open");
+  ASSERT_EQ(full_open.policies.size(), 4u);
+
+  const LibraryView full = MakeView(lib.catalogue, lib.policies, InterfaceView::kFull);
+  EXPECT_EQ(full.catalogue.ToJson(), lib.catalogue.ToJson());
+  for (const auto& [view_name, real] : full.stands_for) EXPECT_EQ(view_name, real);
+
+  const LibraryView blind = MakeView(lib.catalogue, lib.policies, InterfaceView::kNoInterface, 7);
+  const CatalogueSkill& open = SkillOf(blind.catalogue, "drawer_open");
+  EXPECT_TRUE(open.criterion.empty() && open.entry.empty() && open.exit.empty() && open.description.empty() &&
+              open.handoff.empty());
+  EXPECT_EQ(open.order, full_open.order);
+  std::set<std::string> real;
+  for (size_t i = 0; i < open.policies.size(); ++i) {
+    const CataloguePolicy& p = open.policies[i];
+    EXPECT_EQ(p.name, std::string("drawer_open.") + static_cast<char>('A' + i));
+    EXPECT_EQ(p.runs, 0);
+    EXPECT_TRUE(p.prior.empty() && p.usage.empty() && p.description.empty());
+    real.insert(blind.stands_for.at(p.name));
+  }
+  EXPECT_EQ(real, (std::set<std::string>{"drawer_open.B0", "drawer_open.A2", "drawer_open.A3", "drawer_open.planner"}));
+  // The labels are drawn from the seed: the same seed, the same labels.
+  EXPECT_EQ(MakeView(lib.catalogue, lib.policies, InterfaceView::kNoInterface, 7).stands_for, blind.stands_for);
+  EXPECT_NE(MakeView(lib.catalogue, lib.policies, InterfaceView::kNoInterface, 8).stands_for, blind.stands_for);
+
+  const LibraryView no_prior = MakeView(lib.catalogue, lib.policies, InterfaceView::kNoPrior, 7);
+  const CatalogueSkill& np = SkillOf(no_prior.catalogue, "drawer_open");
+  EXPECT_EQ(np.criterion, full_open.criterion);
+  EXPECT_TRUE(np.entry.empty() && np.description.empty() && np.handoff.empty());
+  for (const auto& p : np.policies) {
+    const auto [skill, original] = lib.catalogue.FindPolicy(no_prior.stands_for.at(p.name));
+    ASSERT_NE(original, nullptr);
+    EXPECT_EQ(p.passed, original->passed) << p.name;
+    EXPECT_EQ(p.runs, original->runs) << p.name;
+    EXPECT_TRUE(p.usage.empty() && p.description.empty());
+  }
+
+  const LibraryView unverified = MakeView(lib.catalogue, lib.policies, InterfaceView::kNoVerification);
+  const CatalogueSkill& nv = SkillOf(unverified.catalogue, "drawer_open");
+  ASSERT_EQ(nv.policies.size(), 3u);  // B0 left out
+  for (const auto& p : nv.policies) {
+    EXPECT_NE(p.name, "drawer_open.B0");
+    EXPECT_EQ(p.runs, 0);
+    EXPECT_TRUE(p.usage.empty());
+    EXPECT_EQ(p.description, "prior of " + p.name);
+  }
+  EXPECT_EQ(nv.entry, full_open.entry);
+  EXPECT_EQ(SkillOf(unverified.catalogue, "red_to_pad").policies.size(), 1u);
+
+  // A view's label runs the library policy it stands for: the composer reaches the goal
+  // through the labels (no-prior keeps criteria and verification, so it picks the planner).
+  Episode ep("drawer-exchange", "task/open-drawer", no_prior.policies);
+  RuntimeSession session(*ep.executor, no_prior.catalogue);
+  const ComposerResult r = Compose(session);
+  EXPECT_TRUE(r.goal_reached) << r.finish_reason;
+  ASSERT_EQ(r.called.size(), 1u);
+  EXPECT_EQ(no_prior.stands_for.at(r.called[0]), "drawer_open.planner");
+
+  APPL_EXPECT_THROWS_MESSAGE(ParseView("no-hl"), Error,
+                             "interface view 'no-hl': unknown (known: full, no-interface, no-prior, no-verification)");
+  exec::PolicySet missing;
+  APPL_EXPECT_THROWS_MESSAGE(MakeView(lib.catalogue, missing, InterfaceView::kFull), Error,
+                             "the catalogue's policy 'drawer_open.B0' is not among the callables");
+}
+
+TEST(ComposerTest, WithoutCriteriaItCallsEachSkillOnceInOrder) {
+  // The no-interface view: nothing to plan with, so rule 8 calls the skills in order.
+  const TestLibrary lib = PlannerLibrary("drawer-exchange");
+  const LibraryView blind = MakeView(lib.catalogue, lib.policies, InterfaceView::kNoInterface);
+  Episode ep("drawer-exchange", "task/red-to-pad", blind.policies);
+  RuntimeSession session(*ep.executor, blind.catalogue);
+  const ComposerResult r = Compose(session);
+  EXPECT_TRUE(r.goal_reached) << r.finish_reason;
+  EXPECT_EQ(r.called, (Calls{"drawer_open.A", "red_to_pad.A"}));
+  EXPECT_NE(session.notes()[0].find("exit criterion is unknown"), std::string::npos) << session.notes()[0];
+  EXPECT_NE(session.notes()[0].find("no stop condition"), std::string::npos) << session.notes()[0];
+}
+
+TEST(ComposerTest, TheFixedOrderRuleFollowsTheDemonstrationAndMissesNewCompositions) {
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
+  AddBadPolicyFirst(lib, "drawer_open", std::make_unique<appl::testing::HoldStill>("drawer_open.still"));
+  // Skills whose criterion holds end their call after one step; the failing policy is
+  // called twice, then the skill's next one.
+  Episode ep("drawer-exchange", "task/red-to-pad", lib.policies);
+  RuntimeSession session(*ep.executor, lib.catalogue);
+  ComposerResult r = ComposeFixedOrder(session);
+  EXPECT_TRUE(r.goal_reached) << r.finish_reason;
+  EXPECT_EQ(r.called, (Calls{"drawer_open.still", "drawer_open.still", "drawer_open.planner", "red_to_pad.planner"}));
+  EXPECT_EQ(r.switches, 1);
+  EXPECT_EQ(r.finish_reason, "the goal holds");
+  // Keeping red in the drawer is no demonstrated order: red_to_pad takes it out.
+  const TestLibrary plain = PlannerLibrary("drawer-exchange");
+  Episode ep2("drawer-exchange", "composition/store-blue-keep-red", plain.policies);
+  RuntimeSession s2(*ep2.executor, plain.catalogue);
+  r = ComposeFixedOrder(s2);
+  EXPECT_FALSE(r.goal_reached);
+  EXPECT_EQ(r.called, (Calls{"drawer_open.planner", "red_to_pad.planner", "blue_to_drawer.planner"}));
+  EXPECT_EQ(r.finish_reason, "every skill was called in demonstrated order");
+  FixedOrderOptions bad;
+  bad.duration = 301;
+  APPL_EXPECT_THROWS_MESSAGE(bad.Validate(), Error, "fixed order: duration = 301: must lie in [1, 300]");
 }
 
 }  // namespace
