@@ -200,6 +200,7 @@ const std::vector<Command>& Commands() {
       MakeExp1Command(),
       MakeLibraryCommand(),
       MakeComposeCommand(),
+      MakeExp2Command(),
       MakeHelpCommand(),
   };
   return commands;

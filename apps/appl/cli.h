@@ -91,6 +91,7 @@ Command MakeCasesCommand();
 Command MakePlannerCommand();
 Command MakeExecCommand();
 Command MakeComposeCommand();
+Command MakeExp2Command();
 Command MakeHelpCommand();
 
 }  // namespace appl::cli

@@ -1,0 +1,120 @@
+// Experiment 2 on one task (docs/exp2.md): a skill library's catalogue and policies
+// composed on the task's cases by each method, every (method, case) episode cached by its
+// inputs so an interrupted run resumes, then the per-suite table and the paired exact
+// McNemar tests against APPL.
+//
+// Methods (those that need no extra training; the rest of the paper's are still to come):
+//   appl             the embedded composer on the full interface
+//   no-hl            the fixed-order rule instead of a runtime agent (w/o HL agent)
+//   no-interface     the embedded composer on the no-interface view (runtime/views.h)
+//   no-prior         ... on the no-prior view
+//   no-verification  ... on the no-verification view
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "appl/exec/policy.h"
+#include "appl/runtime/catalogue.h"
+#include "appl/tasks/panda/cases.h"
+
+namespace appl {
+class ProgressBar;
+}
+
+namespace appl::eval {
+
+inline constexpr const char* kExp2OutcomeFormat = "appl-exp2-outcome";
+inline constexpr const char* kExp2ResultsFormat = "appl-exp2-results";
+/// Bumped whenever a method's behaviour changes, so cached outcomes are recomputed.
+inline constexpr int kExp2MethodsVersion = 1;
+
+/// "appl", "no-hl", "no-interface", "no-prior", "no-verification".
+const std::vector<std::string>& Exp2MethodNames();
+/// Throws appl::Error naming the value and the known methods.
+void CheckExp2Method(const std::string& name);
+
+/// One method on one case.
+struct Exp2Outcome {
+  std::string method, case_id, suite;
+  bool goal_reached = false;
+  int goal_step = -1;  ///< the episode step of the goal's first attainment, or -1
+  int episode_steps = 0, calls = 0, switches = 0, regressions = 0, requests = 0;
+  std::string finish_reason;
+  std::vector<std::string> called;  ///< as the method named them (a view's labels)
+  std::vector<std::string> ran;     ///< the library policy each call ran
+  std::string input_sha256;         ///< what the cache keys on
+  nlohmann::json ToJson() const;
+  static Exp2Outcome FromJson(const nlohmann::json& j);  ///< throws appl::Error naming the key
+};
+
+/// The exact two-sided McNemar test of paired binary outcomes: `b` pairs where only the
+/// first succeeded, `c` where only the second did; p = min(1, 2 P(X <= min(b, c))) with
+/// X ~ Binomial(b + c, 1/2); 1 when b + c = 0.
+double ExactMcNemarP(int b, int c);
+
+struct PairedComparison {
+  std::string method, against;  ///< `method` compared with `against` (APPL)
+  int both = 0, only_method = 0, only_against = 0, neither = 0;
+  double p = 1.0;
+};
+
+struct Exp2Options {
+  std::vector<std::string> methods = Exp2MethodNames();
+  uint64_t seed = 0;       ///< the views' labels (the policies' sampling seed is the caller's)
+  /// What the callables are, for the cache key (e.g. the library's catalogue.json SHA-256
+  /// and the policies' sampling seed): an outcome is reused only for the same policies.
+  std::string policies_identity;
+  int max_requests = 128;  ///< runtime tool requests per episode
+  /// When set: <dir>/<method>/<case>.json per episode (reused when its inputs match) and
+  /// <dir>/<method>/<case>.transcript.jsonl.
+  std::filesystem::path cache_dir;
+  ProgressBar* progress = nullptr;  ///< ticked once per (method, case)
+};
+
+struct Exp2TaskResult {
+  std::string task;
+  std::string library;          ///< where the policies came from (a directory, or a label)
+  std::string catalogue_sha256;  ///< of the catalogue's JSON
+  std::vector<std::string> methods;
+  std::vector<tasks::panda::CaseSpec> cases;
+  std::vector<Exp2Outcome> outcomes;  ///< method-major, in `methods` × `cases` order
+  int reused = 0;                     ///< outcomes read from the cache
+
+  const Exp2Outcome* Find(const std::string& method, const std::string& case_id) const;
+  /// Successes of `method` among the cases of `suite` ("all": every case), and their count.
+  std::pair<int, int> Successes(const std::string& method, const std::string& suite) const;
+  /// Each other method against "appl" over every case (empty when appl did not run).
+  std::vector<PairedComparison> PairedTests() const;
+  nlohmann::json ToJson() const;
+  /// The per-suite table (Markdown): one row per method, columns motion / task /
+  /// composition / all as "k/n (pct%)".
+  std::string TableMarkdown() const;
+  /// The paired tests (Markdown).
+  std::string PairedMarkdown() const;
+  /// One row per case, one column per method (Markdown): "yes" / "no".
+  std::string CasesMarkdown() const;
+};
+
+/// Runs every method of `options` on every case of `cases` (all of `task`) with the
+/// library's `catalogue` and `policies`.  Throws appl::Error for an unknown method, a case
+/// of another task or a catalogue that does not fit the task; an episode's own failures
+/// are outcomes, not errors.
+Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runtime::Catalogue& catalogue,
+                           const exec::PolicySet& policies, const std::string& library_label,
+                           const std::vector<tasks::panda::CaseSpec>& cases, const Exp2Options& options);
+
+/// Writes results.json, table.md, paired.md and cases.md to `dir` (atomically each).
+void WriteExp2Report(const std::filesystem::path& dir, const Exp2TaskResult& result);
+
+/// The tasks' results.json documents summed per method and suite (Table 2's layout):
+/// Markdown, one row per method in first-seen order, columns motion / task / composition /
+/// all as "k/n (pct%)", and the tasks it covers.  Throws appl::Error naming the document
+/// and key when one is not an appl-exp2-results document.
+std::string Exp2SummaryMarkdown(const std::vector<nlohmann::json>& task_results);
+
+}  // namespace appl::eval

@@ -1,0 +1,104 @@
+// The Exp. 2 runner on drawer-exchange with the reference planner skills (no training):
+// methods on frozen cases, the cache and its key, the report files, the exact McNemar test.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <unistd.h>
+
+#include "appl/core/atomic_file.h"
+#include "appl/core/error.h"
+#include "appl/eval/exp2.h"
+#include "appl/runtime/planner_skills.h"
+#include "appl/tasks/registry.h"
+#include "appl/test_config.h"
+#include "appl/testing/expect_throws.h"
+
+namespace appl::eval {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+TEST(McNemarTest, ExactTwoSidedBinomialTail) {
+  EXPECT_DOUBLE_EQ(ExactMcNemarP(0, 0), 1.0);
+  EXPECT_DOUBLE_EQ(ExactMcNemarP(0, 5), 2.0 / 32);
+  EXPECT_NEAR(ExactMcNemarP(1, 9), 2.0 * 11 / 1024, 1e-12);
+  EXPECT_NEAR(ExactMcNemarP(9, 1), 2.0 * 11 / 1024, 1e-12);
+  EXPECT_DOUBLE_EQ(ExactMcNemarP(3, 3), 1.0);
+  EXPECT_NEAR(ExactMcNemarP(2, 12), 2.0 * (1 + 14 + 91) / 16384, 1e-12);
+  APPL_EXPECT_THROWS_MESSAGE(ExactMcNemarP(-1, 2), Error, "must be >= 0");
+}
+
+std::vector<tasks::panda::CaseSpec> Cases(const std::vector<std::string>& ids) {
+  const auto all = tasks::panda::ReadCaseFile(std::string(APPL_SOURCE_DIR) + "/cases/drawer-exchange.json");
+  std::vector<tasks::panda::CaseSpec> out;
+  for (const auto& id : ids)
+    for (const auto& c : all)
+      if (c.id == id) out.push_back(c);
+  EXPECT_EQ(out.size(), ids.size());
+  return out;
+}
+
+TEST(Exp2Test, MethodsOnCasesCachedAndReported) {
+  const auto& task = tasks::panda::FindLongHorizonTask("drawer-exchange");
+  const json seg = json::parse(ReadFile(std::string(APPL_SOURCE_DIR) + "/docs/results/exp2/drawer-exchange/segmentation.json"));
+  const runtime::PlannerSkills lib = runtime::MakePlannerSkills(task, runtime::CatalogueFromSegmentation(seg));
+  const auto cases = Cases({"task/red-to-pad", "composition/store-blue-keep-red"});
+  const fs::path dir = fs::temp_directory_path() / ("appl_exp2_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Exp2Options o;
+  o.methods = {"appl", "no-hl"};
+  o.cache_dir = dir / "episodes";
+  o.policies_identity = "planner-skills";
+  const Exp2TaskResult r = RunExp2Task(task, lib.catalogue, lib.policies, "planner skills", cases, o);
+  ASSERT_EQ(r.outcomes.size(), 4u);
+  EXPECT_EQ(r.reused, 0);
+  // The composer keeps red in the drawer; the fixed demonstrated order takes it out.
+  EXPECT_TRUE(r.Find("appl", "task/red-to-pad")->goal_reached);
+  EXPECT_TRUE(r.Find("appl", "composition/store-blue-keep-red")->goal_reached);
+  EXPECT_TRUE(r.Find("no-hl", "task/red-to-pad")->goal_reached);
+  const Exp2Outcome* miss = r.Find("no-hl", "composition/store-blue-keep-red");
+  EXPECT_FALSE(miss->goal_reached);
+  EXPECT_EQ(miss->ran, (std::vector<std::string>{"drawer_open.planner", "red_to_pad.planner", "blue_to_drawer.planner"}));
+  EXPECT_EQ(r.Successes("appl", "all"), std::make_pair(2, 2));
+  EXPECT_EQ(r.Successes("no-hl", "composition"), std::make_pair(0, 1));
+  const auto paired = r.PairedTests();
+  ASSERT_EQ(paired.size(), 1u);
+  EXPECT_EQ(paired[0].method, "no-hl");
+  EXPECT_EQ(paired[0].both, 1);
+  EXPECT_EQ(paired[0].only_against, 1);
+  EXPECT_DOUBLE_EQ(paired[0].p, 1.0);
+  EXPECT_TRUE(fs::exists(dir / "episodes/no-hl/composition_store-blue-keep-red.transcript.jsonl"));
+
+  // A second run reads every episode back; other policies are not the cached ones.
+  const Exp2TaskResult again = RunExp2Task(task, lib.catalogue, lib.policies, "planner skills", cases, o);
+  EXPECT_EQ(again.reused, 4);
+  EXPECT_EQ(again.ToJson(), r.ToJson());
+  Exp2Options other = o;
+  other.methods = {"no-hl"};
+  other.policies_identity = "other policies";
+  EXPECT_EQ(RunExp2Task(task, lib.catalogue, lib.policies, "planner skills", Cases({"task/red-to-pad"}), other).reused,
+            0);
+
+  WriteExp2Report(dir / "report", r);
+  EXPECT_NE(ReadFile(dir / "report/table.md").find("| appl | - | 1/1 (100%) | 1/1 (100%) | 2/2 (100%) |"),
+            std::string::npos)
+      << ReadFile(dir / "report/table.md");
+  EXPECT_NE(ReadFile(dir / "report/cases.md").find("| composition/store-blue-keep-red | yes | no |"), std::string::npos);
+  const json doc = json::parse(ReadFile(dir / "report/results.json"));
+  EXPECT_EQ(doc["format"], kExp2ResultsFormat);
+  EXPECT_EQ(doc["table"]["no-hl"]["all"]["reached"], 1);
+
+  Exp2Options bad = o;
+  bad.methods = {"appl", "agent-vla"};
+  APPL_EXPECT_THROWS_MESSAGE(RunExp2Task(task, lib.catalogue, lib.policies, "x", cases, bad), Error,
+                             "Exp. 2 method 'agent-vla': unknown (known: appl, no-hl, no-interface, no-prior");
+  auto foreign = cases;
+  foreign[0].task = "buffer-exchange";
+  APPL_EXPECT_THROWS_MESSAGE(RunExp2Task(task, lib.catalogue, lib.policies, "x", foreign, o), Error,
+                             "case task/red-to-pad is of buffer-exchange");
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace appl::eval
