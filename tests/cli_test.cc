@@ -234,6 +234,26 @@ TEST(CliTest, ComposeReachesACaseAndRefusesBadFlags) {
   EXPECT_FALSE(fs::exists(never));
 }
 
+// appl exp2's flags are refused before any episode runs or any file is written.
+TEST(CliTest, Exp2RefusesBadFlagsWithoutWriting) {
+  const std::string seg = std::string(APPL_SOURCE_DIR) + "/docs/results/exp2/drawer-exchange/segmentation.json";
+  const fs::path out = Scratch() / "exp2-never";
+  const std::string tail = " --out " + out.string() + " --quiet";
+  ExpectError(Cli("exp2 --segmentation " + seg + " --library x" + tail), "give --library DIR (repeatable");
+  ExpectError(Cli("exp2" + tail), "give --library DIR (repeatable");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,vla" + tail),
+              "Exp. 2 method 'vla': unknown (known: appl, no-hl, no-interface, no-prior, no-verification)");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,appl" + tail), "'appl' is given twice");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --suite x" + tail), "--suite x: must be motion");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --case task/nothing" + tail), "--case task/nothing: no case");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --quiet"), "--out DIR is required");
+  ExpectError(Cli("exp2 frob" + tail), "unknown action 'frob'");
+  EXPECT_FALSE(fs::exists(out));
+  ExpectError(Cli("exp2 report " + out.string()), "not a directory");
+  ExpectError(Cli("exp2 report " + Scratch().string() + " --out x"), "--out belongs to a run");
+  ExpectError(Cli("exp2 report " + Scratch().string()), "holds no <task>/results.json");
+}
+
 TEST(CliTest, DemosRefusesBadCountWithoutWriting) {
   const fs::path h5 = Scratch() / "never.h5";
   ExpectError(Cli("demos --task pick-place-wall --n 21 --out " + h5.string()),
