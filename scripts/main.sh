@@ -8,16 +8,18 @@
 # through the executor on its 8 motion-OOD cases (examples/calls/drawer-exchange.json),
 # after segmenting its demonstrations into skills (the construction agent's first step),
 # and building its skill library (per skill the plain policy B0 and the embedded designer's
-# three priors, trained on its segments with recipe exp2-quick, verified from the
-# demonstrated entry states, frozen and catalogued), and composing the library's policies
-# on every drawer-exchange case with the embedded runtime composer.
+# three priors, trained on its segments with recipe exp2-cpu, verified from the
+# demonstrated entry states, frozen and catalogued), and running Exp. 2's methods (the
+# embedded runtime composer, the fixed-order rule, the interface ablations) with the
+# library's policies on every drawer-exchange case.
 #   scripts/main.sh                         every task
 #   scripts/main.sh drawer-open door-open   only these (the policy step needs drawer-open)
 # Outputs: runs/demos/<task>.h5, runs/render/<task>/filmstrip.png (+ frames/),
 #          runs/policies/drawer-open-quick-d5/ (a policy package), runs/exec/*.json (traces),
 #          runs/library/drawer-exchange/{segmentation,events}.json,
-#          runs/library/drawer-exchange-quick/ (catalogue.json, policies/<skill>.{B0,A1,A2,A3}/),
-#          runs/compose/drawer-exchange-quick/ (summary.json, one transcript per case).
+#          runs/library/drawer-exchange-cpu/ (catalogue.json, policies/<skill>.{B0,A1,A2,A3}/),
+#          runs/exp2/drawer-exchange-cpu/ (table.md; drawer-exchange/{results.json, table.md,
+#          paired.md, cases.md, episodes/<method>/<case>.{json,transcript.jsonl}}).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -49,12 +51,13 @@ if [[ " ${TASKS[*]} " == *" drawer-exchange "* ]]; then
   echo "== library: segment drawer-exchange's 12 demonstrations into skills (embedded backend)"
   "$APPL" library segment --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
     --out runs/library/drawer-exchange --quiet
-  echo "== library: drawer-exchange's skill library (embedded backend, 12 policies, recipe exp2-quick; about 90 minutes on 2 cores)"
+  echo "== library: drawer-exchange's skill library (embedded backend, 12 policies, recipe exp2-cpu; about 8 hours on 2 cores, resumable)"
   "$APPL" library build --task drawer-exchange --demos runs/demos/drawer-exchange.h5 \
-    --out runs/library/drawer-exchange-quick
-  "$APPL" library verify runs/library/drawer-exchange-quick
-  echo "== runtime: the embedded composer on every drawer-exchange case (motion, task, composition) with the library's policies"
-  "$APPL" compose --library runs/library/drawer-exchange-quick --suite all --out runs/compose/drawer-exchange-quick
+    --out runs/library/drawer-exchange-cpu
+  "$APPL" library verify runs/library/drawer-exchange-cpu
+  echo "== Exp. 2: every method (appl, no-hl and the interface ablations) on every drawer-exchange case with the library's policies"
+  "$APPL" exp2 --library runs/library/drawer-exchange-cpu --out runs/exp2/drawer-exchange-cpu
+  "$APPL" exp2 report runs/exp2/drawer-exchange-cpu
   echo "== executor: drawer-exchange composed from planner calls on its motion cases"
   mkdir -p runs/exec
   for k in 0 1 2 3 4 5 6 7; do
@@ -65,4 +68,5 @@ fi
 echo "done: demonstrations in runs/demos/, filmstrips in runs/render/<task>/filmstrip.png,"
 echo "      a policy in runs/policies/drawer-open-quick-d5, executor traces in runs/exec/,"
 echo "      drawer-exchange's skills in runs/library/drawer-exchange/segmentation.json and its"
-echo "      skill library in runs/library/drawer-exchange-quick/ (appl library show DIR)"
+echo "      skill library in runs/library/drawer-exchange-cpu/ (appl library show DIR),"
+echo "      Exp. 2 on it in runs/exp2/drawer-exchange-cpu/table.md"

@@ -212,7 +212,7 @@ Command MakeLibraryCommand() {
              {"seed", "N", "verify: the policy's sampling seed", "0", false},
              {"first", "N", "verify: only the segmentation's first N demonstrations", "", false},
              {"trace", "DIR", "verify: write one CSV per run there (trace-demoNN.csv: per step the policy's, the realized and the demonstrated action, metrics, predicates)", "", false},
-             {"preset", "NAME", "build: recipe preset of every policy (exp2-quick: small and DDPM-sampled; exp2-skill: the paper's)", "exp2-quick", false},
+             {"preset", "NAME", "build: recipe preset of every policy (exp2-cpu: the paper's widths, 6,000 updates, DDPM-sampled; exp2-quick: quick's widths and 3,000 updates, too small for grasping; exp2-skill: the paper's)", "exp2-cpu", false},
              {"set", "KEY=VALUE", "build: override a recipe field, e.g. updates=1500", "", false, true},
              {"priors", "LIST", "build: comma-separated priors per skill (B0, designed)", "B0,designed", false},
              {"threads", "N", "build: intra-op threads (auto: one per hardware thread)", DefaultThreads(), false},

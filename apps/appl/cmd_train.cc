@@ -74,7 +74,7 @@ Command MakeTrainCommand() {
   c.description =
       "Trains a conditional 1-D U-Net diffusion policy on the first --demos episodes of a "
       "demonstration file (the nested set D_N) with a named recipe (exp1: the seed's Table 7; "
-      "exp2 / exp2-skill: Table 8; quick: a small network for CPU runs; exp2-quick: quick sampled like exp2), any field of which can "
+      "exp2 / exp2-skill: Table 8; quick: a small network for CPU runs; exp2-quick: quick sampled like exp2; exp2-cpu: exp2-quick with the paper's widths, 6,000 updates), any field of which can "
       "be overridden with --set.  The policy's inputs, action coordinates, encoders, auxiliary losses and "
       "augmentations come from the prior program given by --prior (docs/prior-language.md); without it, B0 "
       "(the standardized observation history, native actions).  Writes a policy package to --out (see "
@@ -89,7 +89,7 @@ Command MakeTrainCommand() {
                 "appl train --data d.h5 --recipe exp1 --set batch_size=64 --set network.down_dims=[32,64,128] --out p/"};
   c.flags = {{"data", "FILE", "demonstration file written by appl demos", "", true},
              {"out", "DIR", "policy package directory", "", true},
-             {"recipe", "NAME", "exp1, exp2, exp2-skill, quick or exp2-quick", "quick", false},
+             {"recipe", "NAME", "exp1, exp2, exp2-skill, quick, exp2-quick or exp2-cpu", "quick", false},
              {"prior", "FILE", "prior program (default: B0, the plain state history)", "", false},
              {"demos", "N", "train on the first N demonstrations (default: all)", "", false},
              {"segmentation", "FILE", "with --skill: the segmentation.json of --data", "", false},

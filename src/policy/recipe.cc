@@ -210,7 +210,9 @@ Recipe Recipe::FromJson(const nlohmann::json& j) {
   return r;
 }
 
-std::vector<std::string> Recipe::PresetNames() { return {"exp1", "exp2", "exp2-skill", "quick", "exp2-quick"}; }
+std::vector<std::string> Recipe::PresetNames() {
+  return {"exp1", "exp2", "exp2-skill", "quick", "exp2-quick", "exp2-cpu"};
+}
 
 Recipe Recipe::Preset(const std::string& name) {
   Recipe r;  // the defaults are the seed's Table 7 (Exp. 1)
@@ -248,6 +250,15 @@ Recipe Recipe::Preset(const std::string& name) {
     r.name = "exp2-quick";
     r.sampler = SamplerKind::kDdpm;
     r.sampling_steps = r.train_diffusion_steps;
+  } else if (name == "exp2-cpu") {
+    // exp2-quick with the paper's U-Net widths and twice the updates: the smallest recipe
+    // measured to solve drawer-exchange's pick-and-place skill (red_to_pad, TCP-relative
+    // prior: 0/12 at exp2-quick, 2/4 with quick's widths at 12,000 updates, 4/4 here;
+    // docs/library.md).  Closed-loop grasping needs the capacity the open-loop error hides.
+    r = Preset("exp2-quick");
+    r.name = "exp2-cpu";
+    r.network.down_dims = {64, 128, 256};
+    r.updates = 6000;
   } else {
     throw Error("recipe '" + name + "' is unknown (known: " + Join(PresetNames(), ", ") + ")");
   }

@@ -35,7 +35,7 @@ struct LibraryBuildOptions {
   std::filesystem::path demos;  ///< the task's demonstration file (appl demos)
   std::filesystem::path out;    ///< the library directory
   /// Recipe preset of every policy, and "key=value" overrides (Recipe::Override).
-  std::string preset = "exp2-quick";
+  std::string preset = "exp2-cpu";
   std::vector<std::string> recipe_overrides;
   /// The priors trained per skill: "B0" (the plain state history) and "designed" (the
   /// embedded designer's A1-A3, prior_design.h).

@@ -40,8 +40,15 @@ TEST(RecipeTest, PresetsMatchTheSeedTables) {
   nlohmann::json a = q.ToJson(), b = q2.ToJson();
   for (const char* k : {"name", "sampler", "sampling_steps"}) a.erase(k), b.erase(k);
   EXPECT_EQ(a, b);
+  // exp2-cpu: exp2-quick with the paper's widths and 6,000 updates
+  const Recipe c = Recipe::Preset("exp2-cpu");
+  EXPECT_EQ(c.network.down_dims, (std::vector<int>{64, 128, 256}));
+  EXPECT_EQ(c.updates, 6000);
+  a = q2.ToJson(), b = c.ToJson();
+  for (const char* k : {"name", "network", "updates"}) a.erase(k), b.erase(k);
+  EXPECT_EQ(a, b);
   APPL_EXPECT_THROWS_MESSAGE(Recipe::Preset("fast"), Error,
-                             "recipe 'fast' is unknown (known: exp1, exp2, exp2-skill, quick, exp2-quick)");
+                             "recipe 'fast' is unknown (known: exp1, exp2, exp2-skill, quick, exp2-quick, exp2-cpu)");
 }
 
 TEST(RecipeTest, JsonRoundTripAndOverrides) {
