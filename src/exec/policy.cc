@@ -73,6 +73,12 @@ class PackagePolicy final : public CallablePolicy {
     policy::CheckCompatible(policy_, env.spec());
     return std::make_unique<policy::PolicyController>(policy_, seed_);
   }
+  json Applicability(const tasks::Env& env) const override {
+    policy::CheckCompatible(policy_, env.spec());
+    const std::vector<double>& o = env.observation();
+    const prior::Timeline tl{o.data(), 1, static_cast<int>(o.size()), nullptr};
+    return policy_.support().CheckAt(policy_.program(), tl, 0, /*entry=*/false).ToJson();
+  }
 
  private:
   policy::Policy policy_;

@@ -161,6 +161,39 @@ class Planner {
   std::map<std::string, bool> holds_;
 };
 
+// Rule 4's applicability step: reads the contracts of the skill's remaining policies and,
+// when any reports an applicability check, puts the verified ones (pass rate > 0) whose
+// check admits the current state first, each group by verification.  Returns the note
+// ("" when no contract reports a check, or the request budget is short).
+std::string RankByApplicability(RuntimeSession& session, SkillView& s) {
+  const size_t n = s.policies.size() - s.current;
+  if (n < 2 || session.requests_left() < static_cast<int>(n) + 3) return "";
+  std::map<std::string, int> admitted;  // policy -> 1 inside, 0 outside (absent: no check)
+  std::string seen;
+  for (size_t i = s.current; i < s.policies.size(); ++i) {
+    const agent::ToolResult c = session.Request("read_contract", {{"policy", s.policies[i].name}});
+    if (!c.ok || !c.value.contains("applicability") || !c.value.at("applicability").is_object() ||
+        !c.value.at("applicability").contains("inside"))
+      continue;
+    const json& a = c.value.at("applicability");
+    const bool inside = a.at("inside").get<bool>();
+    admitted[s.policies[i].name] = inside ? 1 : 0;
+    seen += (seen.empty() ? "" : ", ") + s.policies[i].name + (inside ? " inside" : " outside");
+    if (!inside && a.contains("worst_name")) seen += " (worst " + a.at("worst_name").get<std::string>() + ")";
+  }
+  if (admitted.empty()) return "";
+  auto first = [&](const CataloguePolicy& p) {
+    auto it = admitted.find(p.name);
+    return it != admitted.end() && it->second == 1 && p.pass_rate() > 0;
+  };
+  std::stable_sort(s.policies.begin() + static_cast<std::ptrdiff_t>(s.current), s.policies.end(),
+                   [&](const CataloguePolicy& a, const CataloguePolicy& b) {
+                     if (first(a) != first(b)) return first(a);
+                     return a.pass_rate() > b.pass_rate();
+                   });
+  return "applicability now: " + seen;
+}
+
 json StopGroup(const Names& preds) {
   json g = json::array();
   for (const auto& p : preds) g.push_back({{"metric", p}, {"op", "=="}, {"value", 1}});
@@ -233,6 +266,7 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
     if (choice.skill < 0) return finish("nothing left to try for " + List(targets) + "; " + last);
 
     SkillView& s = skills[choice.skill];
+    const std::string applicability = s.failures == 0 ? RankByApplicability(session, s) : "";
     const CataloguePolicy& p = s.policies[s.current];
     const int duration =
         s.max_steps > 0 ? std::min(exec::kMaxCallSteps, static_cast<int>(std::ceil(options.duration_factor * s.max_steps)))
@@ -245,7 +279,8 @@ ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) 
     std::string note = "call " + std::to_string(result.calls + 1) + ": ";
     if (!last.empty()) note += "after " + last + "; ";
     if (!regress.empty()) note += "regression: " + regress + " held and was lost; ";
-    note += "goal " + List(targets) + " unmet; " + choice.why + "; policy " + p.name + " (verified " +
+    note += "goal " + List(targets) + " unmet; " + choice.why + "; " +
+            (applicability.empty() ? "" : applicability + "; ") + "policy " + p.name + " (verified " +
             std::to_string(p.passed) + "/" + std::to_string(p.runs) +
             (s.failures > 0 ? ", retry " + std::to_string(s.failures) : "") + "), duration " +
             std::to_string(duration) +

@@ -163,9 +163,21 @@ json RuntimeSession::ReadContract(const json& a) const {
                               ? json(catalogue_.skills[skill->order + 1].name)
                               : json()}}},
           {"s", policy->support},
+          {"applicability", Applicability(*policy)},
           {"v", {{"passed", policy->passed}, {"runs", policy->runs}, {"transient", policy->transient}}},
           {"usage", policy->usage},
           {"args_schema", policy->args_schema}};
+}
+
+json RuntimeSession::Applicability(const CataloguePolicy& policy) const {
+  if (policy.support.is_null()) return nullptr;  // the catalogue shows no support (or there is none)
+  const exec::CallablePolicy* callable = executor_.policies().Find(policy.name);
+  if (callable == nullptr) return nullptr;
+  try {
+    return callable->Applicability(executor_.env());
+  } catch (const std::exception& e) {
+    return {{"error", e.what()}};
+  }
 }
 
 json RuntimeSession::Observe(const json& a) const {

@@ -28,6 +28,7 @@ class Alias : public exec::CallablePolicy {
   std::unique_ptr<tasks::Controller> Bind(const nlohmann::json& args, const tasks::Env& env) const override {
     return target_.Bind(args, env);
   }
+  nlohmann::json Applicability(const tasks::Env& env) const override { return target_.Applicability(env); }
 
  private:
   std::string name_;

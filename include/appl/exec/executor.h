@@ -97,6 +97,7 @@ class Executor {
   int calls() const { return calls_; }
   const std::vector<std::string>& goal() const { return goal_; }
   const tasks::Env& env() const { return env_; }
+  const PolicySet& policies() const { return policies_; }
 
  private:
   struct Signal {  // a metric or predicate a stop condition may read

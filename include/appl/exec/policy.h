@@ -32,6 +32,15 @@ class CallablePolicy {
   /// starts there.  Throws appl::Error when the arguments cannot be pursued (the executor
   /// answers the call with that message).
   virtual std::unique_ptr<tasks::Controller> Bind(const nlohmann::json& args, const tasks::Env& env) const = 0;
+  /// The policy's applicability check A = {o : phi(o) in R} at `env`'s current state, as a
+  /// call starting now would see it (its history begins at the call's first step), against
+  /// its measured training support over every training state (not the entry ranges: over
+  /// a dozen near-identical first rows those admit only the rows themselves):
+  /// prior::Applicability::ToJson.  null for a policy without a measured support (the planner).
+  virtual nlohmann::json Applicability(const tasks::Env& env) const {
+    (void)env;
+    return nullptr;
+  }
 };
 
 /// The policies a composer may call, by name (names unique).

@@ -17,7 +17,10 @@
 //      hold yet and that undoes no held goal predicate is tried, in demonstrated order:
 //      its course may pass through the target (the executor stops at the goal).
 //   4. The skill's policy with the highest verification pass rate is called (ties:
-//      catalogue order), with args {}, a duration of 1.5 x the demonstrated criterion
+//      catalogue order).  Before a skill's fresh call (not a retry) with more than one
+//      policy left, their contracts are read: the verified policies (pass rate > 0) whose
+//      computed applicability check admits the current state go first.  The call has
+//      args {}, a duration of 1.5 x the demonstrated criterion
 //      steps (at most, and when unknown, the longest call), and stop_when: one group with
 //      every exit-criterion predicate == 1, one with the predicates it was called for.
 //   5. A call failed when those predicates do not hold after it.  The same call is made

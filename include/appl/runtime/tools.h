@@ -3,8 +3,9 @@
 // (composer.h) or a language model — acts only through these requests:
 //
 //   catalogue      the skills and their policies with verification summaries
-//   read_contract  one policy's interface: d (PRIOR.md), h (HANDOFF cues), s (SUPPORT.json),
-//                  v (verification), its usage note and argument schema
+//   read_contract  one policy's interface: d (PRIOR.md), h (HANDOFF cues), s (SUPPORT.json)
+//                  with the applicability check computed at the current state, v
+//                  (verification), its usage note and argument schema
 //   observe        the episode now: state, metrics, predicates, goal (Executor::Observe)
 //   call_policy    one policy call (exec/call.h), answered with the executor's CallOutcome
 //   notebook       append a note and/or read the episode's notes
@@ -83,6 +84,9 @@ class RuntimeSession {
  private:
   void Register();
   nlohmann::json ReadContract(const nlohmann::json& args) const;
+  /// The policy's applicability check at the episode's current state (null when the
+  /// catalogue shows no support for it).
+  nlohmann::json Applicability(const CataloguePolicy& policy) const;
   nlohmann::json Observe(const nlohmann::json& args) const;
   nlohmann::json CallPolicy(const nlohmann::json& args);
   nlohmann::json Notebook(const nlohmann::json& args);

@@ -11,6 +11,7 @@
 
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
+#include "appl/data/replay.h"
 #include "appl/library/library.h"
 #include "appl/library/segmentation.h"
 #include "recorded.h"
@@ -71,6 +72,23 @@ TEST(LibraryBuildTest, BuildsFreezesReusesAndRefusesChanges) {
   const exec::PolicySet callables = lib.Callables();
   EXPECT_EQ(callables.Names(), (std::vector<std::string>{"blue_to_drawer.B0", "drawer_open.B0", "red_to_pad.B0"}));
   EXPECT_NE(lib.Table().find("red_to_pad.B0"), std::string::npos);
+
+  // A package policy's applicability check: inside at a state of its skill's training
+  // segment (the core's entry), outside at the episode's start (the drawer still closed).
+  {
+    const data::DemoReader reader(Options(out).demos);
+    const json seg = json::parse(ReadFile(out / "segmentation.json"));
+    const json& range = seg["demos"][0]["ranges"][1];
+    ASSERT_EQ(range["skill"], "red_to_pad");
+    const exec::CallablePolicy* red = callables.Find("red_to_pad.B0");
+    ASSERT_NE(red, nullptr);
+    const data::DemoEpisode demo = reader.Read(0);
+    const json entry = red->Applicability(*data::ReplayToStep(reader.task(), demo, range["core"][0].get<int>()));
+    EXPECT_TRUE(entry.at("inside").get<bool>()) << entry.dump();
+    const json early = red->Applicability(*data::ReplayToStep(reader.task(), demo, 0));
+    EXPECT_FALSE(early.at("inside").get<bool>()) << early.dump();
+    EXPECT_FALSE(early.at("outside").empty()) << early.dump();
+  }
 
   // A rerun with the same inputs does nothing.
   const LibraryBuildSummary again = BuildLibrary(Options(out));

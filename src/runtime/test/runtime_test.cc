@@ -555,5 +555,53 @@ TEST(ComposerTest, TheFixedOrderRuleFollowsTheDemonstrationAndMissesNewCompositi
   APPL_EXPECT_THROWS_MESSAGE(bad.Validate(), Error, "fixed order: duration = 301: must lie in [1, 300]");
 }
 
+// A callable that reports a fixed applicability verdict and otherwise acts as `inner`.
+class FixedApplicability final : public exec::CallablePolicy {
+ public:
+  FixedApplicability(std::unique_ptr<exec::CallablePolicy> inner, bool inside)
+      : inner_(std::move(inner)), inside_(inside) {}
+  const std::string& name() const override { return inner_->name(); }
+  const json& args_schema() const override { return inner_->args_schema(); }
+  std::unique_ptr<tasks::Controller> Bind(const json& args, const tasks::Env& env) const override {
+    return inner_->Bind(args, env);
+  }
+  json Applicability(const tasks::Env&) const override {
+    return {{"inside", inside_}, {"worst_name", "tcp_to_handle[0]"}};
+  }
+
+ private:
+  std::unique_ptr<exec::CallablePolicy> inner_;
+  bool inside_;
+};
+
+TEST(ComposerTest, PrefersAVerifiedPolicyWhoseApplicabilityCheckAdmitsTheState) {
+  // drawer_open: a hold-still policy verified 12/12 whose check says outside, and the
+  // planner (10/12) whose check says inside.  Both show a support in the catalogue.
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
+  exec::PolicySet policies;
+  for (const auto& s : lib.catalogue.skills)
+    for (const auto& p : s.policies)
+      policies.Add(std::make_unique<FixedApplicability>(
+          MakeFixedGoalPlanner(Task("drawer-exchange"), p.name, PlannerGoalOf(Task("drawer-exchange"), s)), true));
+  lib.policies = std::move(policies);
+  AddBadPolicyFirst(lib, "drawer_open",
+                    std::make_unique<FixedApplicability>(std::make_unique<appl::testing::HoldStill>("drawer_open.still"),
+                                                         false));
+  for (auto& s : lib.catalogue.skills)
+    for (auto& p : s.policies) p.support = json::object();
+  Episode ep("drawer-exchange", "task/open-drawer", lib.policies);
+  RuntimeSession session(*ep.executor, lib.catalogue);
+  const ComposerResult r = Compose(session);
+  EXPECT_TRUE(r.goal_reached) << r.finish_reason;
+  EXPECT_EQ(r.called, (Calls{"drawer_open.planner"}));
+  EXPECT_NE(session.notes()[0].find("applicability now: drawer_open.still outside (worst tcp_to_handle[0]), "
+                                    "drawer_open.planner inside"),
+            std::string::npos)
+      << session.notes()[0];
+  // read_contract reports the check; a catalogue that shows no support reports null.
+  EXPECT_EQ(session.transcript()[2].tool, "read_contract");
+  EXPECT_FALSE(session.transcript()[2].result.value.at("applicability").at("inside").get<bool>());
+}
+
 }  // namespace
 }  // namespace appl::runtime
