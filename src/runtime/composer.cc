@@ -200,39 +200,50 @@ json StopGroup(const Names& preds) {
   return g;
 }
 
+// Ends the session with `reason` and completes the result from the executor.
+ComposerResult Finish(RuntimeSession& session, ComposerResult& result, const std::string& reason) {
+  result.finish_reason = reason;
+  session.Request("finish", {{"reason", reason}});
+  result.goal_reached = session.executor().goal_reached();
+  result.episode_steps = session.executor().steps();
+  return result;
+}
+
+// Every composer's opening requests: the catalogue (read back) and the episode now.
+// Returns why the session must finish at once, or "".
+std::string Open(RuntimeSession& session, Catalogue& catalogue, json& episode) {
+  const agent::ToolResult cat = session.Request("catalogue", json::object());
+  const agent::ToolResult obs = session.Request("observe", {{"observation", false}});
+  if (!cat.ok || !obs.ok) return "could not read the catalogue or the episode";
+  try {
+    catalogue = Catalogue::FromJson(cat.value);
+  } catch (const Error& e) {
+    return std::string("the catalogue's answer does not read: ") + e.what();
+  }
+  episode = obs.value;
+  return "";
+}
+
 }  // namespace
 
 ComposerResult Compose(RuntimeSession& session, const ComposerOptions& options) {
   options.Validate();
   ComposerResult result;
   if (session.finished()) return result;
-  auto finish = [&](const std::string& reason) {
-    result.finish_reason = reason;
-    session.Request("finish", {{"reason", reason}});
-    result.goal_reached = session.executor().goal_reached();
-    result.episode_steps = session.executor().steps();
-    return result;
-  };
-
-  const agent::ToolResult cat = session.Request("catalogue", json::object());
-  const agent::ToolResult obs = session.Request("observe", {{"observation", false}});
-  if (!cat.ok || !obs.ok) return finish("could not read the catalogue or the episode");
+  auto finish = [&](const std::string& reason) { return Finish(session, result, reason); };
   Catalogue catalogue;
-  try {
-    catalogue = Catalogue::FromJson(cat.value);
-  } catch (const Error& e) {
-    return finish(std::string("the catalogue's answer does not read: ") + e.what());
-  }
+  json episode;
+  if (const std::string why = Open(session, catalogue, episode); !why.empty()) return finish(why);
   std::vector<SkillView> skills;  // indexed by order (Catalogue::Validate holds it to the index)
   for (auto& s : catalogue.skills) {
     if (s.order != static_cast<int>(skills.size())) return finish("the catalogue's skills are not in demonstrated order");
     skills.emplace_back(std::move(s));
   }
-  const Names goal = NamesOf(obs.value.at("goal"));
+  const Names goal = NamesOf(episode.at("goal"));
   Planner planner(skills, goal);
-  planner.SetPredicates(obs.value.at("predicates"));
-  bool goal_holds = obs.value.at("goal_holds");
-  bool episode_over = obs.value.at("finished");
+  planner.SetPredicates(episode.at("predicates"));
+  bool goal_holds = episode.at("goal_holds");
+  bool episode_over = episode.at("finished");
 
   std::set<std::string> held;  // goal predicates that have held
   std::set<std::string> lost;  // held, then lost (reported once until restored)
@@ -343,23 +354,11 @@ ComposerResult ComposeFixedOrder(RuntimeSession& session, const FixedOrderOption
   options.Validate();
   ComposerResult result;
   if (session.finished()) return result;
-  auto finish = [&](const std::string& reason) {
-    result.finish_reason = reason;
-    session.Request("finish", {{"reason", reason}});
-    result.goal_reached = session.executor().goal_reached();
-    result.episode_steps = session.executor().steps();
-    return result;
-  };
-  const agent::ToolResult cat = session.Request("catalogue", json::object());
-  const agent::ToolResult obs = session.Request("observe", {{"observation", false}});
-  if (!cat.ok || !obs.ok) return finish("could not read the catalogue or the episode");
+  auto finish = [&](const std::string& reason) { return Finish(session, result, reason); };
   Catalogue catalogue;
-  try {
-    catalogue = Catalogue::FromJson(cat.value);
-  } catch (const Error& e) {
-    return finish(std::string("the catalogue's answer does not read: ") + e.what());
-  }
-  if (obs.value.at("goal_holds")) return finish("the goal holds");
+  json episode;
+  if (const std::string why = Open(session, catalogue, episode); !why.empty()) return finish(why);
+  if (episode.at("goal_holds")) return finish("the goal holds");
   // One skill: its policies in turn until its criterion holds.  Returns a finish reason
   // when the session must end, "" to go on with the next skill.
   auto run_skill = [&](const SkillView& s) -> std::string {
