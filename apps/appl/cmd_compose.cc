@@ -10,6 +10,7 @@
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
+#include "appl/eval/exp2.h"
 #include "appl/library/library.h"
 #include "appl/policy/trainer.h"
 #include "appl/runtime/composer.h"
@@ -21,23 +22,6 @@ namespace appl::cli {
 namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
-
-json ReadJsonFile(const std::string& flag, const std::string& path) {
-  APPL_CHECK(fs::is_regular_file(path), "--", flag, " ", path, ": does not exist or is not a file");
-  try {
-    return json::parse(ReadFile(path));
-  } catch (const json::exception& e) {
-    throw Error("--" + flag + " " + path + ": not JSON (" + e.what() + ")");
-  }
-}
-
-// "task/open-drawer" -> "task_open-drawer" (a file name).
-std::string FileStem(const std::string& id) {
-  std::string s = id;
-  for (char& ch : s)
-    if (ch == '/') ch = '_';
-  return s;
-}
 
 int Run(const Args& args) {
   const bool library_mode = args.Has("library");
@@ -67,17 +51,9 @@ int Run(const Args& args) {
     policies = std::move(ps.policies);
   }
 
-  std::vector<tasks::panda::CaseSpec> cases;
-  const std::string cases_file = args.Has("cases") ? args.Get("cases") : "";
-  for (const auto& id : args.GetAll("case")) cases.push_back(FindCase(task, id, cases_file));
-  if (args.Has("suite")) {
-    const std::string suite = args.Get("suite");
-    const auto all = cases_file.empty() ? tasks::panda::GenerateCases(task) : tasks::panda::ReadCaseFile(cases_file);
-    APPL_CHECK(suite == "all" || suite == "motion" || suite == "task" || suite == "composition", "--suite ", suite,
-               ": must be motion, task, composition or all");
-    for (const auto& c : all)
-      if (c.task == task.name() && (suite == "all" || c.suite == suite)) cases.push_back(c);
-  }
+  const std::vector<tasks::panda::CaseSpec> cases =
+      SelectCases(task, args.GetAll("case"), args.Has("suite") ? args.Get("suite") : "",
+                  args.Has("cases") ? args.Get("cases") : "");
   APPL_CHECK(!cases.empty(), "appl compose: no cases (give --case ID or --suite NAME)");
 
   runtime::SessionOptions so;
@@ -110,7 +86,7 @@ int Run(const Args& args) {
                        {"requests", session.requests()},
                        {"finish_reason", r.finish_reason}});
     if (!out.empty())
-      WriteFileAtomic(out / (FileStem(c.id) + ".transcript.jsonl"), runtime::TranscriptToJsonl(session.transcript()));
+      WriteFileAtomic(out / (eval::CaseFileStem(c.id) + ".transcript.jsonl"), runtime::TranscriptToJsonl(session.transcript()));
   }
   std::printf("%s: goal reached in %d of %zu cases (%s)\n", task.name().c_str(), reached, cases.size(),
               library_mode ? ("library " + args.Get("library")).c_str() : "reference planner skills");

@@ -82,8 +82,7 @@ int Run(const Args& args) {
   o.seed = static_cast<uint64_t>(args.GetInt("seed"));
   o.max_requests = static_cast<int>(args.GetInt("max-requests"));
   const std::string suite = args.Get("suite");
-  APPL_CHECK(suite == "all" || suite == "motion" || suite == "task" || suite == "composition", "--suite ", suite,
-             ": must be motion, task, composition or all");
+  CheckSuiteFlag(suite);
   const std::string cases_file = args.Has("cases") ? args.Get("cases") : "";
   const fs::path out = args.Get("out");
 
@@ -108,13 +107,7 @@ int Run(const Args& args) {
     }
   } else {
     const std::string path = args.Get("segmentation");
-    APPL_CHECK(fs::is_regular_file(path), "--segmentation ", path, ": does not exist or is not a file");
-    json seg;
-    try {
-      seg = json::parse(ReadFile(path));
-    } catch (const json::exception& e) {
-      throw Error("--segmentation " + path + ": not JSON (" + e.what() + ")");
-    }
+    const json seg = ReadJsonFile("segmentation", path);
     runtime::Catalogue cat = runtime::CatalogueFromSegmentation(seg);
     const auto& task = tasks::panda::FindLongHorizonTask(cat.task);
     runtime::PlannerSkills ps = runtime::MakePlannerSkills(task, std::move(cat));
@@ -132,15 +125,8 @@ int Run(const Args& args) {
 
   for (auto& src : sources) {
     const auto& task = tasks::panda::FindLongHorizonTask(src.catalogue.task);
-    std::vector<tasks::panda::CaseSpec> cases;
-    const auto all = cases_file.empty() ? tasks::panda::GenerateCases(task) : tasks::panda::ReadCaseFile(cases_file);
-    for (const auto& id : args.GetAll("case")) {
-      const auto c = FindCase(task, id, cases_file);
-      cases.push_back(c);
-    }
-    if (args.GetAll("case").empty())
-      for (const auto& c : all)
-        if (c.task == task.name() && (suite == "all" || c.suite == suite)) cases.push_back(c);
+    const std::vector<std::string> ids = args.GetAll("case");
+    const std::vector<tasks::panda::CaseSpec> cases = SelectCases(task, ids, ids.empty() ? suite : "", cases_file);
     APPL_CHECK(!cases.empty(), "appl exp2: no ", suite, " cases of ", task.name(), cases_file.empty() ? "" : " in ",
                cases_file);
     o.policies_identity = src.identity;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 
@@ -203,9 +204,12 @@ std::string Pad(std::string s, size_t width) {
   return s;
 }
 
-tasks::panda::CaseSpec FindCase(const tasks::panda::LongHorizonTask& task, const std::string& id,
-                                const std::string& cases_file) {
-  const auto cases = cases_file.empty() ? tasks::panda::GenerateCases(task) : tasks::panda::ReadCaseFile(cases_file);
+namespace {
+
+// The case named `id` among `cases` (the task's, or those of `cases_file`).
+tasks::panda::CaseSpec FindCaseIn(const std::vector<tasks::panda::CaseSpec>& cases,
+                                  const tasks::panda::LongHorizonTask& task, const std::string& id,
+                                  const std::string& cases_file) {
   std::vector<std::string> ids;
   for (const auto& c : cases) {
     if (c.task != task.name()) continue;
@@ -214,6 +218,45 @@ tasks::panda::CaseSpec FindCase(const tasks::panda::LongHorizonTask& task, const
   }
   throw Error("--case " + id + ": no case of that id for " + task.name() +
               (cases_file.empty() ? "" : " in " + cases_file) + " (cases: " + Join(ids, ", ") + ")");
+}
+
+std::vector<tasks::panda::CaseSpec> CasesOrFile(const tasks::panda::LongHorizonTask& task,
+                                                const std::string& cases_file) {
+  return cases_file.empty() ? tasks::panda::GenerateCases(task) : tasks::panda::ReadCaseFile(cases_file);
+}
+
+}  // namespace
+
+tasks::panda::CaseSpec FindCase(const tasks::panda::LongHorizonTask& task, const std::string& id,
+                                const std::string& cases_file) {
+  return FindCaseIn(CasesOrFile(task, cases_file), task, id, cases_file);
+}
+
+void CheckSuiteFlag(const std::string& suite) {
+  APPL_CHECK(suite == "all" || suite == "motion" || suite == "task" || suite == "composition", "--suite ", suite,
+             ": must be motion, task, composition or all");
+}
+
+std::vector<tasks::panda::CaseSpec> SelectCases(const tasks::panda::LongHorizonTask& task,
+                                                const std::vector<std::string>& ids, const std::string& suite,
+                                                const std::string& cases_file) {
+  if (!suite.empty()) CheckSuiteFlag(suite);
+  const auto all = CasesOrFile(task, cases_file);
+  std::vector<tasks::panda::CaseSpec> out;
+  for (const auto& id : ids) out.push_back(FindCaseIn(all, task, id, cases_file));
+  if (!suite.empty())
+    for (const auto& c : all)
+      if (c.task == task.name() && (suite == "all" || c.suite == suite)) out.push_back(c);
+  return out;
+}
+
+nlohmann::json ReadJsonFile(const std::string& flag, const std::string& path) {
+  APPL_CHECK(std::filesystem::is_regular_file(path), "--", flag, " ", path, ": does not exist or is not a file");
+  try {
+    return nlohmann::json::parse(ReadFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error("--" + flag + " " + path + ": not JSON (" + e.what() + ")");
+  }
 }
 
 }  // namespace appl::cli

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "appl/agent/backend.h"
 #include "appl/tasks/evaluate.h"
 #include "appl/tasks/layout.h"
@@ -49,5 +51,19 @@ std::string Pad(std::string s, size_t width);
 /// is not empty; throws appl::Error listing the ids there are.
 tasks::panda::CaseSpec FindCase(const tasks::panda::LongHorizonTask& task, const std::string& id,
                                 const std::string& cases_file);
+
+/// --suite: motion, task, composition or all; throws appl::Error naming the value.
+void CheckSuiteFlag(const std::string& suite);
+
+/// The cases named by `ids` (in that order), then every case of `suite` (motion, task,
+/// composition or all; "" for none), from the task's cases or a user's case file, read
+/// once.  Throws appl::Error for an unknown id (as FindCase) or suite.
+std::vector<tasks::panda::CaseSpec> SelectCases(const tasks::panda::LongHorizonTask& task,
+                                                const std::vector<std::string>& ids, const std::string& suite,
+                                                const std::string& cases_file);
+
+/// The JSON document in the file `path` given by --`flag`; throws appl::Error naming the
+/// flag and the file when it is missing or not JSON.
+nlohmann::json ReadJsonFile(const std::string& flag, const std::string& path);
 
 }  // namespace appl::cli

@@ -77,6 +77,13 @@ Exp2Outcome Exp2Outcome::FromJson(const json& j) {
   }
 }
 
+std::string CaseFileStem(const std::string& case_id) {
+  std::string s = case_id;
+  for (char& ch : s)
+    if (ch == '/') ch = '_';
+  return s;
+}
+
 double ExactMcNemarP(int b, int c) {
   APPL_CHECK(b >= 0 && c >= 0, "McNemar: counts ", b, ", ", c, ": must be >= 0");
   const int n = b + c;
@@ -103,13 +110,6 @@ std::string InputHash(const std::string& method, const std::string& catalogue_sh
                     {"max_requests", o.max_requests},
                     {"version", kExp2MethodsVersion}};
   return Sha256Hex(key.dump());
-}
-
-std::string FileStem(const std::string& id) {
-  std::string s = id;
-  for (char& ch : s)
-    if (ch == '/') ch = '_';
-  return s;
 }
 
 Exp2Outcome RunOne(const tasks::panda::LongHorizonTask& task, const std::string& method,
@@ -182,7 +182,7 @@ Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runt
     if (!dir.empty()) fs::create_directories(dir);
     for (const auto& c : cases) {
       const std::string hash = InputHash(method, view_sha, c, options);
-      const fs::path cached = dir.empty() ? fs::path() : dir / (FileStem(c.id) + ".json");
+      const fs::path cached = dir.empty() ? fs::path() : dir / (CaseFileStem(c.id) + ".json");
       bool done = false;
       if (!cached.empty() && fs::exists(cached)) {
         try {
@@ -201,7 +201,7 @@ Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runt
         Exp2Outcome o = RunOne(task, method, view, c, options, &transcript);
         o.input_sha256 = hash;
         if (!dir.empty()) {
-          WriteFileAtomic(dir / (FileStem(c.id) + ".transcript.jsonl"), transcript);
+          WriteFileAtomic(dir / (CaseFileStem(c.id) + ".transcript.jsonl"), transcript);
           WriteFileAtomic(cached, o.ToJson().dump(1) + "\n");  // last: the outcome marks the episode done
         }
         result.outcomes.push_back(std::move(o));

@@ -52,6 +52,10 @@ struct Exp2Outcome {
   static Exp2Outcome FromJson(const nlohmann::json& j);  ///< throws appl::Error naming the key
 };
 
+/// A case id as a file name stem: "task/open-drawer" -> "task_open-drawer" (the episode
+/// files here, and appl compose's transcripts).
+std::string CaseFileStem(const std::string& case_id);
+
 /// The exact two-sided McNemar test of paired binary outcomes: `b` pairs where only the
 /// first succeeded, `c` where only the second did; p = min(1, 2 P(X <= min(b, c))) with
 /// X ~ Binomial(b + c, 1/2); 1 when b + c = 0.
