@@ -47,3 +47,17 @@ function(appl_add_test exe)
     PROPERTIES LABELS ${T_LABEL}
     DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# appl_embed_prompt(<prompt.md> <template.cc.in> <output.cc>): configures <template> with
+# the prompt's text in @APPL_PROMPT_TEXT@, so a binary names one exact prompt (its SHA-256
+# goes into every llm.jsonl header).  Editing the prompt re-runs the configure step.
+function(appl_embed_prompt prompt template output)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${prompt})
+  file(READ ${prompt} APPL_PROMPT_TEXT)
+  string(FIND "${APPL_PROMPT_TEXT}" "@" at)
+  string(FIND "${APPL_PROMPT_TEXT}" ")appl_prompt" delim)
+  if(NOT at EQUAL -1 OR NOT delim EQUAL -1)
+    message(FATAL_ERROR "${prompt}: may not contain '@' or ')appl_prompt' (they break the embedding)")
+  endif()
+  configure_file(${template} ${output} @ONLY)
+endfunction()

@@ -16,6 +16,14 @@ in the newest get_dev_feedback result of the request ("rule_selection.selected")
 script can record q3 and q4 without knowing the feedback in advance.  An entry may also carry "finish_reason".  When the script is exhausted,
 the server answers 500.
 
+A script may instead hold one list of replies per conversation, for agents that hold
+many (the runtime agent has one per episode):
+  {"conversations": [{"match": "task/open-drawer", "replies": [...]}, ...]}
+A request belongs to the first conversation whose "match" text appears in its first user
+message (the runtime agent's facts name the case's instruction); a request without any
+assistant message starts that conversation over from its first reply.  A request that
+matches no conversation, or one whose replies are used up, is answered with 500.
+
   scripts/llm_mock_server.py SCRIPT.json --port 8765 --log DIR
   appl design ... --agent llm --llm-model mock --llm-base-url http://127.0.0.1:8765/v1
 """
@@ -43,6 +51,8 @@ def rule_choice(request):
 
 
 def fill(args, request):
+    if not isinstance(args, dict):  # sent as it is: a test of arguments that are no JSON object
+        return args
     return {k: (rule_choice(request) if v == "$rule_choice" else v) for k, v in args.items()}
 
 
@@ -70,12 +80,34 @@ def main():
     args = ap.parse_args()
     with open(args.script) as f:
         script = json.load(f)
-    if not isinstance(script, list):
-        sys.exit("script: expected a JSON list of replies")
+    conversations = None
+    if isinstance(script, dict):
+        conversations = script.get("conversations")
+        if not isinstance(conversations, list) or not all(
+                isinstance(c, dict) and isinstance(c.get("match"), str) and isinstance(c.get("replies"), list)
+                for c in conversations):
+            sys.exit("script: expected {\"conversations\": [{\"match\": TEXT, \"replies\": [...]}, ...]}")
+    elif not isinstance(script, list):
+        sys.exit("script: expected a JSON list of replies, or {\"conversations\": [...]}")
+    positions = {}  # conversation index -> its next reply
     if args.log:
         os.makedirs(args.log, exist_ok=True)
     state = {"next": 0}
     lock = threading.Lock()
+
+    def conversation_reply(request):
+        """The replies of the request's conversation and its position in them (lock held)."""
+        messages = request.get("messages", []) if isinstance(request, dict) else []
+        users = [m.get("content") or "" for m in messages if isinstance(m, dict) and m.get("role") == "user"]
+        first = users[0] if users else ""
+        for k, c in enumerate(conversations):
+            if c["match"] in first:
+                if not any(isinstance(m, dict) and m.get("role") == "assistant" for m in messages):
+                    positions[k] = 0
+                position = positions.get(k, 0)
+                positions[k] = position + 1
+                return c["replies"], position
+        return None, 0
 
     class Handler(BaseHTTPRequestHandler):
         protocol_version = "HTTP/1.1"
@@ -85,24 +117,29 @@ def main():
 
         def do_POST(self):
             body = self.rfile.read(int(self.headers.get("Content-Length", "0")))
+            try:
+                request = json.loads(body)
+            except ValueError:
+                request = {}
             with lock:
                 index = state["next"]
                 state["next"] += 1
+                replies, position = script, index
+                if conversations is not None:
+                    replies, position = conversation_reply(request)
             if args.log:
                 with open(os.path.join(args.log, f"request_{index}.json"), "wb") as f:
                     f.write(body)
             if not self.path.endswith("/chat/completions"):
                 status, payload = 404, {"error": {"message": "unknown path " + self.path}}
-            elif index >= len(script):
+            elif replies is None:
+                status, payload = 500, {"error": {"message": "the request matches no conversation of the script"}}
+            elif position >= len(replies):
                 status, payload = 500, {"error": {"message": "the mock script is exhausted"}}
-            elif "status" in script[index]:
-                status, payload = script[index]["status"], script[index].get("body", {})
+            elif "status" in replies[position]:
+                status, payload = replies[position]["status"], replies[position].get("body", {})
             else:
-                try:
-                    request = json.loads(body)
-                except ValueError:
-                    request = {}
-                status, payload = 200, completion(script[index], index, request)
+                status, payload = 200, completion(replies[position], index, request)
             data = json.dumps(payload).encode()
             self.send_response(status)
             self.send_header("Content-Type", "application/json")
@@ -117,7 +154,8 @@ def main():
         with open(tmp, "w") as f:
             f.write(f"{port}\n")
         os.replace(tmp, args.port_file)  # readers never see a half-written number
-    sys.stderr.write(f"mock: serving {len(script)} replies on http://127.0.0.1:{port}/v1\n")
+    what = f"{len(conversations)} conversations" if conversations is not None else f"{len(script)} replies"
+    sys.stderr.write(f"mock: serving {what} on http://127.0.0.1:{port}/v1\n")
     server.serve_forever()
 
 

@@ -48,3 +48,11 @@ add_test(NAME Exp1Llm.LiveRunThenOfflineReplay
   COMMAND ${CMAKE_COMMAND} -E env APPL=$<TARGET_FILE:appl>
           bash ${CMAKE_CURRENT_SOURCE_DIR}/llm/exp1_llm.sh ${CMAKE_CURRENT_BINARY_DIR}/exp1_llm)
 set_tests_properties(Exp1Llm.LiveRunThenOfflineReplay PROPERTIES LABELS integration TIMEOUT 600)
+
+# appl exp2 --methods appl-llm (the LLM runtime agent) against the scripted endpoint on
+# three drawer-exchange cases, then replayed offline by appl exp2 and appl compose to
+# identical outcomes (about half a minute).
+add_test(NAME Exp2Llm.LiveRunThenOfflineReplay
+  COMMAND ${CMAKE_COMMAND} -E env APPL=$<TARGET_FILE:appl>
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/llm/exp2_llm.sh ${CMAKE_CURRENT_BINARY_DIR}/exp2_llm)
+set_tests_properties(Exp2Llm.LiveRunThenOfflineReplay PROPERTIES LABELS integration TIMEOUT 600)

@@ -219,6 +219,10 @@ TEST(CliTest, ComposeReachesACaseAndRefusesBadFlags) {
   const fs::path never = Scratch() / "compose-never";
   const std::string tail = " --out " + never.string() + " --quiet";
   ExpectError(Cli("compose --case task/open-drawer" + tail), "give exactly one of --library DIR");
+  ExpectError(Cli("compose --segmentation " + seg + " --case task/open-drawer --llm-model m" + tail),
+              "--llm-model: only with --agent llm (the embedded composer asks no model)");
+  ExpectError(Cli("compose --segmentation " + seg + " --case task/open-drawer --agent llm --llm-model m --quiet"),
+              "appl compose --agent llm: --out DIR is required");
   ExpectError(Cli("compose --segmentation " + seg + " --library x --case task/open-drawer" + tail),
               "give exactly one of --library DIR");
   ExpectError(Cli("compose --segmentation " + seg + tail), "no cases (give --case ID or --suite NAME)");
@@ -242,7 +246,14 @@ TEST(CliTest, Exp2RefusesBadFlagsWithoutWriting) {
   ExpectError(Cli("exp2 --segmentation " + seg + " --library x" + tail), "give --library DIR (repeatable");
   ExpectError(Cli("exp2" + tail), "give --library DIR (repeatable");
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,vla" + tail),
-              "Exp. 2 method 'vla': unknown (known: appl, no-hl, no-interface, no-prior, no-verification)");
+              "Exp. 2 method 'vla': unknown (known: appl, no-hl, no-interface, no-prior, no-verification, appl-llm)");
+  // The LLM runtime agent's flags belong to appl-llm, which needs a model or a replay.
+  ExpectError(Cli("exp2 --segmentation " + seg + " --llm-model m" + tail),
+              "--llm-model: only when --methods includes appl-llm (the other methods ask no model)");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl-llm" + tail),
+              "--llm-model: required when --methods includes appl-llm");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl-llm --replay " + (Scratch() / "none").string() + tail),
+              "does not exist or is not a directory (expected the --out directory of an earlier run)");
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,appl" + tail), "'appl' is given twice");
   ExpectError(Cli("exp2 --segmentation " + seg + " --suite x" + tail), "--suite x: must be motion");
   ExpectError(Cli("exp2 --segmentation " + seg + " --case task/nothing" + tail), "--case task/nothing: no case");

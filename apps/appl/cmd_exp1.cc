@@ -206,13 +206,9 @@ Command MakeExp1Command() {
               false},
              {"resamples", "R", "bootstrap resamples of the report", "20000", false},
              {"no-report", "", "do not write the report at the end of a run", "", false}};
-  for (auto& f : DesignerBackendFlags()) {
-    if (f.name == "replay") {
-      f.value = "DIR";
-      f.help = "answer every model request from the sessions of an earlier llm run (its --out), offline";
-    }
-    c.flags.push_back(std::move(f));
-  }
+  AgentBackendUse use;
+  use.replay_is_run_dir = true;
+  for (auto& f : AgentBackendFlags(use)) c.flags.push_back(std::move(f));
   c.run = Run;
   return c;
 }

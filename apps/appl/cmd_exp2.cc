@@ -41,6 +41,17 @@ void PrintTask(const eval::Exp2TaskResult& r) {
               r.cases.size(), r.methods.size(), r.reused, r.TableMarkdown().c_str(), r.PairedMarkdown().c_str());
 }
 
+AgentBackendUse Exp2BackendUse(bool llm) {
+  AgentBackendUse use;
+  use.agent_flag = false;
+  use.agent = llm ? "llm" : "embedded";
+  use.llm_condition = "when --methods includes appl-llm";
+  use.no_model_note = "the other methods ask no model";
+  use.unit = "episode";
+  use.replay_is_run_dir = true;
+  return use;
+}
+
 int Report(const Args& args) {
   APPL_CHECK(args.Has("DIR"), "appl exp2 report: missing DIR (usage: appl exp2 report DIR)");
   for (const char* f : {"library", "segmentation", "out", "methods", "case", "suite", "cases"})
@@ -79,6 +90,11 @@ int Run(const Args& args) {
   APPL_CHECK(args.Has("out"), "appl exp2: --out DIR is required");
   eval::Exp2Options o;
   o.methods = ParseMethods(args.Get("methods"));
+  const bool llm = std::find(o.methods.begin(), o.methods.end(), "appl-llm") != o.methods.end();
+  const agent::DesignerBackendOptions backend = AgentBackendFromArgs(args, Exp2BackendUse(llm));
+  o.llm = backend.llm;
+  APPL_CHECK(backend.replay.empty() || fs::path(args.Get("out")) != backend.replay,
+             "appl exp2: --out and --replay are the same directory; write the replayed run elsewhere");
   o.seed = static_cast<uint64_t>(args.GetInt("seed"));
   o.max_requests = static_cast<int>(args.GetInt("max-requests"));
   const std::string suite = args.Get("suite");
@@ -131,6 +147,7 @@ int Run(const Args& args) {
                cases_file);
     o.policies_identity = src.identity;
     o.cache_dir = out / task.name() / "episodes";
+    if (!backend.replay.empty()) o.llm_replay = backend.replay / task.name() / "episodes";
     std::optional<ProgressBar> bar;
     if (!args.Has("quiet"))
       o.progress = &bar.emplace("exp2 " + task.name(), static_cast<int64_t>(cases.size() * o.methods.size()));
@@ -150,11 +167,13 @@ Command MakeExp2Command() {
   Command c;
   c.name = "exp2";
   c.summary = "run Exp. 2: each method composes a task's skill library on its cases; or sum a run's tasks";
-  std::string methods = Join(eval::Exp2MethodNames(), ",");
+  const std::string methods = Join(eval::Exp2DefaultMethods(), ",");
   c.description =
       "Runs the Exp. 2 methods (docs/exp2.md) on the cases of each library's task: appl (the embedded composer on "
       "the full interface), no-hl (the fixed demonstrated-order rule), no-interface, no-prior and no-verification "
-      "(the embedded composer on those views of the catalogue, docs/runtime.md).  Every (method, case) episode is "
+      "(the embedded composer on those views of the catalogue, docs/runtime.md), and appl-llm (the LLM runtime "
+      "agent on the full interface: give --llm-model and --llm-base-url, or --replay DIR to answer every request "
+      "from an earlier run's transcripts offline; not among the default methods).  Every (method, case) episode is "
       "cached under --out/<task>/episodes by the hash of its inputs (the library's catalogue.json, the view, the "
       "case, the seeds), so an interrupted run resumes and a rerun with more methods or cases runs only what is "
       "new.  Per task it writes results.json, table.md (successes per suite), paired.md (exact two-sided McNemar "
@@ -170,7 +189,8 @@ Command MakeExp2Command() {
   c.flags = {{"library", "DIR", "a skill library (appl library build); repeat for more tasks", "", false, true},
              {"segmentation", "FILE", "instead of --library: the reference planner skills of this segmentation.json",
               "", false},
-             {"methods", "LIST", "comma-separated methods", methods, false},
+             {"methods", "LIST", "comma-separated methods (" + Join(eval::Exp2MethodNames(), ", ") + ")", methods,
+              false},
              {"suite", "NAME", "motion, task, composition or all", "all", false},
              {"case", "ID", "only this case (repeatable), e.g. task/red-to-pad", "", false, true},
              {"cases", "FILE", "read cases from this case file instead of the task's frozen cases", "", false},
@@ -178,6 +198,7 @@ Command MakeExp2Command() {
              {"max-requests", "N", "runtime tool requests per episode", "128", false},
              {"threads", "N", "LibTorch threads", DefaultThreads(), false},
              {"out", "DIR", "run directory (required to run; a rerun resumes it)", "", false}};
+  for (auto& f : AgentBackendFlags(Exp2BackendUse(true))) c.flags.push_back(std::move(f));
   c.run = Run;
   return c;
 }

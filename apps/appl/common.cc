@@ -99,35 +99,55 @@ void PrintOutcomes(const tasks::SingleSkillTask& task, const std::vector<tasks::
   if (failures == 0) std::printf("failed states: none\n");
 }
 
-std::vector<Flag> DesignerBackendFlags() {
-  return {{"agent", "NAME", "who designs: embedded (deterministic, offline) or llm (an OpenAI-compatible chat model)",
-           "embedded", false},
-          {"llm-model", "NAME", "model name sent to the endpoint (default: $APPL_LLM_MODEL; with --replay: the recorded one)",
-           "", false},
-          {"llm-base-url", "URL", "endpoint base, requests go to URL/chat/completions (or $APPL_LLM_BASE_URL)",
-           "https://api.openai.com/v1", false},
-          {"llm-key-file", "FILE", "file holding the API key (default: $APPL_LLM_API_KEY, then $OPENAI_API_KEY; none for local servers)",
-           "", false},
-          {"llm-temperature", "T", "sampling temperature in [0, 2]", "0", false},
-          {"llm-max-tokens", "N", "most tokens per model response", "4096", false},
-          {"llm-timeout", "S", "seconds per HTTP attempt", "120", false},
-          {"llm-max-retries", "N", "further attempts after a 429, a 5xx or a timeout (exponential backoff)", "4", false},
-          {"llm-max-requests", "N", "model requests per session (the budget)", "200", false},
-          {"replay", "FILE", "answer every model request from a recorded llm.jsonl, offline (implies --agent llm)", "",
-           false},
-          {"llm-price", "IN,OUT", "USD per million input and output tokens, for the cost in the transcripts", "0,0",
-           false},
-          {"resume", "", "with --replay: after the recorded requests (or at a recorded failure) go on with the live model",
-           "", false}};
+std::vector<Flag> AgentBackendFlags(const AgentBackendUse& use) {
+  std::vector<Flag> flags;
+  if (use.agent_flag)
+    flags.push_back({"agent", "NAME", use.who + ": embedded (deterministic, offline) or llm (an OpenAI-compatible chat model)",
+                     "embedded", false});
+  const std::vector<Flag> llm = {
+      {"llm-model", "NAME", "model name sent to the endpoint (default: $APPL_LLM_MODEL; with --replay: the recorded one)",
+       "", false},
+      {"llm-base-url", "URL", "endpoint base, requests go to URL/chat/completions (or $APPL_LLM_BASE_URL)",
+       "https://api.openai.com/v1", false},
+      {"llm-key-file", "FILE", "file holding the API key (default: $APPL_LLM_API_KEY, then $OPENAI_API_KEY; none for local servers)",
+       "", false},
+      {"llm-temperature", "T", "sampling temperature in [0, 2]", "0", false},
+      {"llm-max-tokens", "N", "most tokens per model response", "4096", false},
+      {"llm-timeout", "S", "seconds per HTTP attempt", "120", false},
+      {"llm-max-retries", "N", "further attempts after a 429, a 5xx or a timeout (exponential backoff)", "4", false},
+      {"llm-max-requests", "N", "model requests per " + use.unit + " (the budget)", "200", false},
+      {"replay", use.replay_is_run_dir ? "DIR" : "FILE",
+       use.replay_is_run_dir ? "answer every model request from the " + use.unit + "s of an earlier llm run (its --out), offline"
+                             : "answer every model request from a recorded llm.jsonl, offline" +
+                                   std::string(use.agent_flag ? " (implies --agent llm)" : ""),
+       "", false},
+      {"llm-price", "IN,OUT", "USD per million input and output tokens, for the cost in the transcripts", "0,0",
+       false},
+      {"resume", "", "with --replay: after the recorded requests (or at a recorded failure) go on with the live model",
+       "", false}};
+  flags.insert(flags.end(), llm.begin(), llm.end());
+  return flags;
 }
 
+std::vector<Flag> DesignerBackendFlags() { return AgentBackendFlags({}); }
+
 agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args, bool replay_is_run_dir) {
+  AgentBackendUse use;
+  use.replay_is_run_dir = replay_is_run_dir;
+  return AgentBackendFromArgs(args, use);
+}
+
+agent::DesignerBackendOptions AgentBackendFromArgs(const Args& args, const AgentBackendUse& use) {
+  const bool replay_is_run_dir = use.replay_is_run_dir;
   agent::DesignerBackendOptions b;
-  b.agent = args.Get("agent");
+  b.agent = use.agent_flag ? args.Get("agent") : use.agent;
   if (args.Has("replay")) {
-    APPL_CHECK(!args.Has("agent") || b.agent == "llm", "--replay: replays an llm session and cannot be combined with --agent ",
-               b.agent);
-    b.agent = "llm";
+    if (use.agent_flag) {
+      APPL_CHECK(!args.Has("agent") || b.agent == "llm",
+                 "--replay: replays an llm session and cannot be combined with --agent ", b.agent);
+      b.agent = "llm";
+    }
+    APPL_CHECK(b.agent == "llm", "--replay: only ", use.llm_condition, " (it replays a model's answers)");
     b.replay = args.Get("replay");
     std::error_code ec;
     if (replay_is_run_dir)
@@ -144,7 +164,7 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args, bool rep
                              "llm-timeout",     "llm-max-retries", "llm-max-requests", "llm-price"};
   if (b.agent != "llm") {
     for (const char* f : llm_flags)
-      APPL_CHECK(!args.Has(f), "--", f, ": only with --agent llm (the embedded designer asks no model)");
+      APPL_CHECK(!args.Has(f), "--", f, ": only ", use.llm_condition, " (", use.no_model_note, ")");
     return b;
   }
   agent::LlmOptions& o = b.llm;
@@ -157,7 +177,8 @@ agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args, bool rep
   else if (b.replay.empty())
     o.model = env("APPL_LLM_MODEL");  // a replay (or resume) takes the recorded model
   APPL_CHECK(!o.model.empty() || !b.replay.empty(),
-             "--llm-model: required with --agent llm (or set APPL_LLM_MODEL, or give --replay FILE)");
+             "--llm-model: required ", use.llm_condition, " (or set APPL_LLM_MODEL, or give --replay ",
+             replay_is_run_dir ? "DIR" : "FILE", ")");
   o.base_url = args.Get("llm-base-url");
   if (!args.Has("llm-base-url") && !env("APPL_LLM_BASE_URL").empty()) o.base_url = env("APPL_LLM_BASE_URL");
   o.resume = args.Has("resume");

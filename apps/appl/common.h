@@ -29,19 +29,36 @@ std::vector<tasks::Layout> SelectLayouts(const tasks::SingleSkillTask& task, con
 /// failed layout with its final metrics.
 void PrintOutcomes(const tasks::SingleSkillTask& task, const std::vector<tasks::LayoutOutcome>& outcomes);
 
-/// The flags that choose and configure who designs in a design session (appl design,
-/// appl exp1): --agent embedded|llm, --llm-model, --llm-base-url, --llm-key-file,
-/// --llm-temperature, --llm-max-tokens, --llm-timeout, --llm-max-retries,
-/// --llm-max-requests, --replay FILE, --resume.
-std::vector<Flag> DesignerBackendFlags();
+/// Where the flags of an agent backend are used: who the agent is, whether --agent chooses
+/// it, and what --replay names.
+struct AgentBackendUse {
+  std::string who = "who designs";       ///< the --agent flag's help starts with this
+  bool agent_flag = true;                ///< false: no --agent flag; `agent` is the backend
+  std::string agent = "embedded";        ///< with agent_flag false: "embedded" or "llm"
+  std::string llm_condition = "with --agent llm";  ///< when the --llm-* flags apply, for errors
+  std::string no_model_note = "the embedded designer asks no model";  ///< why they do not apply otherwise
+  std::string unit = "session";          ///< what one transcript records
+  bool replay_is_run_dir = false;        ///< --replay names the --out directory of an earlier run
+};
+
+/// The flags that choose and configure an agent backend: --agent embedded|llm (when
+/// use.agent_flag), --llm-model, --llm-base-url, --llm-key-file, --llm-temperature,
+/// --llm-max-tokens, --llm-timeout, --llm-max-retries, --llm-max-requests, --llm-price,
+/// --replay FILE|DIR, --resume.
+std::vector<Flag> AgentBackendFlags(const AgentBackendUse& use);
 /// Reads those flags.  A flag wins over the environment (APPL_LLM_MODEL,
 /// APPL_LLM_BASE_URL; the key from --llm-key-file, else APPL_LLM_API_KEY, else
 /// OPENAI_API_KEY), which wins over the defaults.  --replay implies --agent llm and
 /// takes the model from the transcript unless --llm-model is given.  Throws appl::Error
-/// naming the flag at fault (an --llm-* flag with --agent embedded, a missing model, a
+/// naming the flag at fault (an --llm-* flag without the llm backend, a missing model, a
 /// value out of range, an unreadable key file or replay file).
-/// With replay_is_run_dir (appl exp1), --replay names the --out directory of an earlier
-/// run instead of one llm.jsonl; the command resolves each session's file in it.
+/// With use.replay_is_run_dir, --replay names the --out directory of an earlier run
+/// instead of one llm.jsonl; the command resolves each transcript in it.
+agent::DesignerBackendOptions AgentBackendFromArgs(const Args& args, const AgentBackendUse& use);
+
+/// The design sessions' backend flags (appl design, appl exp1): AgentBackendFlags with
+/// the defaults of AgentBackendUse, and their reader.
+std::vector<Flag> DesignerBackendFlags();
 agent::DesignerBackendOptions DesignerBackendFromArgs(const Args& args, bool replay_is_run_dir = false);
 
 /// Pads `s` to `width` characters (left-aligned).

@@ -6,22 +6,13 @@
 find_package(valijson REQUIRED)
 find_package(CURL REQUIRED)
 
-# The designer prompt is embedded at build time, so a binary names one exact text (its
-# SHA-256 goes into every llm.jsonl header).  Editing the prompt re-runs the configure step.
-set(APPL_DESIGNER_PROMPT_FILE ${PROJECT_SOURCE_DIR}/prompts/designer.md)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${APPL_DESIGNER_PROMPT_FILE})
-file(READ ${APPL_DESIGNER_PROMPT_FILE} APPL_DESIGNER_PROMPT_TEXT)
-string(FIND "${APPL_DESIGNER_PROMPT_TEXT}" "@" APPL_PROMPT_AT)
-string(FIND "${APPL_DESIGNER_PROMPT_TEXT}" ")appl_prompt" APPL_PROMPT_DELIM)
-if(NOT APPL_PROMPT_AT EQUAL -1 OR NOT APPL_PROMPT_DELIM EQUAL -1)
-  message(FATAL_ERROR "prompts/designer.md: may not contain '@' or ')appl_prompt' (they break the embedding)")
-endif()
-configure_file(llm_prompt.cc.in ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc @ONLY)
+# The designer prompt is embedded at build time (appl_embed_prompt).
+appl_embed_prompt(${PROJECT_SOURCE_DIR}/prompts/designer.md llm_prompt.cc.in ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc)
 
 appl_add_module(agent
   SOURCES tools.cc selection.cc options.cc session.cc session_phase.cc session_tools.cc session_feedback.cc
           session_transcript.cc designer.cc designer_analysis.cc training_evaluator.cc machine.cc
-          llm_client.cc llm_parse.cc llm_designer.cc backend.cc ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc
+          llm_client.cc llm_parse.cc conversation.cc llm_designer.cc backend.cc ${CMAKE_CURRENT_BINARY_DIR}/llm_prompt.cc
   DEPS appl_policy appl_data appl_prior appl_tasks)
 # valijson is header-only and used only inside the module's sources; libcurl likewise.
 target_link_libraries(appl_agent PRIVATE valijson CURL::libcurl)

@@ -6,6 +6,7 @@
 #include <map>
 #include <sstream>
 
+#include "appl/agent/backend.h"
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/hash.h"
@@ -13,6 +14,7 @@
 #include "appl/core/strings.h"
 #include "appl/exec/executor.h"
 #include "appl/runtime/composer.h"
+#include "appl/runtime/llm_agent.h"
 #include "appl/runtime/tools.h"
 #include "appl/runtime/views.h"
 #include "appl/tasks/panda/env.h"
@@ -23,6 +25,12 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 const std::vector<std::string>& Exp2MethodNames() {
+  static const std::vector<std::string> names = {"appl",     "no-hl",           "no-interface",
+                                                 "no-prior", "no-verification", "appl-llm"};
+  return names;
+}
+
+const std::vector<std::string>& Exp2DefaultMethods() {
   static const std::vector<std::string> names = {"appl", "no-hl", "no-interface", "no-prior", "no-verification"};
   return names;
 }
@@ -49,7 +57,8 @@ json Exp2Outcome::ToJson() const {
           {"finish_reason", finish_reason},
           {"called", called},
           {"ran", ran},
-          {"input_sha256", input_sha256}};
+          {"input_sha256", input_sha256},
+          {"agent", agent}};
 }
 
 Exp2Outcome Exp2Outcome::FromJson(const json& j) {
@@ -71,6 +80,7 @@ Exp2Outcome Exp2Outcome::FromJson(const json& j) {
     o.called = j.at("called").get<std::vector<std::string>>();
     o.ran = j.at("ran").get<std::vector<std::string>>();
     o.input_sha256 = j.at("input_sha256");
+    o.agent = j.value("agent", json());
     return o;
   } catch (const json::exception& e) {
     throw Error(std::string("Exp. 2 outcome: ") + e.what());
@@ -100,15 +110,32 @@ namespace {
 
 // What an episode's outcome depends on: the method, the catalogue it was shown, the case,
 // the view seed and request budget, and the methods' version.
+fs::path LlmReplayFile(const Exp2Options& o, const tasks::panda::CaseSpec& c) {
+  return o.llm_replay.empty() ? fs::path() : o.llm_replay / "appl-llm" / (CaseFileStem(c.id) + ".llm.jsonl");
+}
+
+// The model that answers appl-llm: the option's, else the recorded transcript's.
+std::string LlmModel(const Exp2Options& o, const tasks::panda::CaseSpec& c) {
+  if (!o.llm.model.empty() || o.llm_replay.empty()) return o.llm.model;
+  return agent::RecordedModel(LlmReplayFile(o, c));
+}
+
 std::string InputHash(const std::string& method, const std::string& catalogue_sha, const tasks::panda::CaseSpec& c,
                       const Exp2Options& o) {
-  const json key = {{"method", method},
+  json key = {{"method", method},
                     {"catalogue", catalogue_sha},
                     {"policies", o.policies_identity},
                     {"case", c.ToJson()},
                     {"seed", o.seed},
                     {"max_requests", o.max_requests},
                     {"version", kExp2MethodsVersion}};
+  if (method == "appl-llm") {  // what the agent's answers depend on (not the endpoint, nor a replay)
+    key["llm"] = {{"model", LlmModel(o, c)},
+                  {"temperature", o.llm.temperature},
+                  {"max_tokens", o.llm.max_tokens},
+                  {"context_turns", o.llm_context_turns},
+                  {"prompt_sha256", runtime::RuntimePromptSha256()}};
+  }
   return Sha256Hex(key.dump());
 }
 
@@ -121,8 +148,20 @@ Exp2Outcome RunOne(const tasks::panda::LongHorizonTask& task, const std::string&
   runtime::SessionOptions so;
   so.max_requests = o.max_requests;
   runtime::RuntimeSession session(ex, view.catalogue, so);
-  const runtime::ComposerResult r = method == "no-hl" ? runtime::ComposeFixedOrder(session) : runtime::Compose(session);
+  runtime::ComposerResult r;
   Exp2Outcome out;
+  if (method == "appl-llm") {
+    runtime::LlmAgentOptions lo;
+    lo.llm = o.llm;
+    lo.context_turns = o.llm_context_turns;
+    lo.transcript = o.cache_dir / method / (CaseFileStem(c.id) + ".llm.jsonl");
+    lo.replay = LlmReplayFile(o, c);
+    const runtime::LlmAgentRun run = runtime::ComposeWithLlm(session, task.name(), c.description, lo);
+    r = run.result;
+    out.agent = run.ToJson();
+  } else {
+    r = method == "no-hl" ? runtime::ComposeFixedOrder(session) : runtime::Compose(session);
+  }
   out.method = method;
   out.case_id = c.id;
   out.suite = c.suite;
@@ -164,6 +203,16 @@ Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runt
                            const std::vector<tasks::panda::CaseSpec>& cases, const Exp2Options& options) {
   APPL_CHECK(!options.methods.empty(), "Exp. 2: no methods");
   for (const auto& m : options.methods) CheckExp2Method(m);
+  if (std::find(options.methods.begin(), options.methods.end(), "appl-llm") != options.methods.end()) {
+    APPL_CHECK(!options.cache_dir.empty(), "Exp. 2: appl-llm needs a cache directory (its transcripts go there)");
+    APPL_CHECK(!options.llm.model.empty() || !options.llm_replay.empty(),
+               "Exp. 2: appl-llm needs a model (or an earlier run's transcripts to replay)");
+    for (const auto& c : cases) {
+      const fs::path f = LlmReplayFile(options, c);
+      APPL_CHECK(f.empty() || fs::is_regular_file(f), "Exp. 2: appl-llm replay: ", f.string(),
+                 " is missing (the earlier run has no transcript of case ", c.id, ")");
+    }
+  }
   APPL_CHECK(catalogue.task == task.name(), "Exp. 2: the catalogue is of ", catalogue.task, ", the task is ",
              task.name());
   catalogue.Validate(task.spec());

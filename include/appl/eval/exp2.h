@@ -9,6 +9,9 @@
 //   no-interface     the embedded composer on the no-interface view (runtime/views.h)
 //   no-prior         ... on the no-prior view
 //   no-verification  ... on the no-verification view
+//   appl-llm         the LLM runtime agent (runtime/llm_agent.h) on the full interface; it
+//                    needs a model (Exp2Options::llm) or an earlier run's transcripts to
+//                    replay, so it is not among the default methods
 #pragma once
 
 #include <cstdint>
@@ -18,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "appl/agent/llm.h"
 #include "appl/exec/policy.h"
 #include "appl/runtime/catalogue.h"
 #include "appl/tasks/panda/cases.h"
@@ -33,8 +37,10 @@ inline constexpr const char* kExp2ResultsFormat = "appl-exp2-results";
 /// Bumped whenever a method's behaviour changes, so cached outcomes are recomputed.
 inline constexpr int kExp2MethodsVersion = 1;
 
-/// "appl", "no-hl", "no-interface", "no-prior", "no-verification".
+/// "appl", "no-hl", "no-interface", "no-prior", "no-verification", "appl-llm".
 const std::vector<std::string>& Exp2MethodNames();
+/// The methods that run offline without a model: all but "appl-llm".
+const std::vector<std::string>& Exp2DefaultMethods();
 /// Throws appl::Error naming the value and the known methods.
 void CheckExp2Method(const std::string& name);
 
@@ -48,6 +54,7 @@ struct Exp2Outcome {
   std::vector<std::string> called;  ///< as the method named them (a view's labels)
   std::vector<std::string> ran;     ///< the library policy each call ran
   std::string input_sha256;         ///< what the cache keys on
+  nlohmann::json agent;             ///< appl-llm: the agent's run (LlmAgentRun::ToJson); null otherwise
   nlohmann::json ToJson() const;
   static Exp2Outcome FromJson(const nlohmann::json& j);  ///< throws appl::Error naming the key
 };
@@ -68,15 +75,22 @@ struct PairedComparison {
 };
 
 struct Exp2Options {
-  std::vector<std::string> methods = Exp2MethodNames();
+  std::vector<std::string> methods = Exp2DefaultMethods();
   uint64_t seed = 0;       ///< the views' labels (the policies' sampling seed is the caller's)
   /// What the callables are, for the cache key (e.g. the library's catalogue.json SHA-256
   /// and the policies' sampling seed): an outcome is reused only for the same policies.
   std::string policies_identity;
   int max_requests = 128;  ///< runtime tool requests per episode
-  /// When set: <dir>/<method>/<case>.json per episode (reused when its inputs match) and
-  /// <dir>/<method>/<case>.transcript.jsonl.
+  /// When set: <dir>/<method>/<case>.json per episode (reused when its inputs match),
+  /// <dir>/<method>/<case>.transcript.jsonl and, for appl-llm, <case>.llm.jsonl.
+  /// Required for appl-llm.
   std::filesystem::path cache_dir;
+  /// appl-llm: the endpoint and model (the model may be left empty when replaying).
+  agent::LlmOptions llm;
+  int llm_context_turns = 6;
+  /// appl-llm: answer every request from <llm_replay>/appl-llm/<case>.llm.jsonl (the
+  /// episodes directory of an earlier run), offline.
+  std::filesystem::path llm_replay;
   ProgressBar* progress = nullptr;  ///< ticked once per (method, case)
 };
 

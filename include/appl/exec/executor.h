@@ -96,6 +96,7 @@ class Executor {
   int steps() const { return steps_; }
   int calls() const { return calls_; }
   const std::vector<std::string>& goal() const { return goal_; }
+  const ExecutorOptions& options() const { return options_; }
   const tasks::Env& env() const { return env_; }
   const PolicySet& policies() const { return policies_; }
 

@@ -79,6 +79,7 @@ class RuntimeSession {
   bool finished() const { return finished_; }
   const std::string& finish_reason() const { return finish_reason_; }
   const exec::Executor& executor() const { return executor_; }
+  const Catalogue& catalogue() const { return catalogue_; }
   const SessionOptions& options() const { return options_; }
 
  private:

@@ -1,6 +1,7 @@
 // The runtime module on drawer-exchange and buffer-exchange: the catalogue read from a
 // library directory, the runtime tools (request cap, malformed requests, transcript), and
-// the embedded composer on frozen task-level and composition cases.  The skill policies
+// the embedded composer on frozen task-level and composition cases, and the LLM runtime
+// agent against a scripted local endpoint.  The skill policies
 // are the reference planner skills (planner_skills.h: the task's planner pursuing each
 // skill's exit criterion, named like library policies), plus deliberately bad ones.
 #include <gtest/gtest.h>
@@ -14,6 +15,7 @@
 #include "appl/core/error.h"
 #include "appl/library/segmentation.h"
 #include "appl/runtime/composer.h"
+#include "appl/runtime/llm_agent.h"
 #include "appl/runtime/planner_skills.h"
 #include "appl/runtime/views.h"
 #include "appl/tasks/panda/cases.h"
@@ -21,6 +23,7 @@
 #include "appl/test_config.h"
 #include "appl/testing/expect_throws.h"
 #include "appl/testing/hold_still.h"
+#include "../../agent/test/llm_wire.h"
 
 namespace appl::runtime {
 namespace {
@@ -601,6 +604,157 @@ TEST(ComposerTest, PrefersAVerifiedPolicyWhoseApplicabilityCheckAdmitsTheState) 
   // read_contract reports the check; a catalogue that shows no support reports null.
   EXPECT_EQ(session.transcript()[2].tool, "read_contract");
   EXPECT_FALSE(session.transcript()[2].result.value.at("applicability").at("inside").get<bool>());
+}
+
+TEST(SummarizeSessionTest, ReadsTheComposersCountsBackFromTheTranscript) {
+  // What the LLM agent's outcomes are built from, checked against the composer's own
+  // bookkeeping on an episode with two switches and two regressions.
+  TestLibrary lib = PlannerLibrary("drawer-exchange");
+  AddBadPolicyFirst(lib, "drawer_open", std::make_unique<appl::testing::HoldStill>("drawer_open.still"));
+  AddBadPolicyFirst(lib, "red_to_pad",
+                    MakeFixedGoalPlanner(Task("drawer-exchange"), "red_to_pad.closer", {"drawer_closed"}));
+  Episode ep("drawer-exchange", "task/red-to-pad", lib.policies);
+  RuntimeSession session(*ep.executor, lib.catalogue);
+  const ComposerResult composed = Compose(session);
+  const ComposerResult read = SummarizeSession(session);
+  EXPECT_EQ(read.called, composed.called);
+  EXPECT_EQ(read.calls, composed.calls);
+  EXPECT_EQ(read.switches, 2);
+  EXPECT_EQ(read.regressions, 2);
+  EXPECT_EQ(read.goal_reached, composed.goal_reached);
+  EXPECT_EQ(read.episode_steps, composed.episode_steps);
+  EXPECT_EQ(read.finish_reason, composed.finish_reason);
+}
+
+// The LLM runtime agent against a scripted local endpoint (agent/test/llm_wire.h).
+class LlmAgentTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() / ("appl_llm_agent_" + std::to_string(::getpid()) + "_" +
+                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  LlmAgentOptions Options(const std::string& base_url, const std::string& name) {
+    LlmAgentOptions o;
+    o.llm.base_url = base_url;
+    o.llm.model = "test-model";
+    o.llm.request_timeout_s = 5;
+    o.llm.connect_timeout_s = 2;
+    o.llm.max_retries = 0;
+    o.transcript = root_ / (name + ".llm.jsonl");
+    return o;
+  }
+
+  fs::path root_;
+  TestLibrary lib_ = PlannerLibrary("drawer-exchange");
+};
+
+namespace wire = agent::llm_testing;
+
+json Step(const std::string& tool, const json& args, int k) {
+  return wire::Call("call_" + std::to_string(k), tool, args);
+}
+
+// catalogue, observe, one call of the drawer's policy until the drawer is open, finish.
+std::vector<wire::Scripted> OpenDrawerScript() {
+  const json call = {{"policy", "drawer_open.planner"},
+                     {"duration", 200},
+                     {"stop_when", {{{{"metric", "drawer_open"}, {"op", "=="}, {"value", 1}}}}}};
+  return {wire::Reply({Step("catalogue", json::object(), 0), Step("observe", {{"observation", false}}, 1)}),
+          wire::Reply({Step("read_contract", {{"policy", "drawer_open.planner"}}, 2)}),
+          wire::Text("The drawer must be opened first."),
+          wire::Reply({Step("call_policy", call, 3)}),
+          wire::Reply({Step("finish", {{"reason", "the drawer is open"}}, 4)})};
+}
+
+TEST_F(LlmAgentTest, ComposesThroughTheToolsAndReplaysOffline) {
+  std::vector<TranscriptEntry> live_tools;
+  ComposerResult live;
+  {
+    wire::ScriptServer server(OpenDrawerScript());
+    Episode ep("drawer-exchange", "task/open-drawer", lib_.policies);
+    RuntimeSession session(*ep.executor, lib_.catalogue);
+    const LlmAgentRun run =
+        ComposeWithLlm(session, "drawer-exchange", ep.spec.description, Options(server.base_url(), "live"));
+    EXPECT_EQ(run.stop_reason, "finish") << run.stop_detail;
+    EXPECT_TRUE(run.result.goal_reached);
+    EXPECT_EQ(run.result.called, (Calls{"drawer_open.planner"}));
+    EXPECT_EQ(run.result.finish_reason, "the drawer is open");
+    EXPECT_EQ(run.model_requests, 5);
+    EXPECT_EQ(run.tool_calls, 5);
+    EXPECT_EQ(session.requests(), 5);
+    const auto received = server.received();
+    ASSERT_EQ(received.size(), 5u);
+    for (const auto& r : received) {
+      const json body = r.Json();
+      wire::ExpectPaired(body.at("messages"));
+      EXPECT_EQ(body.at("messages")[0].at("content"), RuntimePrompt());
+      const std::string facts = body.at("messages")[1].at("content");
+      EXPECT_NE(facts.find("Instruction: " + ep.spec.description), std::string::npos) << facts;
+      EXPECT_NE(facts.find("must all hold at once: drawer_open"), std::string::npos) << facts;
+      EXPECT_EQ(body.at("tools").size(), 6u);
+    }
+    // The reply without a tool call was answered with a nudge naming the requests left.
+    const json third = received[3].Json().at("messages");
+    EXPECT_NE(third.back().at("content").get<std::string>().find("125 requests are left"), std::string::npos)
+        << third.back();
+    EXPECT_NE(received[4].Json().at("messages")[1].at("content").get<std::string>().find("goal holds: yes"),
+              std::string::npos);
+    live_tools = session.transcript();
+    live = run.result;
+    EXPECT_FALSE(fs::exists(root_ / "live.llm.jsonl.partial"));
+  }
+  // Offline: the recording answers every request; the episode is the same one.
+  Episode ep("drawer-exchange", "task/open-drawer", lib_.policies);
+  RuntimeSession session(*ep.executor, lib_.catalogue);
+  LlmAgentOptions o = Options("http://127.0.0.1:9/v1", "replayed");
+  o.replay = root_ / "live.llm.jsonl";
+  const LlmAgentRun run = ComposeWithLlm(session, "drawer-exchange", ep.spec.description, o);
+  EXPECT_EQ(run.replayed, 5);
+  EXPECT_EQ(run.attempts, 0);
+  EXPECT_EQ(run.result.called, live.called);
+  EXPECT_EQ(run.result.episode_steps, live.episode_steps);
+  EXPECT_EQ(TranscriptToJsonl(session.transcript()), TranscriptToJsonl(live_tools));
+  // Another episode's requests differ from the recording: a loud divergence.
+  Episode other("drawer-exchange", "task/lift-red", lib_.policies);
+  RuntimeSession other_session(*other.executor, lib_.catalogue);
+  o.transcript = root_ / "diverged.llm.jsonl";
+  APPL_EXPECT_THROWS_MESSAGE(ComposeWithLlm(other_session, "drawer-exchange", other.spec.description, o),
+                     agent::LlmReplayDivergence, "request");
+}
+
+TEST_F(LlmAgentTest, AnIdleModelEndsTheConversationAndTheAgentFinishes) {
+  wire::ScriptServer server({wire::Text("thinking"), wire::Text("still thinking"), wire::Text("done?")});
+  Episode ep("drawer-exchange", "task/open-drawer", lib_.policies);
+  RuntimeSession session(*ep.executor, lib_.catalogue);
+  const LlmAgentRun run = ComposeWithLlm(session, "drawer-exchange", ep.spec.description, Options(server.base_url(), "idle"));
+  EXPECT_EQ(run.stop_reason, "idle");
+  EXPECT_TRUE(session.finished());
+  EXPECT_EQ(run.result.calls, 0);
+  EXPECT_FALSE(run.result.goal_reached);
+  EXPECT_NE(session.finish_reason().find("the agent stopped (idle)"), std::string::npos) << session.finish_reason();
+  ASSERT_EQ(session.requests(), 1);  // only the finish the agent made itself
+}
+
+TEST_F(LlmAgentTest, TheEpisodesRequestCapEndsTheConversationAndOnlyTheLastTurnsAreSent) {
+  std::vector<wire::Scripted> script;
+  for (int k = 0; k < 12; ++k) script.push_back(wire::Reply({Step("observe", {{"observation", false}}, k)}));
+  wire::ScriptServer server(script);
+  Episode ep("drawer-exchange", "task/open-drawer", lib_.policies);
+  SessionOptions so;
+  so.max_requests = 9;
+  RuntimeSession session(*ep.executor, lib_.catalogue, so);
+  const LlmAgentRun run = ComposeWithLlm(session, "drawer-exchange", ep.spec.description, Options(server.base_url(), "cap"));
+  EXPECT_EQ(run.stop_reason, "request-limit");
+  EXPECT_EQ(run.model_requests, 9);
+  EXPECT_EQ(session.requests(), 9);
+  EXPECT_FALSE(session.finished());  // no request was left for finish
+  // The ninth request: system, facts, and the last six turns (one call and its result each).
+  const json last = server.received().back().Json().at("messages");
+  EXPECT_EQ(last.size(), 2u + 6 * 2);
+  EXPECT_NE(last[1].at("content").get<std::string>().find("2 earlier turns were left out"), std::string::npos);
 }
 
 }  // namespace
