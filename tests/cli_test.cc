@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 
 #include <cstdlib>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -169,10 +170,28 @@ TEST(CliTest, TrainPolicyInfoAndRollout) {
   EXPECT_NE(r.out.find("task        pick-place-wall"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("seeds       train 0, loader 100, diffusion 200"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("down dims [16, 32]"), std::string::npos) << r.out;
-  r = Cli("rollout --policy " + dir.string() + " --split dev --cell LL --limit 2 --threads 1 --quiet");
+  const fs::path traces = Scratch() / "traces";
+  r = Cli("rollout --policy " + dir.string() + " --split dev --cell LL --limit 2 --threads 1 --quiet --trace " +
+          traces.string());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("iid "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("/2)"), std::string::npos) << r.out;  // two layouts ran
+  {
+    // One trace per episode: a header, then one row per control step; the first row
+    // starts a chunk and holds the layout's first observation.
+    std::istringstream trace(Slurp(traces / "trace-dev_LL_00.csv"));
+    std::string header, first, line;
+    std::getline(trace, header);
+    std::getline(trace, first);
+    int rows = 1;
+    while (std::getline(trace, line)) ++rows;
+    EXPECT_EQ(header.rfind("step,new_chunk,act_", 0), 0u) << header;
+    EXPECT_NE(header.find(",hand_pos_2,"), std::string::npos) << header;
+    EXPECT_EQ(first.rfind("0,1,", 0), 0u) << first;
+    EXPECT_GE(rows, 2);
+    EXPECT_EQ(std::count(header.begin(), header.end(), ','), std::count(first.begin(), first.end(), ','));
+    EXPECT_TRUE(fs::exists(traces / "trace-dev_LL_01.csv"));
+  }
   r = Cli("policy fit " + dir.string() + " --data " + h5.string() + " --every 20 --quiet");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("open-loop fit of " + dir.string()), std::string::npos) << r.out;

@@ -1,7 +1,10 @@
 #include "appl/policy/rollout.h"
 
+#include <cstdio>
 #include <memory>
+#include <sstream>
 
+#include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/core/log.h"
 #include "appl/core/rng.h"
@@ -11,6 +14,40 @@
 namespace appl::policy {
 
 void CheckCompatible(const Policy& policy, const tasks::SingleSkillTask& task) { CheckCompatible(policy, task.spec()); }
+
+namespace {
+
+// The header of a rollout trace: step, new_chunk, act_<action>, <field>[_<k>] of the
+// observation, then the metrics.
+std::string TraceHeader(const tasks::TaskSpec& spec) {
+  std::ostringstream os;
+  os << "step,new_chunk";
+  for (const auto& a : spec.action_names) os << ",act_" << a;
+  for (const auto& f : spec.schema.fields()) {
+    if (f.dim == 1) {
+      os << ',' << f.name;
+      continue;
+    }
+    for (int k = 0; k < f.dim; ++k) os << ',' << f.name << '_' << k;
+  }
+  for (const auto& m : spec.metrics) os << ',' << m.name;
+  os << '\n';
+  return os.str();
+}
+
+void TraceRow(std::ostringstream& os, int step, bool new_chunk, const std::vector<double>& obs,
+              const std::vector<double>& action, const std::vector<double>& metrics) {
+  char buf[32];
+  os << step << ',' << (new_chunk ? 1 : 0);
+  for (const auto* v : {&action, &obs, &metrics})
+    for (double x : *v) {
+      std::snprintf(buf, sizeof buf, ",%.6g", x);
+      os << buf;
+    }
+  os << '\n';
+}
+
+}  // namespace
 
 std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tasks::SingleSkillTask& task,
                                                  const std::vector<tasks::Layout>& layouts,
@@ -22,7 +59,10 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
     std::unique_ptr<tasks::SingleSkillEnv> env;
     std::unique_ptr<ActionStream> stream;
     bool done = false;
+    bool fresh = false;  // the queue holds a chunk no action was taken from yet
+    std::ostringstream trace;
   };
+  const bool tracing = !options.trace_dir.empty();
   std::vector<Slot> slots(layouts.size());
   for (size_t i = 0; i < layouts.size(); ++i) {
     slots[i].env = std::make_unique<tasks::SingleSkillEnv>(task, layouts[i]);
@@ -30,6 +70,7 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
     slots[i].stream = std::make_unique<ActionStream>(
         policy, DeriveSeed("rollout", options.seed, layouts[i].seed, layouts[i].index));
     slots[i].stream->Start(slots[i].env->observation());
+    if (tracing) slots[i].trace << TraceHeader(task.spec());
   }
   size_t remaining = slots.size();
   while (remaining > 0) {
@@ -47,11 +88,19 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
         rngs.push_back(stream.rng());
       }
       const std::vector<double> chunk = policy.PredictChunk(timelines, rngs);
-      for (size_t j = 0; j < n; ++j) slots[need[first + j]].stream->SetChunk(&chunk[j * ta * a]);
+      for (size_t j = 0; j < n; ++j) {
+        slots[need[first + j]].stream->SetChunk(&chunk[j * ta * a]);
+        slots[need[first + j]].fresh = true;
+      }
     }
     for (auto& s : slots) {
       if (s.done) continue;
-      s.env->Step(s.stream->NextAction());
+      const std::vector<double> action = s.stream->NextAction();
+      const std::vector<double> obs = tracing ? s.env->observation() : std::vector<double>();
+      const int step = s.env->step_count();
+      s.env->Step(action);
+      if (tracing) TraceRow(s.trace, step, s.fresh, obs, action, s.env->metrics());
+      s.fresh = false;
       s.stream->Observe(s.env->observation());
       if (s.env->success() || s.env->step_count() >= cap) {
         s.done = true;
@@ -69,6 +118,15 @@ std::vector<tasks::LayoutOutcome> RolloutLayouts(const Policy& policy, const tas
     out[i].steps = env.step_count();
     out[i].warnings = env.warning_count();
     out[i].final_metrics = env.metrics();
+  }
+  if (tracing) {
+    std::filesystem::create_directories(options.trace_dir);
+    for (size_t i = 0; i < slots.size(); ++i) {
+      std::string stem = layouts[i].Id();
+      for (char& ch : stem)
+        if (ch == '/') ch = '_';
+      WriteFileAtomic(options.trace_dir / ("trace-" + stem + ".csv"), slots[i].trace.str());
+    }
   }
   return out;
 }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <vector>
 
 #include "appl/policy/policy.h"
@@ -19,6 +20,10 @@ namespace appl::policy {
 struct RolloutOptions {
   uint64_t seed = 0;    ///< with each layout's seed and index, seeds that episode's noise
   int max_batch = 256;  ///< at most this many environments per network call
+  /// When set, one CSV per episode, trace-<split>_<cell>_<index>.csv (docs/formats.md,
+  /// "Rollout traces"): per control step the observation the action was chosen from, the
+  /// action, whether it began a new chunk, and the metrics after the step.
+  std::filesystem::path trace_dir;
 };
 
 /// Runs one episode per layout; every action is decoded through the policy's prior
