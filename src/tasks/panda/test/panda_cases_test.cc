@@ -105,7 +105,9 @@ TEST(PandaCasesTest, PlannerSolvesASampleOfEverySuite) {
   for (const auto* task : LongHorizonTasks()) {
     for (const char* suite : kCaseSuites) {
       const auto cases = CasesOf(*task, suite);
-      for (size_t i = 0; i < cases.size() && i < 2; ++i) {
+      // The first case of each suite (the tasks' PlannerSolvesCases run more of them, and
+      // appl planner --task T --suite all runs every one).
+      for (size_t i = 0; i < cases.size() && i < 1; ++i) {
         const CaseOutcome o = RunPlannerOnCase(*task, cases[i]);
         EXPECT_TRUE(o.success) << task->name() << " " << cases[i].id << " after " << o.steps << " steps";
         EXPECT_EQ(o.warnings, 0) << cases[i].id;

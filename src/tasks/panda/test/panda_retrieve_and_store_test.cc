@@ -84,12 +84,13 @@ TaskChecks Checks() {
   // nothing moves while the robot holds still for 5 s
   c.still_fields = {{"block_pos", 1e-4}};
   c.check_still = [](const PandaEnv& env) { EXPECT_NEAR(env.Metric("drawer_disp"), 0.0, 1e-4); };
-  // the twelve demonstration layouts (those of appl demos --n 12)
-  c.demo_layouts = 12;
+  // half of the twelve demonstration layouts (those of appl demos --n 12; the main job
+  // records all twelve and replays each exactly and through the IK)
+  c.demo_layouts = 6;
   c.max_success_step = 700;
   c.check_demo = CheckGraspDuringDemo;
   c.exact_replay = {0};
-  c.ik_replay = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
+  c.ik_replay = {0, 5, 9, 11};
   c.accepted_goals = {{"drawer_closed", "block_in_tunnel"}, {"drawer_open", "block_out_of_tunnel"}};
   c.rejected_goals = {
       {{"handle_grasped"}, "is not pursued"},
