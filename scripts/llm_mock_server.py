@@ -18,7 +18,7 @@ the server answers 500.
 
 A script may instead hold one list of replies per conversation, for agents that hold
 many (the runtime agent has one per episode):
-  {"conversations": [{"match": "task/open-drawer", "replies": [...]}, ...]}
+  {"conversations": [{"match": "Instruction: only open the drawer", "replies": [...]}, ...]}
 A request belongs to the first conversation whose "match" text appears in its first user
 message (the runtime agent's facts name the case's instruction); a request without any
 assistant message starts that conversation over from its first reply.  A request that

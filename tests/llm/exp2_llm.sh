@@ -44,12 +44,17 @@ for case in cases:
                {"tool_calls": [{"name": "observe", "arguments": "{observation: false"}]}]
     replies += [{"tool_calls": [{"name": e["tool"], "arguments": e["args"]}]} for e in calls]
     match = "Instruction: " + described[case] + "\n"
-    if match in conversations:
-        assert conversations[match] == replies, f"{case}: shares its instruction with another case but not its calls"
+    if match in conversations:  # one conversation serves both: their calls must agree (notes may differ)
+        acts = lambda rs: [r for r in rs if "tool_calls" not in r or r["tool_calls"][0]["name"] != "notebook"]
+        assert acts(conversations[match]) == acts(replies), f"{case}: shares its instruction with another case but not its calls"
+        continue
     conversations[match] = replies
-script = {"conversations": [{"match": m, "replies": r} for m, r in conversations.items()]}
+matches = list(conversations)
+script = {"conversations": [{"match": m, "replies": r} for m, r in conversations.items()],
+          "cases": {c: matches.index("Instruction: " + described[c] + "\n") for c in cases}}  # for the checks below
 (work / "script.json").write_text(json.dumps(script, indent=1))
-print("script:", sum(len(r) for r in conversations.values()), "replies in", len(conversations), "conversations")
+print("script:", sum(len(r) for r in conversations.values()), "replies in", len(conversations), "conversations for",
+      len(cases), "cases")
 PY
 
 python3 "$root/scripts/llm_mock_server.py" "$work/script.json" --port 0 --port-file "$work/port" \
@@ -76,7 +81,7 @@ python3 - "$work" "$sent" "${cases[@]}" <<'PY'
 import json, pathlib, sys
 work, sent, cases = pathlib.Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3:]
 script = json.loads((work / "script.json").read_text())
-replies = sum(len(c["replies"]) for c in script["conversations"])
+replies = sum(len(script["conversations"][k]["replies"]) for k in script["cases"].values())
 assert sent == replies, f"{sent} requests for {replies} scripted replies"
 ep = lambda run, method: work / run / "drawer-exchange/episodes" / method
 same = ("goal_reached", "goal_step", "episode_steps", "calls", "called", "ran")
