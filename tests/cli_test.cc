@@ -265,7 +265,8 @@ TEST(CliTest, Exp2RefusesBadFlagsWithoutWriting) {
   ExpectError(Cli("exp2 --segmentation " + seg + " --library x" + tail), "give --library DIR (repeatable");
   ExpectError(Cli("exp2" + tail), "give --library DIR (repeatable");
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,vla" + tail),
-              "Exp. 2 method 'vla': unknown (known: appl, no-hl, no-interface, no-prior, no-verification, appl-llm)");
+              "Exp. 2 method 'vla': unknown (known: appl, no-hl, no-interface, no-prior, no-verification, appl-llm, dp, "
+              "single-prior)");
   // The LLM runtime agent's flags belong to appl-llm, which needs a model or a replay.
   ExpectError(Cli("exp2 --segmentation " + seg + " --llm-model m" + tail),
               "--llm-model: only when --methods includes appl-llm (the other methods ask no model)");
@@ -274,6 +275,11 @@ TEST(CliTest, Exp2RefusesBadFlagsWithoutWriting) {
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl-llm --replay " + (Scratch() / "none").string() + tail),
               "does not exist or is not a directory (expected the --out directory of an earlier run)");
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,appl" + tail), "'appl' is given twice");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --dp " + Scratch().string() + tail),
+              "--dp: only when --methods includes dp");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods dp" + tail), "method dp needs its full-task policy");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods dp --dp " + (Scratch() / "nopkg").string() + tail),
+              "nopkg/manifest.json");
   ExpectError(Cli("exp2 --segmentation " + seg + " --suite x" + tail), "--suite x: must be motion");
   ExpectError(Cli("exp2 --segmentation " + seg + " --case task/nothing" + tail), "--case task/nothing: no case");
   ExpectError(Cli("exp2 --segmentation " + seg + " --quiet"), "--out DIR is required");

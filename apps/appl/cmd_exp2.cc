@@ -3,6 +3,7 @@
 // `appl exp2 report DIR` summing the tasks of a run directory.
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <optional>
 
 #include <nlohmann/json.hpp>
@@ -13,6 +14,7 @@
 #include "appl/core/log.h"
 #include "appl/core/strings.h"
 #include "appl/eval/exp2.h"
+#include "appl/exec/policy.h"
 #include "appl/library/library.h"
 #include "appl/policy/trainer.h"
 #include "appl/runtime/catalogue.h"
@@ -54,7 +56,7 @@ AgentBackendUse Exp2BackendUse(bool llm) {
 
 int Report(const Args& args) {
   APPL_CHECK(args.Has("DIR"), "appl exp2 report: missing DIR (usage: appl exp2 report DIR)");
-  for (const char* f : {"library", "segmentation", "out", "methods", "case", "suite", "cases"})
+  for (const char* f : {"library", "segmentation", "out", "methods", "case", "suite", "cases", "dp", "single-prior"})
     APPL_CHECK(!args.Has(f), "appl exp2 report: --", f, " belongs to a run, not to a report (usage: appl exp2 report DIR)");
   const fs::path dir = args.Get("DIR");
   APPL_CHECK(fs::is_directory(dir), "appl exp2 report ", dir.string(), ": not a directory");
@@ -110,8 +112,8 @@ int Run(const Args& args) {
     std::string identity;
   };
   std::vector<Source> sources;
+  if (!libraries.empty() || args.Has("dp") || args.Has("single-prior")) policy::ConfigureTorch(ThreadsFlag(args));
   if (!libraries.empty()) {
-    policy::ConfigureTorch(ThreadsFlag(args));
     for (const auto& dir : libraries) {
       const library::Library lib = library::LoadLibrary(dir);
       Source s;
@@ -139,8 +141,29 @@ int Run(const Args& args) {
       APPL_CHECK(sources[i].catalogue.task != sources[j].catalogue.task, "appl exp2: two libraries of ",
                  sources[i].catalogue.task, " (", sources[j].label, ", ", sources[i].label, ")");
 
+  // The full-task policies of dp and single-prior, by task (each package's manifest names its task).
+  std::map<std::string, exec::PolicySet> full_task;
+  std::map<std::string, std::map<std::string, std::string>> full_task_identity;
+  for (const char* method : {"dp", "single-prior"}) {
+    const std::vector<std::string> dirs = args.GetAll(method);
+    const bool wanted = std::find(o.methods.begin(), o.methods.end(), method) != o.methods.end();
+    APPL_CHECK(dirs.empty() || wanted, "--", method, ": only when --methods includes ", method);
+    for (const auto& dir : dirs) {
+      const json manifest = ReadJsonFile(std::string("--") + method, (fs::path(dir) / "manifest.json").string());
+      const std::string task = manifest.value("task", "");
+      APPL_CHECK(std::any_of(sources.begin(), sources.end(), [&](const Source& s) { return s.catalogue.task == task; }),
+                 "--", method, " ", dir, ": a policy of task '", task, "', and no --library or --segmentation is of it");
+      APPL_CHECK(full_task[task].Find(method) == nullptr, "--", method, ": two policies of ", task);
+      full_task[task].Add(exec::LoadPackagePolicy(dir, method, o.seed));
+      full_task_identity[task][method] =
+          Sha256Hex(ReadFile(fs::path(dir) / "manifest.json")) + " seed " + std::to_string(o.seed);
+    }
+  }
+
   for (auto& src : sources) {
     const auto& task = tasks::panda::FindLongHorizonTask(src.catalogue.task);
+    o.full_task = full_task.count(task.name()) ? &full_task.at(task.name()) : nullptr;
+    o.full_task_identity = full_task_identity[task.name()];
     const std::vector<std::string> ids = args.GetAll("case");
     const std::vector<tasks::panda::CaseSpec> cases = SelectCases(task, ids, ids.empty() ? suite : "", cases_file);
     APPL_CHECK(!cases.empty(), "appl exp2: no ", suite, " cases of ", task.name(), cases_file.empty() ? "" : " in ",
@@ -173,7 +196,10 @@ Command MakeExp2Command() {
       "the full interface), no-hl (the fixed demonstrated-order rule), no-interface, no-prior and no-verification "
       "(the embedded composer on those views of the catalogue, docs/runtime.md), and appl-llm (the LLM runtime "
       "agent on the full interface: give --llm-model and --llm-base-url, or --replay DIR to answer every request "
-      "from an earlier run's transcripts offline; not among the default methods).  Every (method, case) episode is "
+      "from an earlier run's transcripts offline), dp and single-prior (one policy trained on the complete "
+      "demonstrations, B0 or one designed full-task prior, called from the start without a runtime agent until "
+      "the goal or the episode cap: give its package with --dp DIR or --single-prior DIR).  The last three are "
+      "not among the default methods.  Every (method, case) episode is "
       "cached under --out/<task>/episodes by the hash of its inputs (the library's catalogue.json, the view, the "
       "case, the seeds), so an interrupted run resumes and a rerun with more methods or cases runs only what is "
       "new.  Per task it writes results.json, table.md (successes per suite), paired.md (exact two-sided McNemar "
@@ -194,6 +220,10 @@ Command MakeExp2Command() {
              {"suite", "NAME", "motion, task, composition or all", "all", false},
              {"case", "ID", "only this case (repeatable), e.g. task/red-to-pad", "", false, true},
              {"cases", "FILE", "read cases from this case file instead of the task's frozen cases", "", false},
+             {"dp", "DIR", "with method dp: a policy package trained on a task's complete demonstrations (appl train, "
+              "no --skill); repeat for more tasks", "", false, true},
+             {"single-prior", "DIR", "with method single-prior: the same, trained with one full-task prior", "", false,
+              true},
              {"seed", "N", "the policies' sampling seed and the views' labels", "0", false},
              {"max-requests", "N", "runtime tool requests per episode", "128", false},
              {"threads", "N", "LibTorch threads", DefaultThreads(), false},

@@ -25,10 +25,12 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 const std::vector<std::string>& Exp2MethodNames() {
-  static const std::vector<std::string> names = {"appl",     "no-hl",           "no-interface",
-                                                 "no-prior", "no-verification", "appl-llm"};
+  static const std::vector<std::string> names = {"appl",     "no-hl",           "no-interface", "no-prior",
+                                                 "no-verification", "appl-llm", "dp",           "single-prior"};
   return names;
 }
+
+bool IsFullTaskMethod(const std::string& method) { return method == "dp" || method == "single-prior"; }
 
 const std::vector<std::string>& Exp2DefaultMethods() {
   static const std::vector<std::string> names = {"appl", "no-hl", "no-interface", "no-prior", "no-verification"};
@@ -129,6 +131,7 @@ std::string InputHash(const std::string& method, const std::string& catalogue_sh
                     {"seed", o.seed},
                     {"max_requests", o.max_requests},
                     {"version", kExp2MethodsVersion}};
+  if (IsFullTaskMethod(method)) key["full_task"] = o.full_task_identity.at(method);
   if (method == "appl-llm") {  // what the agent's answers depend on (not the endpoint, nor a replay)
     key["llm"] = {{"model", LlmModel(o, c)},
                   {"temperature", o.llm.temperature},
@@ -137,6 +140,52 @@ std::string InputHash(const std::string& method, const std::string& catalogue_sh
                   {"prompt_sha256", runtime::RuntimePromptSha256()}};
   }
   return Sha256Hex(key.dump());
+}
+
+// dp and single-prior: no runtime agent.  The full-task policy is called from the start
+// for the longest call, again and again (each call continues its action queue), until the
+// goal holds or the episode cap is reached.  The transcript records each call as a
+// call_policy request, like an agent's.
+Exp2Outcome RunFullTask(const tasks::panda::LongHorizonTask& task, const std::string& method,
+                        const tasks::panda::CaseSpec& c, const Exp2Options& o, std::string* transcript) {
+  tasks::panda::PandaEnv env(task, c.layout);
+  tasks::panda::PrepareCase(env, c);
+  exec::Executor ex(env, *o.full_task, c.goal);
+  Exp2Outcome out;
+  out.method = method;
+  out.case_id = c.id;
+  out.suite = c.suite;
+  const json call = {{"policy", method}, {"duration", exec::kMaxCallSteps}};
+  std::vector<runtime::TranscriptEntry> entries;
+  while (!ex.finished()) {
+    const exec::CallOutcome r = ex.Call(call);
+    runtime::TranscriptEntry e;
+    e.turn = static_cast<int>(entries.size()) + 1;
+    e.tool = "call_policy";
+    e.args = call;
+    e.result = r.ok ? agent::ToolResult::Ok(r.ToJson()) : agent::ToolResult::Fail(r.error);
+    entries.push_back(std::move(e));
+    if (!r.ok) {
+      out.finish_reason = "the policy was refused: " + r.error.message;
+      break;
+    }
+    ++out.calls;
+    out.called.push_back(method);
+    out.ran.push_back(method);
+    if (r.reason == exec::StopReason::kPolicyError || r.steps == 0) {  // it cannot go on
+      out.finish_reason = "the policy stopped: " + std::string(exec::StopReasonName(r.reason)) +
+                          (r.detail.empty() ? "" : " (" + r.detail + ")");
+      break;
+    }
+  }
+  if (out.finish_reason.empty())
+    out.finish_reason = ex.goal_reached() ? "the goal holds" : "the episode cap was reached";
+  out.goal_reached = ex.goal_reached();
+  out.goal_step = ex.goal_step();
+  out.episode_steps = ex.steps();
+  out.requests = static_cast<int>(entries.size());
+  *transcript = runtime::TranscriptToJsonl(entries);
+  return out;
 }
 
 Exp2Outcome RunOne(const tasks::panda::LongHorizonTask& task, const std::string& method,
@@ -224,6 +273,13 @@ Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runt
   result.catalogue_sha256 = Sha256Hex(catalogue.ToJson().dump());
   result.methods = options.methods;
   result.cases = cases;
+  for (const auto& m : options.methods) {
+    if (!IsFullTaskMethod(m)) continue;
+    APPL_CHECK(options.full_task != nullptr && options.full_task->Find(m) != nullptr &&
+                   options.full_task_identity.count(m) > 0,
+               "Exp. 2: method ", m, " needs its full-task policy (trained on the complete demonstrations of ",
+               task.name(), ")");
+  }
   for (const auto& method : options.methods) {
     const runtime::LibraryView view = runtime::MakeView(catalogue, policies, ViewOf(method), options.seed);
     const std::string view_sha = Sha256Hex(view.catalogue.ToJson().dump() + "\n" + result.catalogue_sha256);
@@ -247,7 +303,8 @@ Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runt
       }
       if (!done) {
         std::string transcript;
-        Exp2Outcome o = RunOne(task, method, view, c, options, &transcript);
+        Exp2Outcome o = IsFullTaskMethod(method) ? RunFullTask(task, method, c, options, &transcript)
+                                                 : RunOne(task, method, view, c, options, &transcript);
         o.input_sha256 = hash;
         if (!dir.empty()) {
           WriteFileAtomic(dir / (CaseFileStem(c.id) + ".transcript.jsonl"), transcript);

@@ -12,10 +12,17 @@
 //   appl-llm         the LLM runtime agent (runtime/llm_agent.h) on the full interface; it
 //                    needs a model (Exp2Options::llm) or an earlier run's transcripts to
 //                    replay, so it is not among the default methods
+//   dp               Diffusion Policy trained on the whole task (B0 on the complete
+//                    demonstrations), no runtime agent: called from the start for the
+//                    longest call again and again until the goal holds or the episode cap
+//   single-prior     the same with one prior designed for the whole task (SinglePrior)
+// The last two need their trained package (Exp2Options::full_task), so they are not
+// among the default methods either.
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -37,10 +44,13 @@ inline constexpr const char* kExp2ResultsFormat = "appl-exp2-results";
 /// Bumped whenever a method's behaviour changes, so cached outcomes are recomputed.
 inline constexpr int kExp2MethodsVersion = 1;
 
-/// "appl", "no-hl", "no-interface", "no-prior", "no-verification", "appl-llm".
+/// "appl", "no-hl", "no-interface", "no-prior", "no-verification", "appl-llm", "dp",
+/// "single-prior".
 const std::vector<std::string>& Exp2MethodNames();
-/// The methods that run offline without a model: all but "appl-llm".
+/// The methods that need only the library: all but "appl-llm", "dp" and "single-prior".
 const std::vector<std::string>& Exp2DefaultMethods();
+/// Whether `method` runs one full-task policy without a runtime agent (dp, single-prior).
+bool IsFullTaskMethod(const std::string& method);
 /// Throws appl::Error naming the value and the known methods.
 void CheckExp2Method(const std::string& name);
 
@@ -91,6 +101,10 @@ struct Exp2Options {
   /// appl-llm: answer every request from <llm_replay>/appl-llm/<case>.llm.jsonl (the
   /// episodes directory of an earlier run), offline.
   std::filesystem::path llm_replay;
+  /// dp, single-prior: the full-task policy of each, by method name (a policy named like
+  /// the method), and what it is for the cache key (e.g. its manifest's SHA-256 and seed).
+  const exec::PolicySet* full_task = nullptr;
+  std::map<std::string, std::string> full_task_identity;
   ProgressBar* progress = nullptr;  ///< ticked once per (method, case)
 };
 

@@ -1,7 +1,9 @@
 // The Exp. 2 runner on drawer-exchange with the reference planner skills (no training):
-// methods on frozen cases, the cache and its key, the report files, the exact McNemar test.
+// methods on frozen cases, the cache and its key, the report files, the exact McNemar test,
+// and the full-task methods (dp, single-prior) with stand-in policies.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <unistd.h>
 
@@ -12,6 +14,7 @@
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
 #include "appl/testing/expect_throws.h"
+#include "appl/testing/hold_still.h"
 
 namespace appl::eval {
 namespace {
@@ -97,6 +100,56 @@ TEST(Exp2Test, MethodsOnCasesCachedAndReported) {
   foreign[0].task = "buffer-exchange";
   APPL_EXPECT_THROWS_MESSAGE(RunExp2Task(task, lib.catalogue, lib.policies, "x", foreign, o), Error,
                              "case task/red-to-pad is of buffer-exchange");
+  fs::remove_all(dir);
+}
+
+TEST(Exp2Test, FullTaskMethodsRunOnePolicyWithoutAnAgentUntilTheGoalOrTheCap) {
+  // Stand-ins for the trained full-task packages: the planner pursuing the whole task,
+  // and one pursuing only the lifted red block, which holds it there, short of the goal,
+  // until the episode cap (about 40 s of simulation).
+  const auto& task = tasks::panda::FindLongHorizonTask("drawer-exchange");
+  const json seg = json::parse(ReadFile(std::string(APPL_SOURCE_DIR) + "/docs/results/exp2/drawer-exchange/segmentation.json"));
+  const runtime::PlannerSkills lib = runtime::MakePlannerSkills(task, runtime::CatalogueFromSegmentation(seg));
+  exec::PolicySet full;
+  full.Add(runtime::MakeFixedGoalPlanner(task, "dp", {"success"}));
+  full.Add(runtime::MakeFixedGoalPlanner(task, "single-prior", {"red_lifted"}));
+  const fs::path dir = fs::temp_directory_path() / ("appl_exp2_full_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  Exp2Options o;
+  o.methods = {"dp", "single-prior"};
+  o.cache_dir = dir / "episodes";
+  o.policies_identity = "planner-skills";
+  o.full_task = &full;
+  o.full_task_identity = {{"dp", "planner"}, {"single-prior", "lift only"}};
+  const auto cases = Cases({"motion/0"});
+  const Exp2TaskResult r = RunExp2Task(task, lib.catalogue, lib.policies, "planner skills", cases, o);
+  const Exp2Outcome* dp = r.Find("dp", "motion/0");
+  ASSERT_NE(dp, nullptr);
+  EXPECT_TRUE(dp->goal_reached);
+  EXPECT_EQ(dp->finish_reason, "the goal holds");
+  EXPECT_GT(dp->episode_steps, 300);  // more than one call: each continued the last
+  EXPECT_EQ(dp->calls, (dp->episode_steps + 299) / 300);
+  EXPECT_EQ(dp->called, std::vector<std::string>(dp->calls, "dp"));
+  EXPECT_EQ(dp->goal_step, dp->episode_steps);
+  const Exp2Outcome* lift = r.Find("single-prior", "motion/0");
+  EXPECT_FALSE(lift->goal_reached);
+  EXPECT_EQ(lift->finish_reason, "the episode cap was reached");
+  EXPECT_EQ(lift->episode_steps, 5000);
+  EXPECT_EQ(lift->calls, 17);  // 16 x 300 + 200
+  const std::string transcript = ReadFile(dir / "episodes/single-prior/motion_0.transcript.jsonl");
+  EXPECT_EQ(std::count(transcript.begin(), transcript.end(), '\n'), lift->requests);
+  EXPECT_EQ(lift->requests, lift->calls);
+  // Cached by the package's identity.
+  EXPECT_EQ(RunExp2Task(task, lib.catalogue, lib.policies, "planner skills", cases, o).reused, 2);
+  Exp2Options other = o;
+  other.methods = {"dp"};
+  other.full_task_identity["dp"] = "another package";
+  EXPECT_EQ(RunExp2Task(task, lib.catalogue, lib.policies, "planner skills", cases, other).reused, 0);
+  // Without its package the method is refused before anything runs.
+  Exp2Options missing = o;
+  missing.full_task = nullptr;
+  APPL_EXPECT_THROWS_MESSAGE(RunExp2Task(task, lib.catalogue, lib.policies, "x", cases, missing), Error,
+                             "method dp needs its full-task policy");
   fs::remove_all(dir);
 }
 
