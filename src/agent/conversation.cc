@@ -109,9 +109,7 @@ ConversationStats RunConversation(ChatClient& client, const Conversation& c) {
         if (!cost_given && (!c.charged || c.charged(call.name))) {  // a reply's tokens go to its first charged call
           cost.input_tokens = reply.prompt_tokens;
           cost.output_tokens = reply.completion_tokens;
-          cost.usd = (static_cast<double>(reply.prompt_tokens) * opt.usd_per_mtok_input +
-                      static_cast<double>(reply.completion_tokens) * opt.usd_per_mtok_output) /
-                     1e6;
+          cost.usd = opt.Usd(reply.prompt_tokens, reply.completion_tokens);
           cost_given = true;
         }
         answer = c.call(call, cost);

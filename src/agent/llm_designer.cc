@@ -140,9 +140,7 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
   run.replayed = client.replayed();
   run.prompt_tokens = client.prompt_tokens();
   run.completion_tokens = client.completion_tokens();
-  run.usd = (static_cast<double>(run.prompt_tokens) * opt.usd_per_mtok_input +
-             static_cast<double>(run.completion_tokens) * opt.usd_per_mtok_output) /
-            1e6;
+  run.usd = opt.Usd(run.prompt_tokens, run.completion_tokens);
   client.Append({{"kind", "end"},
                  {"stop_reason", run.stop_reason},
                  {"stop_detail", run.stop_detail},

@@ -170,9 +170,7 @@ LlmAgentRun ComposeWithLlm(RuntimeSession& session, const std::string& task, con
   run.replayed = client.replayed();
   run.prompt_tokens = client.prompt_tokens();
   run.completion_tokens = client.completion_tokens();
-  run.usd = (static_cast<double>(run.prompt_tokens) * llm.usd_per_mtok_input +
-             static_cast<double>(run.completion_tokens) * llm.usd_per_mtok_output) /
-            1e6;
+  run.usd = llm.Usd(run.prompt_tokens, run.completion_tokens);
   run.tool_calls = stats.tool_calls;
   run.refusals = stats.refusals;
   run.rejected = stats.rejected;

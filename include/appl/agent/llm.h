@@ -66,6 +66,12 @@ struct LlmOptions {
 
   /// Throws appl::Error naming the option at fault.
   void Validate() const;
+  /// The cost of these tokens at the prices above, in USD.
+  double Usd(int64_t input_tokens, int64_t output_tokens) const {
+    return (static_cast<double>(input_tokens) * usd_per_mtok_input +
+            static_cast<double>(output_tokens) * usd_per_mtok_output) /
+           1e6;
+  }
 };
 
 /// Reads the key: `key_file` when given (whitespace trimmed), else APPL_LLM_API_KEY, else
