@@ -37,10 +37,15 @@ endif()
 gtest_discover_tests(prior_programs_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
 
 # The long-horizon demonstrations: 12 per task, exact replay and replay through the IK.
+# Recording all twelve of every task takes about 9 CPU-minutes, hence `slow` (the main job
+# records and replays them too); the round trip of one file stays in the default run.
 add_executable(panda_demos_test panda_demos_test.cc)
 target_link_libraries(panda_demos_test PRIVATE appl_data GTest::gtest GTest::gtest_main)
 appl_use_pch(panda_demos_test)
-gtest_discover_tests(panda_demos_test PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(panda_demos_test TEST_FILTER "-Tasks/PandaTwelveDemosTest.*"
+                     PROPERTIES LABELS integration DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(panda_demos_test TEST_FILTER "Tasks/PandaTwelveDemosTest.*"
+                     PROPERTIES LABELS slow TIMEOUT 1800 DISCOVERY_TIMEOUT 60)
 
 # appl exp1 with the LLM designer against a scripted local endpoint, then replayed
 # offline to identical artifacts (python3 serves the endpoint; under a minute).
