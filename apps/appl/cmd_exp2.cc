@@ -155,8 +155,7 @@ int Run(const Args& args) {
                  "--", method, " ", dir, ": a policy of task '", task, "', and no --library or --segmentation is of it");
       APPL_CHECK(full_task[task].Find(method) == nullptr, "--", method, ": two policies of ", task);
       full_task[task].Add(exec::LoadPackagePolicy(dir, method, o.seed));
-      full_task_identity[task][method] =
-          Sha256Hex(ReadFile(fs::path(dir) / "manifest.json")) + " seed " + std::to_string(o.seed);
+      full_task_identity[task][method] = Sha256Hex(manifest.dump()) + " seed " + std::to_string(o.seed);
     }
   }
 

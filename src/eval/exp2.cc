@@ -33,7 +33,12 @@ const std::vector<std::string>& Exp2MethodNames() {
 bool IsFullTaskMethod(const std::string& method) { return method == "dp" || method == "single-prior"; }
 
 const std::vector<std::string>& Exp2DefaultMethods() {
-  static const std::vector<std::string> names = {"appl", "no-hl", "no-interface", "no-prior", "no-verification"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const auto& m : Exp2MethodNames())
+      if (m != "appl-llm" && !IsFullTaskMethod(m)) out.push_back(m);
+    return out;
+  }();
   return names;
 }
 
@@ -110,8 +115,6 @@ double ExactMcNemarP(int b, int c) {
 
 namespace {
 
-// What an episode's outcome depends on: the method, the catalogue it was shown, the case,
-// the view seed and request budget, and the methods' version.
 fs::path LlmReplayFile(const Exp2Options& o, const tasks::panda::CaseSpec& c) {
   return o.llm_replay.empty() ? fs::path() : o.llm_replay / "appl-llm" / (CaseFileStem(c.id) + ".llm.jsonl");
 }
@@ -122,6 +125,9 @@ std::string LlmModel(const Exp2Options& o, const tasks::panda::CaseSpec& c) {
   return agent::RecordedModel(LlmReplayFile(o, c));
 }
 
+// What an episode's outcome depends on: the method, the catalogue it was shown, the case,
+// the view seed and request budget, the methods' version, and for appl-llm the model and
+// prompt, for dp and single-prior the package.
 std::string InputHash(const std::string& method, const std::string& catalogue_sha, const tasks::panda::CaseSpec& c,
                       const Exp2Options& o) {
   json key = {{"method", method},
@@ -142,50 +148,38 @@ std::string InputHash(const std::string& method, const std::string& catalogue_sh
   return Sha256Hex(key.dump());
 }
 
-// dp and single-prior: no runtime agent.  The full-task policy is called from the start
-// for the longest call, again and again (each call continues its action queue), until the
-// goal holds or the episode cap is reached.  The transcript records each call as a
-// call_policy request, like an agent's.
-Exp2Outcome RunFullTask(const tasks::panda::LongHorizonTask& task, const std::string& method,
-                        const tasks::panda::CaseSpec& c, const Exp2Options& o, std::string* transcript) {
-  tasks::panda::PandaEnv env(task, c.layout);
-  tasks::panda::PrepareCase(env, c);
-  exec::Executor ex(env, *o.full_task, c.goal);
-  Exp2Outcome out;
-  out.method = method;
-  out.case_id = c.id;
-  out.suite = c.suite;
-  const json call = {{"policy", method}, {"duration", exec::kMaxCallSteps}};
-  std::vector<runtime::TranscriptEntry> entries;
+// dp and single-prior: no runtime agent.  The full-task policy `name` is called from the
+// start for the longest call, again and again (each call continues its action queue),
+// until the goal holds, the episode cap is reached or the policy stops.  `entries`
+// receives each call as a call_policy request, like an agent's transcript.
+runtime::ComposerResult CallUntilDone(exec::Executor& ex, const std::string& name,
+                                      std::vector<runtime::TranscriptEntry>* entries) {
+  runtime::ComposerResult r;
+  const json call = {{"policy", name}, {"duration", exec::kMaxCallSteps}};
   while (!ex.finished()) {
-    const exec::CallOutcome r = ex.Call(call);
+    const exec::CallOutcome outcome = ex.Call(call);
     runtime::TranscriptEntry e;
-    e.turn = static_cast<int>(entries.size()) + 1;
+    e.turn = static_cast<int>(entries->size()) + 1;
     e.tool = "call_policy";
     e.args = call;
-    e.result = r.ok ? agent::ToolResult::Ok(r.ToJson()) : agent::ToolResult::Fail(r.error);
-    entries.push_back(std::move(e));
-    if (!r.ok) {
-      out.finish_reason = "the policy was refused: " + r.error.message;
+    e.result = outcome.ok ? agent::ToolResult::Ok(outcome.ToJson()) : agent::ToolResult::Fail(outcome.error);
+    entries->push_back(std::move(e));
+    if (!outcome.ok) {
+      r.finish_reason = "the policy was refused: " + outcome.error.message;
       break;
     }
-    ++out.calls;
-    out.called.push_back(method);
-    out.ran.push_back(method);
-    if (r.reason == exec::StopReason::kPolicyError || r.steps == 0) {  // it cannot go on
-      out.finish_reason = "the policy stopped: " + std::string(exec::StopReasonName(r.reason)) +
-                          (r.detail.empty() ? "" : " (" + r.detail + ")");
+    ++r.calls;
+    r.called.push_back(name);
+    if (outcome.reason == exec::StopReason::kPolicyError || outcome.steps == 0) {  // it cannot go on
+      r.finish_reason = "the policy stopped: " + std::string(exec::StopReasonName(outcome.reason)) +
+                        (outcome.detail.empty() ? "" : " (" + outcome.detail + ")");
       break;
     }
   }
-  if (out.finish_reason.empty())
-    out.finish_reason = ex.goal_reached() ? "the goal holds" : "the episode cap was reached";
-  out.goal_reached = ex.goal_reached();
-  out.goal_step = ex.goal_step();
-  out.episode_steps = ex.steps();
-  out.requests = static_cast<int>(entries.size());
-  *transcript = runtime::TranscriptToJsonl(entries);
-  return out;
+  if (r.finish_reason.empty()) r.finish_reason = ex.goal_reached() ? "the goal holds" : "the episode cap was reached";
+  r.goal_reached = ex.goal_reached();
+  r.episode_steps = ex.steps();
+  return r;
 }
 
 Exp2Outcome RunOne(const tasks::panda::LongHorizonTask& task, const std::string& method,
@@ -193,23 +187,33 @@ Exp2Outcome RunOne(const tasks::panda::LongHorizonTask& task, const std::string&
                    std::string* transcript) {
   tasks::panda::PandaEnv env(task, c.layout);
   tasks::panda::PrepareCase(env, c);
-  exec::Executor ex(env, view.policies, c.goal);
-  runtime::SessionOptions so;
-  so.max_requests = o.max_requests;
-  runtime::RuntimeSession session(ex, view.catalogue, so);
+  const bool full_task = IsFullTaskMethod(method);
+  exec::Executor ex(env, full_task ? *o.full_task : view.policies, c.goal);
   runtime::ComposerResult r;
   Exp2Outcome out;
-  if (method == "appl-llm") {
-    runtime::LlmAgentOptions lo;
-    lo.llm = o.llm;
-    lo.context_turns = o.llm_context_turns;
-    lo.transcript = o.cache_dir / method / (CaseFileStem(c.id) + ".llm.jsonl");
-    lo.replay = LlmReplayFile(o, c);
-    const runtime::LlmAgentRun run = runtime::ComposeWithLlm(session, task.name(), c.description, lo);
-    r = run.result;
-    out.agent = run.ToJson();
+  if (full_task) {
+    std::vector<runtime::TranscriptEntry> entries;
+    r = CallUntilDone(ex, method, &entries);
+    out.requests = static_cast<int>(entries.size());
+    *transcript = runtime::TranscriptToJsonl(entries);
   } else {
-    r = method == "no-hl" ? runtime::ComposeFixedOrder(session) : runtime::Compose(session);
+    runtime::SessionOptions so;
+    so.max_requests = o.max_requests;
+    runtime::RuntimeSession session(ex, view.catalogue, so);
+    if (method == "appl-llm") {
+      runtime::LlmAgentOptions lo;
+      lo.llm = o.llm;
+      lo.context_turns = o.llm_context_turns;
+      lo.transcript = o.cache_dir / method / (CaseFileStem(c.id) + ".llm.jsonl");
+      lo.replay = LlmReplayFile(o, c);
+      const runtime::LlmAgentRun run = runtime::ComposeWithLlm(session, task.name(), c.description, lo);
+      r = run.result;
+      out.agent = run.ToJson();
+    } else {
+      r = method == "no-hl" ? runtime::ComposeFixedOrder(session) : runtime::Compose(session);
+    }
+    out.requests = session.requests();
+    *transcript = runtime::TranscriptToJsonl(session.transcript());
   }
   out.method = method;
   out.case_id = c.id;
@@ -220,14 +224,12 @@ Exp2Outcome RunOne(const tasks::panda::LongHorizonTask& task, const std::string&
   out.calls = r.calls;
   out.switches = r.switches;
   out.regressions = r.regressions;
-  out.requests = session.requests();
   out.finish_reason = r.finish_reason;
   out.called = r.called;
   for (const auto& name : r.called) {
     auto it = view.stands_for.find(name);
     out.ran.push_back(it == view.stands_for.end() ? name : it->second);
   }
-  *transcript = runtime::TranscriptToJsonl(session.transcript());
   return out;
 }
 
@@ -303,8 +305,7 @@ Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runt
       }
       if (!done) {
         std::string transcript;
-        Exp2Outcome o = IsFullTaskMethod(method) ? RunFullTask(task, method, c, options, &transcript)
-                                                 : RunOne(task, method, view, c, options, &transcript);
+        Exp2Outcome o = RunOne(task, method, view, c, options, &transcript);
         o.input_sha256 = hash;
         if (!dir.empty()) {
           WriteFileAtomic(dir / (CaseFileStem(c.id) + ".transcript.jsonl"), transcript);
