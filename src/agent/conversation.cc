@@ -9,14 +9,12 @@ json RejectionJson(const std::string& field, const std::string& value, const std
   return {{"ok", false}, {"error", {{"field", field}, {"value", value}, {"rule", rule}, {"message", message}}}};
 }
 
-json FunctionTools(const json& described, std::map<std::string, json>* schemas) {
+json FunctionTools(const json& described) {
   json tools = json::array();
-  for (const auto& t : described) {
+  for (const auto& t : described)
     tools.push_back({{"type", "function"},
                      {"function",
                       {{"name", t.at("name")}, {"description", t.at("description")}, {"parameters", t.at("schema")}}}});
-    if (schemas != nullptr) (*schemas)[t.at("name").get<std::string>()] = t.at("schema");
-  }
   return tools;
 }
 
@@ -29,6 +27,8 @@ std::string CutToolResult(const std::string& text, size_t max_chars) {
 
 ConversationStats RunConversation(ChatClient& client, const Conversation& c) {
   const LlmOptions& opt = client.options();
+  std::map<std::string, json> schemas;  // tool name -> argument schema
+  for (const auto& t : c.tools) schemas[t.at("function").at("name").get<std::string>()] = t.at("function").at("parameters");
   ConversationStats stats;
   std::vector<ChatTurn> turns;
   std::map<std::string, int> failures;  // tool + arguments + rule -> times seen
@@ -57,7 +57,7 @@ ConversationStats RunConversation(ChatClient& client, const Conversation& c) {
       // object in its text has not called anything.
       std::vector<ChatToolCall> named;
       for (auto& call : reply.tool_calls)
-        if (c.schemas.count(call.name)) named.push_back(std::move(call));
+        if (schemas.count(call.name)) named.push_back(std::move(call));
       reply.tool_calls = std::move(named);
       reply.embedded_calls = !reply.tool_calls.empty();
     }
@@ -93,7 +93,7 @@ ConversationStats RunConversation(ChatClient& client, const Conversation& c) {
     std::string embedded_results;
     for (const auto& call : reply.tool_calls) {
       CallAnswer answer;
-      const bool known = c.schemas.count(call.name) > 0;
+      const bool known = schemas.count(call.name) > 0;
       if (!call.arguments) {
         answer = {RejectionJson("arguments", call.arguments_text.substr(0, 300), "malformed-json",
                                 "the arguments are not valid JSON (" + call.parse_error +
@@ -126,10 +126,10 @@ ConversationStats RunConversation(ChatClient& client, const Conversation& c) {
         stats.refused.push_back(call.name + ": " + rule);
         // What the model needs to repair the call: the schema, or the list of tools.
         if (known && (rule.rfind("schema", 0) == 0 || rule == "malformed-json" || rule == "arguments-not-object"))
-          result["schema"] = c.schemas.at(call.name);
+          result["schema"] = schemas.at(call.name);
         if (!known) {
           json names = json::array();
-          for (const auto& [name, s] : c.schemas) names.push_back(name);
+          for (const auto& [name, s] : schemas) names.push_back(name);
           result["tools"] = names;
         }
         const std::string key =

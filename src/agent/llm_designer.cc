@@ -1,7 +1,6 @@
 // The LLM designer: a conversation (conversation.h) that shows the model the session's
 // tools and its own notebook tool, passes every other call it makes to
 // DesignSession::Call, and answers it with the result.
-#include <map>
 
 #include "appl/agent/conversation.h"
 #include "appl/agent/llm.h"
@@ -66,9 +65,6 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
   const SessionOptions& so = session.options();
   const json described = session.DescribeTools();
   const json tools = ToolsForModel(described);
-  std::map<std::string, json> schemas;
-  for (const auto& t : described) schemas[t.at("name").get<std::string>()] = t.at("schema");
-  schemas[kNotebookTool] = NotebookSchema();
 
   LlmRun run;
   run.transcript = so.out_dir / "llm.jsonl";
@@ -95,7 +91,6 @@ LlmRun LlmDesigner::Run(DesignSession& session) {
   conv.system_prompt = DesignerPrompt();
   conv.facts = Facts(session);
   conv.tools = tools;
-  conv.schemas = schemas;
   conv.context = [&] {
     return notebook + "\n\n## Session state\nphase: " + session.phase() + "; next: " + NextStep(session.current_phase());
   };

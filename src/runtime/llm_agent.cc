@@ -105,8 +105,7 @@ LlmAgentRun ComposeWithLlm(RuntimeSession& session, const std::string& task, con
     run.stop_reason = "finish";
     return run;
   }
-  std::map<std::string, json> schemas;
-  const json tools = agent::FunctionTools(session.DescribeTools(), &schemas);
+  const json tools = agent::FunctionTools(session.DescribeTools());
   agent::LlmOptions llm = options.llm;
   llm.context_turns = options.context_turns;
   const json header = {{"role", "runtime"},
@@ -136,7 +135,6 @@ LlmAgentRun ComposeWithLlm(RuntimeSession& session, const std::string& task, con
   conv.system_prompt = RuntimePrompt();
   conv.facts = Facts(session, task, instruction);
   conv.tools = tools;
-  conv.schemas = schemas;
   conv.context = [&] { return Context(session); };
   conv.done = [&] { return session.finished() || session.requests_left() == 0; };
   conv.nudge = [&](bool length_cut) {

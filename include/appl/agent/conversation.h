@@ -38,8 +38,7 @@ struct CallAnswer {
 struct Conversation {
   std::string system_prompt;
   std::string facts;                              ///< the second message of every request
-  nlohmann::json tools;                           ///< Chat Completions function tools
-  std::map<std::string, nlohmann::json> schemas;  ///< tool name -> argument schema
+  nlohmann::json tools;  ///< Chat Completions function tools (their schemas check the calls)
   /// Text after the facts in every request (a notebook, the current state); may be "".
   std::function<std::string()> context;
   /// True when the conversation is over (checked before each request).
@@ -70,9 +69,8 @@ struct ConversationStats {
 ConversationStats RunConversation(ChatClient& client, const Conversation& conversation);
 
 /// Tools as a Toolbox describes them ([{name, description, schema}]) in the Chat
-/// Completions form ([{type: function, function: {name, description, parameters}}]);
-/// `schemas` (when given) receives name -> schema.
-nlohmann::json FunctionTools(const nlohmann::json& described, std::map<std::string, nlohmann::json>* schemas = nullptr);
+/// Completions form ([{type: function, function: {name, description, parameters}}]).
+nlohmann::json FunctionTools(const nlohmann::json& described);
 
 /// A failure answer in the tools' wire form.
 nlohmann::json RejectionJson(const std::string& field, const std::string& value, const std::string& rule,
