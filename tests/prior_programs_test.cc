@@ -72,7 +72,7 @@ TEST_P(BaselineTest, B0AndB1PassTheInterfaceCheck) {
   for (const auto& item : r.items) saw_encoder = saw_encoder || item.name == "gradient:encoder:relations";
   EXPECT_TRUE(saw_encoder);
   // B1's relation vectors are translation-invariant, the raw state is not.
-  const auto inv = prior::MeasureInvariances(b1, policy::ToTrajectories(set));
+  const auto inv = prior::MeasureInvariances(b1, policy::ToTrajectories(set, b1));
   ASSERT_EQ(inv[0].name, "translate-scene");
   EXPECT_EQ(inv[0].inputs_changed, (std::vector<std::string>{"obs_1_back", "obs_now"}));
   EXPECT_TRUE(inv[0].actions_invariant());

@@ -69,9 +69,9 @@ class PackagePolicy final : public CallablePolicy {
       : policy_(std::move(policy)), schema_(std::move(schema)), name_(std::move(name)), seed_(seed) {}
   const std::string& name() const override { return name_; }
   const json& args_schema() const override { return schema_; }
-  std::unique_ptr<tasks::Controller> Bind(const json&, const tasks::Env& env) const override {
+  std::unique_ptr<tasks::Controller> Bind(const json& args, const tasks::Env& env) const override {
     policy::CheckCompatible(policy_, env.spec());
-    return std::make_unique<policy::PolicyController>(policy_, seed_);
+    return std::make_unique<policy::PolicyController>(policy_, seed_, policy_.program().Bind(args));
   }
   json Applicability(const tasks::Env& env) const override {
     policy::CheckCompatible(policy_, env.spec());

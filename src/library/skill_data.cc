@@ -67,11 +67,19 @@ policy::TrainingSet SkillTrainingSet(const data::DemoReader& reader, const json&
                   e.obs.values.begin() + static_cast<std::ptrdiff_t>(stop * d));
     ep.actions.assign(e.actions.values.begin() + static_cast<std::ptrdiff_t>(first * a),
                       e.actions.values.begin() + static_cast<std::ptrdiff_t>(stop * a));
+    ep.roles = SkillRoles(segmentation, k);
     set.episodes.push_back(std::move(ep));
     set.demo_indices.push_back(index);
   }
   policy::HashTrainingSet(set);
   return set;
+}
+
+json SkillRoles(const json& segmentation, int k) {
+  json roles = json::object();
+  const json& spec = segmentation.at("skills").at(k);
+  if (spec.contains("grasped") && spec.at("grasped").is_string()) roles["grasped"] = spec.at("grasped");
+  return roles;
 }
 
 policy::TrainingSet LoadSkillTrainingSet(const std::filesystem::path& demos,

@@ -17,8 +17,8 @@ void CheckCompatible(const Policy& policy, const tasks::TaskSpec& spec) {
              spec.action_schema ? spec.action_schema->name() : "none", ")");
 }
 
-ActionStream::ActionStream(const Policy& policy, uint64_t seed)
-    : policy_(policy), seed_(seed), dim_(policy.obs_dim()), rng_(seed) {}
+ActionStream::ActionStream(const Policy& policy, uint64_t seed, prior::ArgBinding args)
+    : policy_(policy), seed_(seed), dim_(policy.obs_dim()), rng_(seed), args_(std::move(args)) {}
 
 void ActionStream::Start(const std::vector<double>& rows) {
   APPL_DEMAND(!rows.empty() && rows.size() % static_cast<size_t>(dim_) == 0, "observation history of ", rows.size(),
@@ -35,7 +35,7 @@ void ActionStream::Observe(const std::vector<double>& obs) {
 }
 
 prior::Timeline ActionStream::timeline() const {
-  return prior::Timeline{rows_.data(), static_cast<int>(rows_.size()) / dim_, dim_, nullptr};
+  return prior::Timeline{rows_.data(), static_cast<int>(rows_.size()) / dim_, dim_, nullptr, &args_};
 }
 
 void ActionStream::SetChunk(const double* chunk) {
@@ -54,7 +54,8 @@ std::vector<double> ActionStream::NextAction() {
   return action;
 }
 
-PolicyController::PolicyController(const Policy& policy, uint64_t seed) : policy_(policy), stream_(policy, seed) {}
+PolicyController::PolicyController(const Policy& policy, uint64_t seed, prior::ArgBinding args)
+    : policy_(policy), stream_(policy, seed, std::move(args)) {}
 
 void PolicyController::Reset(const tasks::Env& env) {
   CheckCompatible(policy_, env.spec());

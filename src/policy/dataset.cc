@@ -22,17 +22,20 @@ void HashTrainingSet(TrainingSet& set) {
     bytes.append(reinterpret_cast<const char*>(e.actions.data()), e.actions.size() * sizeof(float));
     // Context rows change the windows; sets without them keep the hash they always had.
     if (e.context != 0) bytes += "context=" + std::to_string(e.context) + ";";
+    // So do the roles an argument binds from; sets without them keep their hash too.
+    if (!e.roles.empty()) bytes += "roles=" + e.roles.dump() + ";";
   }
   set.data_sha256 = Sha256Hex(bytes);
 }
 
-std::vector<prior::Trajectory> ToTrajectories(const TrainingSet& set) {
+std::vector<prior::Trajectory> ToTrajectories(const TrainingSet& set, const prior::Program& program) {
   std::vector<prior::Trajectory> out;
   for (const Episode& e : set.episodes) {
     prior::Trajectory t;
     t.length = e.length;
     t.obs.assign(e.obs.begin(), e.obs.end());
     t.actions.assign(e.actions.begin(), e.actions.end());
+    if (!program.args().empty()) t.args = program.Bind(program.TrainingArgs(e.roles));
     out.push_back(std::move(t));
   }
   return out;

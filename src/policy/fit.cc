@@ -35,13 +35,14 @@ FitReport OpenLoopFit(const Policy& policy, const TrainingSet& set, const FitOpt
   for (size_t e = 0; e < set.episodes.size(); ++e) {
     const Episode& ep = set.episodes[e];
     const std::vector<double> obs(ep.obs.begin(), ep.obs.end());
+    const prior::ArgBinding args = policy.program().Bind(policy.program().TrainingArgs(ep.roles));
     std::vector<int> rows;
     for (int t = ep.context; t < ep.length; t += options.every) rows.push_back(t);
     std::vector<prior::Timeline> tls;
     std::vector<Rng> rngs;
     rngs.reserve(rows.size());
     for (int t : rows) {
-      tls.push_back({obs.data(), t + 1, d, nullptr});
+      tls.push_back({obs.data(), t + 1, d, nullptr, &args});
       rngs.emplace_back(options.seed * 1000003ULL + e * 7919ULL + static_cast<uint64_t>(t));
     }
     std::vector<Rng*> rng_ptrs;
@@ -53,7 +54,7 @@ FitReport OpenLoopFit(const Policy& policy, const TrainingSet& set, const FitOpt
     for (size_t i = 0; i < rows.size(); ++i) {
       const int t = rows[i];
       for (int k = 0; k < ta && t + k < ep.length; ++k) {
-        const prior::Timeline tl{obs.data(), t + k + 1, d, nullptr};
+        const prior::Timeline tl{obs.data(), t + k + 1, d, nullptr, &args};
         policy.Decode(tl, t, t + k, &chunks[(i * ta + k) * a], act.data());
         int offset = 0;
         for (size_t f = 0; f < fields.size(); ++f) {

@@ -58,7 +58,7 @@ bool AllFinite(const float* x, size_t n) {
 InterfaceReport CheckInterface(const prior::Program& program_in, const TrainingSet& data, const Recipe& recipe) {
   recipe.Validate();
   APPL_CHECK(!data.episodes.empty(), "interface check: the training set is empty");
-  const std::vector<prior::Trajectory> traj = ToTrajectories(data);
+  const std::vector<prior::Trajectory> traj = ToTrajectories(data, program_in);
   prior::Program program = program_in;
   if (program.needs_fit()) program.FitGains(traj);
   InterfaceReport r;

@@ -181,7 +181,7 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
   APPL_CHECK(!dir.empty(), "--out: an output directory is required");
   const fs::path ckpt_path = dir / "checkpoints" / "latest.pt";
   // The program as trained: gains fitted on this data.
-  const std::vector<prior::Trajectory> trajectories = ToTrajectories(data);
+  const std::vector<prior::Trajectory> trajectories = ToTrajectories(data, program_in);
   prior::Program program = program_in;
   if (program.needs_fit()) program.FitGains(trajectories);
   CheckBudget(program, data, recipe);
@@ -359,14 +359,7 @@ TrainSummary Train(const TrainingSet& data, const prior::Program& program_in, co
   const std::string provenance = "Trained on " + std::to_string(data.episodes.size()) + " demonstrations (" +
                                  std::to_string(data.total_steps()) + " steps) of " + data.source + ".";
   WriteFileAtomic(dir / "PRIOR.md", prior::DescribeMarkdown(program, support, invariances, provenance));
-  WriteFileAtomic(dir / "args.schema.json",
-                  nlohmann::json({{"$schema", "https://json-schema.org/draft/2020-12/schema"},
-                                  {"title", program.id() + " call arguments"},
-                                  {"description", "single-skill policies take no call arguments"},
-                                  {"type", "object"},
-                                  {"properties", nlohmann::json::object()},
-                                  {"additionalProperties", false}})
-                          .dump(2) + "\n");
+  WriteFileAtomic(dir / "args.schema.json", program.ArgsSchema().dump(2) + "\n");
   Manifest m;
   m.task = data.task;
   m.schema = data.schema;

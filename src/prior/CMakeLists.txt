@@ -5,7 +5,7 @@ appl_add_module(prior
 
 # The tests use the real task schemas, hence appl_tasks.
 appl_add_test(prior_test LABEL unit
-  SOURCES test/expr_test.cc test/choices_test.cc test/program_test.cc test/support_test.cc test/fuzz_corpus_test.cc
+  SOURCES test/expr_test.cc test/choices_test.cc test/program_test.cc test/args_test.cc test/support_test.cc test/fuzz_corpus_test.cc
           ${PROJECT_SOURCE_DIR}/fuzz/prior_harness.cc
   DEPS appl_prior appl_tasks)
 if(TARGET prior_test)

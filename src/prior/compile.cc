@@ -3,6 +3,7 @@
 // of inputs, gates, encoders, auxiliary heads and codecs) and Program.  Expressions and
 // frames are compiled in compile_expr.cc.
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -156,6 +157,117 @@ bool FindBadJson(const nlohmann::json& j, const std::string& path, int depth, st
 // ---------------------------------------------------------------------------------------
 // Sections
 
+void Compiler::Args(const nlohmann::json& j) {
+  if (!j.is_object()) {
+    Report("/args", "type", Show(j, 80), "\"args\" must be an object {name: argument}");
+    return;
+  }
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string path = "/args/" + it.key();
+    Try(path, Show(it.value(), 160), [&] {
+      const std::string& name = it.key();
+      const nlohmann::json& a = it.value();
+      CheckName(name, "argument name");
+      if (name == "obs" || name == "world" || FunctionNames().count(name) || FieldOrArg(name))
+        Fail("duplicate", "argument name '" + name + "' is already a field, argument, function or built-in name");
+      if (!a.is_object() || !a.contains("type") || !a["type"].is_string())
+        Fail("type", "an argument must be an object with \"type\": \"object\" or \"number\"");
+      const std::string type = a["type"].get<std::string>();
+      ArgSpec spec;
+      spec.name = name;
+      spec.offset = p_.arg_slots;
+      std::vector<FieldSpec> fields;
+      if (type == "object") {
+        Keys(a, "an object argument", {"type", "one_of", "default", "train_from", "about"}, {"type", "one_of"});
+        spec.type = ArgType::kObject;
+        const nlohmann::json& values = a["one_of"];
+        if (!values.is_array() || values.empty())
+          Fail("type", "one_of must be a non-empty array of the objects the argument may name");
+        for (const auto& v : values) {
+          if (!v.is_string()) Fail("type", "one_of holds " + Show(v, 40) + "; every value must be an object's name");
+          const std::string o = v.get<std::string>();
+          if (std::find(spec.one_of.begin(), spec.one_of.end(), o) != spec.one_of.end())
+            Fail("duplicate", "one_of names '" + o + "' twice");
+          spec.one_of.push_back(o);
+        }
+        // The suffixes every value shares, with one kind and size each.
+        std::vector<std::string> known;
+        for (const auto& f : p_.obs.fields()) known.push_back(f.name);
+        for (size_t k = 0; k < spec.one_of.size(); ++k) {
+          const std::string prefix = spec.one_of[k] + "_";
+          std::vector<std::string> suffixes;
+          for (const auto& f : p_.obs.fields())
+            if (f.name.rfind(prefix, 0) == 0) suffixes.push_back(f.name.substr(prefix.size()));
+          if (suffixes.empty())
+            Fail("unknown-field", "'" + spec.one_of[k] + "' names no object of task '" + p_.obs.name() +
+                                      "': no observation field starts with '" + prefix + "' (fields: " + Join(known, ", ") + ")");
+          if (k == 0) {
+            spec.suffixes = suffixes;
+            continue;
+          }
+          for (const auto& sfx : spec.suffixes) {
+            const std::string mine = spec.one_of[k] + "_" + sfx, first = spec.one_of[0] + "_" + sfx;
+            if (!p_.obs.Has(mine))
+              Fail("type", "'" + spec.one_of[k] + "' has no field '" + mine + "' although '" + first +
+                               "' exists; the objects of one argument must have the same fields");
+            const FieldSpec &x = p_.obs.Field(mine), &y = p_.obs.Field(first);
+            if (x.kind != y.kind || x.dim != y.dim || x.frame != y.frame)
+              Fail("type", "'" + mine + "' and '" + first + "' differ in kind, size or frame; the objects of one "
+                           "argument must have the same fields");
+          }
+          for (const auto& sfx : suffixes)
+            if (std::find(spec.suffixes.begin(), spec.suffixes.end(), sfx) == spec.suffixes.end())
+              Fail("type", "'" + spec.one_of[k] + "_" + sfx + "' has no counterpart '" + spec.one_of[0] + "_" + sfx +
+                               "'; the objects of one argument must have the same fields");
+        }
+        spec.default_object = spec.one_of[0];
+        if (a.contains("default")) {
+          spec.default_object = Str(a, "default", "argument");
+          if (std::find(spec.one_of.begin(), spec.one_of.end(), spec.default_object) == spec.one_of.end())
+            Fail("range", "default '" + spec.default_object + "' is not one of " + Join(spec.one_of, ", "));
+        }
+        if (a.contains("train_from")) {
+          spec.train_from = Str(a, "train_from", "argument");
+          if (spec.train_from != "grasped")
+            Fail("unknown-name", "train_from '" + spec.train_from + "' is not a segment role (roles: grasped)");
+        }
+        for (const auto& sfx : spec.suffixes) {
+          FieldSpec f = p_.obs.Field(spec.one_of[0] + "_" + sfx);
+          f.name = name + "_" + sfx;
+          f.meaning = "argument " + name + ": the named object's " + sfx;
+          fields.push_back(f);
+        }
+      } else if (type == "number") {
+        Keys(a, "a number argument", {"type", "range", "default", "unit", "about"}, {"type", "range", "unit"});
+        spec.type = ArgType::kNumber;
+        const nlohmann::json& r = a["range"];
+        if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())
+          Fail("type", "range must be [low, high], two numbers");
+        spec.min = r[0].get<double>();
+        spec.max = r[1].get<double>();
+        if (!(std::isfinite(spec.min) && std::isfinite(spec.max) && spec.min < spec.max))
+          Fail("range", "range [" + FormatDouble(spec.min) + ", " + FormatDouble(spec.max) + "] must have low < high");
+        spec.unit = Str(a, "unit", "argument");
+        spec.default_number = a.contains("default") ? Num(a, "default", "argument", spec.min, spec.max)
+                                                    : 0.5 * (spec.min + spec.max);
+        fields.push_back({name, 1, FieldKind::kScalar, "", spec.unit, "argument " + name});
+      } else {
+        Fail("type", "argument type '" + type + "' is unknown (object, number)");
+      }
+      if (a.contains("about")) spec.about = Str(a, "about", "argument");
+      for (const auto& f : fields) {
+        if (FieldOrArg(f.name))
+          Fail("duplicate", "argument field '" + f.name + "' is already an observation field or argument");
+        p_.arg_fields.push_back(f);
+        p_.arg_field_offset.push_back(p_.arg_slots);
+        p_.arg_slots += f.dim;
+        spec.dim += f.dim;
+      }
+      p_.args.push_back(spec);
+    });
+  }
+}
+
 void Compiler::Frames(const nlohmann::json& j) {
   if (!j.is_object()) {
     Report("/frames", "type", Show(j, 80), "\"frames\" must be an object {name: frame}");
@@ -164,7 +276,7 @@ void Compiler::Frames(const nlohmann::json& j) {
   for (auto it = j.begin(); it != j.end(); ++it) {
     Try("/frames/" + it.key(), it.key(), [&] {
       CheckName(it.key(), "frame name");
-      if (it.key() == "world" || it.key() == "obs" || p_.obs.Has(it.key()) || FunctionNames().count(it.key()) ||
+      if (it.key() == "world" || it.key() == "obs" || FieldOrArg(it.key()) || FunctionNames().count(it.key()) ||
           lets_.count(it.key()))
         Fail("duplicate", "frame name '" + it.key() + "' is already a field, let, function or built-in name");
     });
@@ -195,7 +307,7 @@ void Compiler::Lets(const nlohmann::json& j) {
     Let let;
     Try("/let/" + it.key(), Show(it.value(), 120), [&] {
       CheckName(it.key(), "let name");
-      if (it.key() == "obs" || p_.obs.Has(it.key()) || FunctionNames().count(it.key()) || it.key() == "world")
+      if (it.key() == "obs" || FieldOrArg(it.key()) || FunctionNames().count(it.key()) || it.key() == "world")
         Fail("duplicate", "let name '" + it.key() + "' is already a field, function or built-in name");
       if (!it.value().is_string()) Fail("type", "a let's value must be an expression string");
       let.text = it.value().get<std::string>();
@@ -622,7 +734,7 @@ void Compiler::Run(const nlohmann::json& j) {
   if (j.contains("id") && j["id"].is_string()) name_ = j["id"].get<std::string>();
   Try("", "", [&] {
     Keys(j, "a prior program",
-         {"id", "task", "summary", "frames", "let", "inputs", "gates", "encoders", "aux", "action", "augment"},
+         {"id", "task", "summary", "args", "frames", "let", "inputs", "gates", "encoders", "aux", "action", "augment"},
          {"id", "task", "summary", "inputs"});
   });
   Try("/id", Show(j.value("id", nlohmann::json()), 120), [&] {
@@ -640,6 +752,7 @@ void Compiler::Run(const nlohmann::json& j) {
   Try("/summary", "", [&] {
     if (j.contains("summary")) p_.summary = Str(j, "summary", "program");
   });
+  if (j.contains("args")) Args(j["args"]);
   p_.frames.push_back(FrameDef{});  // frames[0]: world
   p_.frames[0].name = "world";
   // Lets and frames may refer to each other: register the lets' names first.
@@ -695,6 +808,7 @@ Program Program::Compile(const nlohmann::json& program, const ObservationSchema&
   p.impl_->obs = obs;
   p.impl_->act = actions;
   detail::Compiler(*p.impl_, source.empty() ? "prior program" : source).Run(program);
+  p.impl_->default_args = p.Bind(nlohmann::json::object());
   return p;
 }
 
@@ -712,6 +826,102 @@ Program Program::Load(const std::filesystem::path& path, const ObservationSchema
                                    std::string("not valid JSON: ") + e.what()}});
   }
   return Compile(j, obs, actions, path.filename().string());
+}
+
+const std::vector<ArgSpec>& Program::args() const { return impl_->args; }
+const std::vector<FieldSpec>& Program::arg_fields() const { return impl_->arg_fields; }
+
+ArgBinding Program::Bind(const nlohmann::json& args) const {
+  const detail::Impl& p = *impl_;
+  APPL_CHECK(args.is_object() || args.is_null(), "the arguments of prior '", p.id, "' must be a JSON object, got ",
+             args.type_name());
+  std::vector<std::string> names;
+  for (const auto& a : p.args) names.push_back(a.name);
+  if (args.is_object()) {
+    for (auto it = args.begin(); it != args.end(); ++it)
+      APPL_CHECK(std::find(names.begin(), names.end(), it.key()) != names.end(), "argument '", it.key(),
+                 "' is not declared by prior '", p.id, "' (",
+                 names.empty() ? std::string("it takes no arguments") : "arguments: " + Join(names, ", "), ")");
+  }
+  ArgBinding b;
+  b.source_.assign(p.arg_slots, -1);
+  b.value_.assign(p.arg_slots, 0.0);
+  for (const ArgSpec& a : p.args) {
+    const bool given = args.is_object() && args.contains(a.name);
+    if (a.type == ArgType::kObject) {
+      std::string v = a.default_object;
+      if (given) {
+        const nlohmann::json& x = args.at(a.name);
+        APPL_CHECK(x.is_string(), "argument '", a.name, "' = ", x.dump(), ": must be one of ", Join(a.one_of, ", "));
+        v = x.get<std::string>();
+        APPL_CHECK(std::find(a.one_of.begin(), a.one_of.end(), v) != a.one_of.end(), "argument '", a.name, "' = '", v,
+                   "' is not one of ", Join(a.one_of, ", "));
+      }
+      int slot = a.offset;
+      for (const auto& sfx : a.suffixes) {
+        const std::string field = v + "_" + sfx;
+        const int off = p.obs.OffsetOf(field), dim = p.obs.Field(field).dim;
+        for (int i = 0; i < dim; ++i) b.source_[slot++] = off + i;
+      }
+      b.values_[a.name] = v;
+    } else {
+      double x = a.default_number;
+      if (given) {
+        const nlohmann::json& j = args.at(a.name);
+        APPL_CHECK(j.is_number() && std::isfinite(j.get<double>()), "argument '", a.name, "' = ", j.dump(),
+                   ": must be a number in [", FormatDouble(a.min), ", ", FormatDouble(a.max), "] ", a.unit);
+        x = j.get<double>();
+        APPL_CHECK(x >= a.min && x <= a.max, "argument '", a.name, "' = ", FormatDouble(x), " is outside [",
+                   FormatDouble(a.min), ", ", FormatDouble(a.max), "] ", a.unit);
+      }
+      b.value_[a.offset] = x;
+      b.values_[a.name] = x;
+    }
+  }
+  return b;
+}
+
+nlohmann::json Program::TrainingArgs(const nlohmann::json& roles) const {
+  nlohmann::json out = nlohmann::json::object();
+  for (const ArgSpec& a : impl_->args) {
+    if (a.type != ArgType::kObject || a.train_from.empty() || !roles.is_object() || !roles.contains(a.train_from))
+      continue;
+    const nlohmann::json& v = roles.at(a.train_from);
+    if (!v.is_string()) continue;
+    const std::string o = v.get<std::string>();
+    APPL_CHECK(std::find(a.one_of.begin(), a.one_of.end(), o) != a.one_of.end(), "prior '", impl_->id,
+               "': training binds argument '", a.name, "' to the segment's ", a.train_from, " object '", o,
+               "', which is not one of ", Join(a.one_of, ", "));
+    out[a.name] = o;
+  }
+  return out;
+}
+
+nlohmann::json Program::ArgsSchema() const {
+  const detail::Impl& p = *impl_;
+  nlohmann::json props = nlohmann::json::object();
+  for (const ArgSpec& a : p.args) {
+    if (a.type == ArgType::kObject) {
+      props[a.name] = {{"type", "string"}, {"enum", a.one_of}, {"default", a.default_object},
+                       {"description", (a.about.empty() ? "an object of the scene" : a.about) +
+                                           (a.train_from.empty() ? std::string()
+                                                                 : " (training bound it to the segment's " + a.train_from +
+                                                                       " object)")}};
+    } else {
+      props[a.name] = {{"type", "number"},
+                       {"minimum", a.min},
+                       {"maximum", a.max},
+                       {"default", a.default_number},
+                       {"description", (a.about.empty() ? std::string("a number") : a.about) + " [" + a.unit + "]"}};
+    }
+  }
+  return {{"$schema", "http://json-schema.org/draft-07/schema#"},
+          {"title", p.id + " call arguments"},
+          {"description", p.args.empty() ? "this policy takes no call arguments"
+                                         : "arguments left out take their defaults"},
+          {"type", "object"},
+          {"properties", props},
+          {"additionalProperties", false}};
 }
 
 const std::string& Program::id() const { return impl_->id; }

@@ -95,12 +95,27 @@ int Compiler::Build(const Expr& e) {
         }
         return Add(std::move(n));
       }
+      if (const int af = ArgField(e.name); af >= 0) {
+        const FieldSpec& f = p_.arg_fields[af];
+        Node n;
+        n.op = Op::kField;
+        n.offset = p_.obs.dim() + p_.arg_field_offset[af];
+        switch (f.kind) {
+          case FieldKind::kPoint: n.type = {Base::kNum, 3, f.frame == "world" ? Geo::kPoint : Geo::kPlain}; break;
+          case FieldKind::kVector: n.type = {Base::kNum, 3, f.frame == "world" ? Geo::kVector : Geo::kPlain}; break;
+          case FieldKind::kQuat: n.type = {Base::kQuat, 4, Geo::kPlain}; break;
+          case FieldKind::kYaw: n.type = {Base::kYaw, 2, Geo::kPlain}; break;
+          case FieldKind::kScalar: n.type = {Base::kNum, f.dim, Geo::kPlain}; break;
+        }
+        return Add(std::move(n));
+      }
       if (frame_json_.count(e.name) || e.name == "world")
         Fail("type", At(e) + "'" + e.name + "' is a frame, not a value; use " + e.name + ".point(p), " + e.name +
                          ".vec(v), " + e.name + ".world_point(p) or " + e.name + ".world_vec(v)");
       if (FunctionNames().count(e.name)) Fail("syntax", At(e) + "'" + e.name + "' is a function; call it");
       std::vector<std::string> names;
       for (const auto& f : p_.obs.fields()) names.push_back(f.name);
+      for (const auto& f : p_.arg_fields) names.push_back(f.name + " (argument)");
       std::vector<std::string> lets;
       for (const auto& [k, v] : lets_) lets.push_back(k);
       Fail("unknown-field", At(e) + "unknown name '" + e.name + "'; observation fields of '" + p_.obs.name() +
@@ -529,6 +544,8 @@ void Compiler::Deps(int id, std::set<std::string>& fields, std::set<std::string>
   if (n.op == Op::kField) {
     for (const auto& f : p_.obs.fields())
       if (p_.obs.OffsetOf(f.name) == n.offset) fields.insert(f.name);
+    for (size_t i = 0; i < p_.arg_fields.size(); ++i)
+      if (p_.obs.dim() + p_.arg_field_offset[i] == n.offset) fields.insert(p_.arg_fields[i].name);
   } else if (n.op == Op::kObs) {
     for (const auto& f : p_.obs.fields()) fields.insert(f.name);
   } else if (n.op == Op::kLatchCall || n.op == Op::kLatchChunk) {
@@ -560,7 +577,25 @@ Motion Compiler::Moves(int id, const std::set<int>& moved) const {
   };
   switch (n.op) {
     case Op::kConst: return M::kInvariant;
-    case Op::kField: return moved.count(n.offset) ? M::kCovariant : M::kInvariant;
+    case Op::kField: {
+      if (n.offset < p_.obs.dim()) return moved.count(n.offset) ? M::kCovariant : M::kInvariant;
+      // An argument field moves with the object the call names: for every object it may
+      // name alike, or the motion depends on the call.
+      for (size_t i = 0; i < p_.arg_fields.size(); ++i) {
+        if (p_.obs.dim() + p_.arg_field_offset[i] != n.offset) continue;
+        for (const ArgSpec& a : p_.args) {
+          if (a.type != ArgType::kObject) continue;
+          for (const auto& sfx : a.suffixes) {
+            if (a.name + "_" + sfx != p_.arg_fields[i].name) continue;
+            int count = 0;
+            for (const auto& v : a.one_of) count += moved.count(p_.obs.OffsetOf(v + "_" + sfx)) ? 1 : 0;
+            if (count == 0) return M::kInvariant;
+            return count == static_cast<int>(a.one_of.size()) ? M::kCovariant : M::kVariant;
+          }
+        }
+      }
+      return M::kInvariant;  // a number argument
+    }
     case Op::kObs: return moved.empty() ? M::kInvariant : M::kVariant;
     case Op::kPrev:
     case Op::kLatchChunk:

@@ -200,6 +200,20 @@ class Compiler {
     return t;
   }
 
+  /// The argument field called `name`, or -1.
+  int ArgField(const std::string& name) const {
+    for (size_t i = 0; i < p_.arg_fields.size(); ++i)
+      if (p_.arg_fields[i].name == name) return static_cast<int>(i);
+    return -1;
+  }
+  /// Whether `name` is taken by a field (the task's or an argument's) or an argument.
+  bool FieldOrArg(const std::string& name) const {
+    if (p_.obs.Has(name) || ArgField(name) >= 0) return true;
+    for (const auto& a : p_.args)
+      if (a.name == name) return true;
+    return false;
+  }
+
   // --- analysis --------------------------------------------------------------------
   void Deps(int id, std::set<std::string>& fields, std::set<std::string>& frames, int& lookback,
             bool& latched) const;
@@ -210,6 +224,7 @@ class Compiler {
   Motion FrameOriginMoves(int f, const std::set<int>& moved, bool& orient_variant) const;
 
   // --- sections --------------------------------------------------------------------
+  void Args(const nlohmann::json& j);
   void Frames(const nlohmann::json& j);
   void Lets(const nlohmann::json& j);  // registers (parses) the lets
   void CheckLets();                    // type-checks them (after the frames exist)

@@ -13,7 +13,17 @@ namespace {
 
 int Clamp(const Timeline& tl, int t) { return std::clamp(t, 0, tl.length - 1); }
 
-double Read(const Timeline& tl, int t, int off) {
+// Offsets at or past the end of the task's row are argument slots: an object argument's
+// slot reads the bound object's field (augmentation shifts included), a number's is its
+// value.
+double Read(const Ctx& ctx, int t, int off) {
+  const Timeline& tl = *ctx.tl;
+  if (off >= tl.dim) {
+    const int j = off - tl.dim;
+    const int src = ctx.args->source(j);
+    if (src < 0) return ctx.args->value(j);
+    off = src;
+  }
   const double v = tl.obs[static_cast<size_t>(Clamp(tl, t)) * tl.dim + off];
   return tl.shift ? v + tl.shift[off] : v;
 }
@@ -88,10 +98,10 @@ void Eval(Ctx& ctx, int id, int t) {
       out[0] = n.value;
       return;
     case Op::kField:
-      for (int i = 0; i < d; ++i) out[i] = Read(*ctx.tl, t, n.offset + i);
+      for (int i = 0; i < d; ++i) out[i] = Read(ctx, t, n.offset + i);
       return;
     case Op::kObs:
-      for (int i = 0; i < d; ++i) out[i] = Read(*ctx.tl, t, i);
+      for (int i = 0; i < d; ++i) out[i] = Read(ctx, t, i);
       return;
     case Op::kPrev:
       Eval(ctx, n.kids[0], t - n.k);
@@ -309,6 +319,9 @@ Ctx MakeCtx(const detail::Impl& p, const Timeline& tl, int chunk_t) {
   Ctx ctx;
   ctx.p = &p;
   ctx.tl = &tl;
+  ctx.args = tl.args && tl.args->slots() > 0 ? tl.args : &p.default_args;
+  APPL_CHECK(ctx.args->slots() == p.arg_slots, "prior program '", p.id, "': the argument binding has ",
+             ctx.args->slots(), " slots; the program's arguments have ", p.arg_slots);
   ctx.chunk_t = chunk_t;
   ctx.s = scratch.Get(static_cast<size_t>(p.scratch));
   return ctx;

@@ -92,6 +92,14 @@ struct Impl {
   int input_dim = 0;
   int lookback = 0;
   std::vector<std::string> fields_read;
+  /// Call arguments: their specs, their fields (argument slot offsets count from the end
+  /// of the task's row: field f reads offsets obs.dim() + arg_offset[f] ...) and the
+  /// binding of their defaults, used when a timeline carries none.
+  std::vector<ArgSpec> args;
+  std::vector<FieldSpec> arg_fields;
+  std::vector<int> arg_field_offset;
+  int arg_slots = 0;
+  ArgBinding default_args;
 };
 
 /// Reads the program's spelling of a choice (names.cc); false when `text` is none of
@@ -106,6 +114,7 @@ std::string Choices();
 struct Ctx {
   const Impl* p = nullptr;
   const Timeline* tl = nullptr;
+  const ArgBinding* args = nullptr;  ///< the timeline's binding, or the defaults
   int chunk_t = 0;
   bool future_beyond_end = false;
   double* s = nullptr;  ///< scratch (Impl::scratch doubles)

@@ -38,6 +38,11 @@ policy::TrainingSet LoadSkillTrainingSet(const std::filesystem::path& demos,
                                          const std::filesystem::path& segmentation_path, const std::string& skill,
                                          const SkillDataOptions& options);
 
+/// The roles skill `k` of a segmentation binds in every one of its segments: {"grasped":
+/// object} when the skill grasps one (policy::Episode::roles; a program's object arguments
+/// with train_from bind from them in training and in verification).
+nlohmann::json SkillRoles(const nlohmann::json& segmentation, int k);
+
 /// Reads a segmentation.json (appl::Error naming the file for unreadable or invalid JSON;
 /// the rules are checked separately).
 nlohmann::json ReadSegmentationFile(const std::filesystem::path& path);

@@ -22,7 +22,8 @@ void CheckCompatible(const Policy& policy, const tasks::TaskSpec& spec);
 
 class ActionStream {
  public:
-  ActionStream(const Policy& policy, uint64_t seed);
+  /// `args` binds the program's call arguments (Program::Bind; default: the defaults).
+  ActionStream(const Policy& policy, uint64_t seed, prior::ArgBinding args = {});
 
   /// Starts afresh from `rows` (k ≥ 1 observations, oldest first, the current one last):
   /// the history, the queue and the noise stream (re-seeded).
@@ -49,6 +50,7 @@ class ActionStream {
   std::deque<std::vector<double>> queue_;
   int chunk_t_ = 0;
   Rng rng_;
+  prior::ArgBinding args_;
 };
 
 /// A policy as a controller: Reset starts its history with the env's last n_obs_steps
@@ -59,8 +61,9 @@ class ActionStream {
 /// and action_high: the gripper command to [-1, 1]).
 class PolicyController final : public tasks::Controller {
  public:
-  /// `seed` fixes the sampling noise of every episode this controller runs.
-  PolicyController(const Policy& policy, uint64_t seed);
+  /// `seed` fixes the sampling noise of every episode this controller runs; `args` binds
+  /// the program's call arguments for all of them.
+  PolicyController(const Policy& policy, uint64_t seed, prior::ArgBinding args = {});
   void Reset(const tasks::Env& env) override;
   std::vector<double> Act(const tasks::Env& env) override;
   /// Network calls since construction.

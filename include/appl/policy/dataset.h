@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "appl/core/schema.h"
 #include "appl/prior/program.h"
 
@@ -23,6 +25,10 @@ struct Episode {
   int context = 0;
   std::vector<float> obs;      ///< length × D
   std::vector<float> actions;  ///< length × A
+  /// What the segment's roles were bound to, e.g. {"grasped": "red"} (a skill segment
+  /// records the object it grasped); a program's object arguments with train_from bind
+  /// from it (prior::Program::TrainingArgs).  Empty for whole demonstrations.
+  nlohmann::json roles = nlohmann::json::object();
 };
 
 /// What a policy is trained on, with the provenance recorded in its manifest.
@@ -40,8 +46,10 @@ struct TrainingSet {
   int64_t total_steps() const;
 };
 
-/// The episodes in double precision, as prior programs evaluate them.
-std::vector<prior::Trajectory> ToTrajectories(const TrainingSet& set);
+/// The episodes in double precision, as prior programs evaluate them, each bound with
+/// the arguments `program` takes for it in training (TrainingArgs of its roles; the
+/// defaults for a program without train_from).
+std::vector<prior::Trajectory> ToTrajectories(const TrainingSet& set, const prior::Program& program);
 
 /// Reads the first `n_demos` episodes of a demonstration file (the nested set D_n).
 /// Throws appl::Error when the file holds fewer.

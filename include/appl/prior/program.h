@@ -51,23 +51,72 @@ class ProgramError : public Error {
   std::vector<Diagnostic> diagnostics_;
 };
 
+/// What a program's call arguments are bound to for one call or one training episode
+/// (Program::Bind): per argument slot, the task observation offset it reads (an object
+/// argument follows the named object's fields at every row) or its constant value (a
+/// number argument).  Default-constructed it binds nothing, and a program evaluated
+/// without a binding uses its arguments' defaults.
+class ArgBinding {
+ public:
+  ArgBinding() = default;
+  /// Every argument's value, defaults filled in: {"object": "red", "height": 0.1}.
+  const nlohmann::json& values() const { return values_; }
+  int slots() const { return static_cast<int>(source_.size()); }
+  /// Slot j: the task observation offset it reads, or -1 for a constant.
+  int source(int j) const { return source_[j]; }
+  double value(int j) const { return value_[j]; }
+
+ private:
+  friend class Program;
+  nlohmann::json values_ = nlohmann::json::object();
+  std::vector<int> source_;
+  std::vector<double> value_;
+};
+
 /// Read-only view of the observations of one policy call: row 0 is the observation at
 /// which the call started, row `length - 1` the newest.  Reads before row 0 or after the
 /// last row repeat the edge row (the same rule as the environments' prev_ fields and the
-/// training windows).  `shift`, when set, is added to every row (augmentation).
+/// training windows).  `shift`, when set, is added to every row (augmentation).  Rows are
+/// the task's observations; `args` (not owned; null: the defaults) binds the program's
+/// argument fields.
 struct Timeline {
   const double* obs = nullptr;
   int length = 0;
   int dim = 0;
   const double* shift = nullptr;
+  const ArgBinding* args = nullptr;
 };
 
-/// An observation trajectory with its actions (training data, in double precision).
+/// An observation trajectory with its actions (training data, in double precision) and
+/// the arguments its episode was bound with.
 struct Trajectory {
   int length = 0;
   std::vector<double> obs;      ///< length × obs_dim
   std::vector<double> actions;  ///< length × action_dim
-  Timeline timeline(int obs_dim) const { return Timeline{obs.data(), length, obs_dim, nullptr}; }
+  ArgBinding args;
+  Timeline timeline(int obs_dim) const { return Timeline{obs.data(), length, obs_dim, nullptr, &args}; }
+};
+
+/// A call argument a program declares under "args" (docs/prior-language.md, "Call
+/// arguments").  An object argument `a` whose values are scene objects v binds a field
+/// a_<s> to v_<s> for every suffix s the values share (a_pos reads red_pos when the call
+/// names red): it follows that object at every row.  A number argument `a` is a field `a`
+/// of one value, constant over the call.
+enum class ArgType { kObject, kNumber };
+
+struct ArgSpec {
+  std::string name;
+  ArgType type = ArgType::kObject;
+  std::string about;                  ///< what the caller chooses, one sentence
+  std::vector<std::string> one_of;    ///< object: the objects it may name
+  std::vector<std::string> suffixes;  ///< object: the field suffixes it binds (schema order)
+  std::string default_object;         ///< object: the value when a call leaves it out
+  /// object: the segment role whose object training binds ("grasped"); "" = the default.
+  std::string train_from;
+  double min = 0, max = 0, default_number = 0;  ///< number: allowed range and default
+  std::string unit;                             ///< number
+  int offset = 0;  ///< first argument slot (slot j reads observation offset task_dim + j)
+  int dim = 0;     ///< slots it fills
 };
 
 // The choices a program makes by name are parsed once, when it compiles, into these
@@ -212,6 +261,23 @@ class Program {
   const std::vector<AuxSpec>& aux() const;
   const std::vector<CodecSpec>& codecs() const;
   const std::vector<AugmentSpec>& augment() const;
+
+  /// The declared call arguments (empty for most programs) and their fields, which
+  /// expressions read like observation fields.
+  const std::vector<ArgSpec>& args() const;
+  const std::vector<FieldSpec>& arg_fields() const;
+  /// Checks `args` (a JSON object) against the declarations and binds it; arguments left
+  /// out take their defaults.  Throws appl::Error naming the argument, the value and the
+  /// rule (unknown argument, not one of the objects, outside the range, wrong type).
+  ArgBinding Bind(const nlohmann::json& args) const;
+  /// The values training binds for an episode whose segment recorded `roles` (e.g.
+  /// {"grasped": "red"}): an object argument with train_from takes that role's object;
+  /// every other argument its default.  Throws appl::Error when the role names an object
+  /// the argument does not allow.
+  nlohmann::json TrainingArgs(const nlohmann::json& roles) const;
+  /// JSON Schema (draft 7) of a call's argument object: one property per argument
+  /// (objects as an enum, numbers with their range), none required, nothing else allowed.
+  nlohmann::json ArgsSchema() const;
 
   int input_dim() const;
   int action_dim() const;

@@ -49,7 +49,9 @@ TEST(PriorDesignTest, ReadsEachSkillsObjectAndDestinationFromItsSegments) {
     EXPECT_EQ(a.tcp, "tcp_pos");
     EXPECT_EQ(a.object, expected[k].first) << skills[k].entry.at("name");
     EXPECT_EQ(a.destination, expected[k].second) << skills[k].entry.at("name");
-    if (!a.destination.empty()) EXPECT_LT(a.destination_distance, 0.03);
+    if (!a.destination.empty()) {
+      EXPECT_LT(a.destination_distance, 0.03);
+    }
   }
   // Without a grasped name the object is the world point that moves most.
   json anonymous = skills[1].entry;
