@@ -42,6 +42,32 @@ std::string Base(const std::string& field) {
   return u == std::string::npos ? field : field.substr(0, u);
 }
 
+// The objects a call may name in place of `object` (a world point field `<o>_pos`): every
+// object whose fields carry the same suffixes with the same kinds, the object first, when
+// the object has an orientation field (the TCP, which has one too, is the arm's).  A prior written in an argument over them is
+// callable on each.
+std::vector<std::string> Peers(const ObservationSchema& s, const std::string& object, const std::string& tcp) {
+  auto suffixes = [&](const std::string& o) {
+    std::vector<std::pair<std::string, FieldKind>> out;
+    for (const auto& f : s.fields())
+      if (f.name.rfind(o + "_", 0) == 0) out.emplace_back(f.name.substr(o.size() + 1), f.kind);
+    return out;
+  };
+  const std::string o = Base(object);
+  const auto mine = suffixes(o);
+  std::vector<std::string> out = {o};
+  // Only free bodies (with a pose of their own) stand in for each other; a handle or a
+  // place is a point and is not interchangeable with other points.
+  if (std::none_of(mine.begin(), mine.end(), [](const auto& sk) { return sk.second == FieldKind::kQuat; })) return out;
+  for (const auto& f : s.fields()) {
+    if (!IsWorldPoint(f) || f.name == object || f.name == tcp || Base(f.name) + "_pos" != f.name) continue;
+    const std::string other = Base(f.name);
+    if (other.rfind(o + "_", 0) == 0 || o.rfind(other + "_", 0) == 0) continue;  // red vs red_region
+    if (suffixes(other) == mine) out.push_back(other);
+  }
+  return out;
+}
+
 }  // namespace
 
 SkillAnatomy ReadAnatomy(const json& skill, const policy::TrainingSet& s) {
@@ -88,11 +114,29 @@ std::vector<DesignedPrior> DesignSkillPriors(const std::string& task, const json
                                              const policy::TrainingSet& segments, const policy::Recipe& recipe) {
   const SkillAnatomy a = ReadAnatomy(skill, segments);
   const std::string name = skill.at("name");
-  const std::string o = Base(a.object), T = a.tcp, O = a.object, D = a.destination;
+  const std::string T = a.tcp, D = a.destination;
   const bool fingers = segments.schema.Has(kFingers), rot = segments.schema.Has(kTcpRot);
+  // The object-centred families (A2, A3) read a grasped object through an argument when
+  // the scene has others like it: trained on the demonstrated one, callable on each.
+  const std::string grasped = skill.value("grasped", "");
+  const std::vector<std::string> peers = Peers(segments.schema, a.object, a.tcp);
+  const bool by_argument = !grasped.empty() && Base(a.object) == grasped && peers.size() > 1;
+  json object_arg;
+  if (by_argument) {
+    object_arg = {{"object",
+                   {{"type", "object"},
+                    {"one_of", peers},
+                    {"default", grasped},
+                    {"train_from", "grasped"},
+                    {"about", "the object the skill grasps and moves (demonstrated on " + grasped + ")"}}}};
+  }
+  // A1 keeps the demonstrated object; A2 and A3 use the argument's fields when there is one.
+  const std::string o1 = Base(a.object), O1 = a.object;
+  const std::string o = by_argument ? "object" : o1, O = by_argument ? "object_pos" : O1;
   const std::string travel = O + " - latch(" + O + ", \"call\")";
   const std::string engaged = "norm(" + T + " - " + O + ") < " + std::to_string(kEngageRadius) + " || norm(" + travel +
                               ") > " + std::to_string(kMovedDistance);
+  const std::string named = by_argument ? " (the argument `object`, demonstrated on " + grasped + ")" : "";
   auto input = [](const std::string& n, const std::string& e, const std::string& note = "") {
     json j = {{"name", n}, {"expr", e}};
     if (!note.empty()) j["note"] = note;
@@ -109,10 +153,10 @@ std::vector<DesignedPrior> DesignSkillPriors(const std::string& task, const json
 
   {  // A1: where the arm is, corrected
     json p = head("A1", "tcp-relative",
-                  "state history with the TCP-" + o + " relation; TCP targets relative to the TCP at the chunk's row");
+                  "state history with the TCP-" + o1 + " relation; TCP targets relative to the TCP at the chunk's row");
     p["frames"] = {{"TCP", {{"type", "point"}, {"origin", T}}}};
-    json inputs = {input("obs_1_back", "prev(obs)"), input("obs_now", "obs"), input("tcp_to_" + o, O + " - " + T)};
-    if (!D.empty()) inputs.push_back(input(o + "_to_" + Base(D), D + " - " + O));
+    json inputs = {input("obs_1_back", "prev(obs)"), input("obs_now", "obs"), input("tcp_to_" + o1, O1 + " - " + T)};
+    if (!D.empty()) inputs.push_back(input(o1 + "_to_" + Base(D), D + " - " + O1));
     p["inputs"] = inputs;
     p["action"] = {{T, {{"codec", "frame"}, {"frame", "TCP"}, {"at", "chunk"}}}};
     out.push_back({"A1", "tcp-relative", p,
@@ -122,8 +166,9 @@ std::vector<DesignedPrior> DesignSkillPriors(const std::string& task, const json
                    "assumes the scene is where the demonstrations had it."});
   }
   {  // A2: only relations to the object
-    json p = head("A2", "object-frame", "relations to the " + o + " only; TCP targets in the " + o +
+    json p = head("A2", "object-frame", "relations to the " + o + named + " only; TCP targets in the " + o +
                                             "'s frame; every world point translated together in training");
+    if (by_argument) p["args"] = object_arg;
     p["frames"] = {{"OBJ", {{"type", "point"}, {"origin", O}}}};
     json inputs = {input("tcp_in_" + o, "OBJ.point(" + T + ")"),
                    input("tcp_in_" + o + "_prev", "prev(" + T + ") - prev(" + O + ")"),
@@ -144,7 +189,8 @@ std::vector<DesignedPrior> DesignSkillPriors(const std::string& task, const json
   {  // A3: the frame that matters now
     json p;
     if (!D.empty()) {
-      p = head("A3", "destination-frame", "the " + o + "'s frame until it is engaged, the " + Base(D) + "'s after");
+      p = head("A3", "destination-frame", "the " + o + "'s frame" + named + " until it is engaged, the " + Base(D) + "'s after");
+      if (by_argument) p["args"] = object_arg;
       p["let"] = {{"engaged", engaged}};
       p["frames"] = {{"OBJ", {{"type", "point"}, {"origin", O}}},
                      {"DST", {{"type", "point"}, {"origin", D}}},
@@ -160,7 +206,8 @@ std::vector<DesignedPrior> DesignSkillPriors(const std::string& task, const json
                          ": the TCP targets are placed in the frame of whichever the skill is working toward, switched "
                          "when the " + o + " is engaged."});
     } else {
-      p = head("A3", "object-frame-phase", "the " + o + "'s frame with an engagement input: approach, then move the " + o);
+      p = head("A3", "object-frame-phase", "the " + o + "'s frame" + named + " with an engagement input: approach, then move the " + o);
+      if (by_argument) p["args"] = object_arg;
       p["let"] = {{"engaged", engaged}};
       p["frames"] = {{"OBJ", {{"type", "point"}, {"origin", O}}}};
       json inputs = {input("tcp_in_" + o, "OBJ.point(" + T + ")"),

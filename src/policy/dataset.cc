@@ -22,8 +22,6 @@ void HashTrainingSet(TrainingSet& set) {
     bytes.append(reinterpret_cast<const char*>(e.actions.data()), e.actions.size() * sizeof(float));
     // Context rows change the windows; sets without them keep the hash they always had.
     if (e.context != 0) bytes += "context=" + std::to_string(e.context) + ";";
-    // So do the roles an argument binds from; sets without them keep their hash too.
-    if (!e.roles.empty()) bytes += "roles=" + e.roles.dump() + ";";
   }
   set.data_sha256 = Sha256Hex(bytes);
 }

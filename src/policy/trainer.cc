@@ -56,10 +56,18 @@ double EmaDecay(const Recipe& r, int step) {
 }
 
 nlohmann::json RunDescription(const TrainingSet& data, const prior::Program& program, const Recipe& recipe) {
-  return {{"task", data.task},         {"data_sha256", data.data_sha256},
-          {"obs_dim", data.obs_dim},   {"action_dim", data.action_dim},
-          {"recipe", recipe.ToJson()}, {"network_kind", "prior"},
-          {"prior", {{"id", program.id()}, {"sha256", program.Sha256()}}}};
+  nlohmann::json run = {{"task", data.task},         {"data_sha256", data.data_sha256},
+                        {"obs_dim", data.obs_dim},   {"action_dim", data.action_dim},
+                        {"recipe", recipe.ToJson()}, {"network_kind", "prior"},
+                        {"prior", {{"id", program.id()}, {"sha256", program.Sha256()}}}};
+  // What each episode's call arguments were bound to (only programs with arguments read
+  // the episodes' roles, so only their runs depend on them).
+  if (!program.args().empty()) {
+    nlohmann::json bound = nlohmann::json::array();
+    for (const Episode& e : data.episodes) bound.push_back(program.Bind(program.TrainingArgs(e.roles)).values());
+    run["training_args"] = bound;
+  }
+  return run;
 }
 
 torch::Tensor RngTensor(const Rng& rng) {

@@ -223,6 +223,7 @@ nlohmann::json DescribeJson(const Program& p, const Support& s, const std::vecto
           {"program_sha256", p.Sha256()},
           {"input_dim", p.input_dim()},
           {"lookback", p.lookback()},
+          {"args", p.ArgsSchema().at("properties")},
           {"inputs", inputs},
           {"gates", gates},
           {"encoders", encs},
@@ -241,6 +242,23 @@ std::string DescribeMarkdown(const Program& p, const Support& s, const std::vect
   md << "Program SHA-256 `" << p.Sha256() << "`. Input vector: " << p.input_dim() << " values"
      << (p.lookback() > 0 ? ", looking back up to " + std::to_string(p.lookback()) + " control steps" : "") << ". "
      << provenance << "\n\n";
+  if (!p.args().empty()) {
+    md << "## Call arguments\n\nA call chooses these (`args.schema.json`); left out, each takes its default.\n\n"
+          "| argument | kind | values | default | fields | about |\n|---|---|---|---|---|---|\n";
+    for (const auto& a : p.args()) {
+      std::vector<std::string> fields;
+      if (a.type == ArgType::kObject) {
+        for (const auto& sfx : a.suffixes) fields.push_back(a.name + "_" + sfx);
+        md << "| " << a.name << " | object | " << Join(a.one_of, ", ") << " | " << a.default_object << " | "
+           << Join(fields, ", ") << " | " << a.about
+           << (a.train_from.empty() ? "" : " Training bound it to each segment's " + a.train_from + " object.") << " |\n";
+      } else {
+        md << "| " << a.name << " | number | [" << FormatDouble(a.min) << ", " << FormatDouble(a.max) << "] " << a.unit
+           << " | " << FormatDouble(a.default_number) << " | " << a.name << " | " << a.about << " |\n";
+      }
+    }
+    md << "\n";
+  }
   md << "## Inputs\n\n| input | dim | expression | reads | frames | history |\n|---|---|---|---|---|---|\n";
   for (const auto& in : p.inputs()) {
     std::string history = in.lookback > 0 ? "prev " + std::to_string(in.lookback) : "";

@@ -27,7 +27,8 @@ struct Episode {
   std::vector<float> actions;  ///< length × A
   /// What the segment's roles were bound to, e.g. {"grasped": "red"} (a skill segment
   /// records the object it grasped); a program's object arguments with train_from bind
-  /// from it (prior::Program::TrainingArgs).  Empty for whole demonstrations.
+  /// from it (prior::Program::TrainingArgs).  Empty for whole demonstrations.  Not part of
+  /// the data hash: a training run's description records the bindings it made instead.
   nlohmann::json roles = nlohmann::json::object();
 };
 

@@ -87,6 +87,33 @@ TEST(PriorDesignTest, WritesThreeFamiliesThatCompileAndPassTheInterfaceCheck) {
   }
 }
 
+TEST(PriorDesignTest, ObjectCentredFamiliesTakeTheGraspedBlockAsAnArgument) {
+  // drawer-exchange: red_to_pad grasps red, blue_to_drawer blue; both blocks have a pose,
+  // so A2 and A3 read the block through the argument `object` (trained on the grasped one)
+  // and A1 keeps the demonstrated block.  drawer_open grasps the handle, a point: no argument.
+  for (const auto& s : Skills("drawer-exchange")) {
+    const std::string name = s.entry.at("name");
+    const auto priors = DesignSkillPriors("drawer-exchange", s.entry, s.set, Small());
+    EXPECT_FALSE(priors[0].program.contains("args")) << name;
+    for (size_t i = 1; i < priors.size(); ++i) {
+      const json& p = priors[i].program;
+      if (name == "drawer_open") {
+        EXPECT_FALSE(p.contains("args")) << p.at("id");
+        continue;
+      }
+      const std::string grasped = s.entry.at("grasped");
+      const std::string other = grasped == "red" ? "blue" : "red";
+      ASSERT_TRUE(p.contains("args")) << p.at("id");
+      EXPECT_EQ(p.at("args").at("object").at("one_of"), json({grasped, other})) << p.at("id");
+      EXPECT_EQ(p.at("args").at("object").at("default"), grasped);
+      const prior::Program prog = prior::Program::Compile(p, s.set.schema, s.set.action_schema, "a");
+      for (const auto& f : prog.fields_read()) EXPECT_EQ(f.rfind(grasped + "_", 0), std::string::npos) << f;
+      EXPECT_EQ(prog.TrainingArgs(s.set.episodes[0].roles), json({{"object", grasped}}));
+      EXPECT_EQ(prog.ArgsSchema().at("properties").at("object").at("enum"), json({grasped, other}));
+    }
+  }
+}
+
 TEST(PriorDesignTest, RefusesASkillWithoutAnObject) {
   auto skills = Skills("drawer-exchange");
   json entry = skills[0].entry;

@@ -12,9 +12,13 @@
 #include "appl/core/error.h"
 #include "appl/core/strings.h"
 #include "appl/data/replay.h"
+#include "appl/exec/policy.h"
+#include "appl/library/prior_design.h"
 #include "appl/library/segmenter.h"
 #include "appl/library/skill_data.h"
 #include "appl/library/verify.h"
+#include "appl/policy/controller.h"
+#include "appl/policy/trainer.h"
 #include "appl/testing/hold_still.h"
 #include "recorded.h"
 
@@ -182,6 +186,58 @@ TEST(SkillVerifyTest, ReplayedEntriesRememberThePastAndTheCriterionIsScoredAtThe
   const data::DemoEpisode demo0 = reader.Read(0);
   EXPECT_NEAR(std::stod(row[col]), demo0.actions.Row(one.runs[0].entry_step)[0], 1e-5);
   EXPECT_EQ(row[0], "0");
+  std::filesystem::remove_all(dir);
+}
+
+// A skill policy whose prior takes the grasped block as an argument: training binds each
+// segment's grasped block (red), the package's args.schema.json and PRIOR.md declare the
+// argument, and a call may name blue (the controller then reads blue where it read red:
+// other actions at the same state) but not an object outside the declaration.
+TEST(SkillArgsTest, APackageTrainedOnRedIsCallableOnBlueAndRefusesOthers) {
+  const data::DemoReader reader(Demos());
+  const json seg = Seg();
+  const policy::TrainingSet set = SkillTrainingSet(reader, seg, "red_to_pad", {1, -1});
+  ASSERT_EQ(set.episodes[0].roles, json({{"grasped", "red"}}));
+  policy::Recipe recipe = policy::Recipe::Preset("exp2-quick");
+  recipe.network.down_dims = {16, 32};
+  recipe.network.step_embed_dim = 16;
+  recipe.updates = 10;
+  recipe.batch_size = 8;
+  recipe.checkpoint_every = 10;
+  recipe.sampler = policy::SamplerKind::kDdim;
+  recipe.sampling_steps = 4;
+  const int k = SkillIndex(seg, "red_to_pad");
+  const auto designed = DesignSkillPriors("drawer-exchange", seg["skills"][k], set, recipe);
+  const json& a2 = designed.at(1).program;
+  ASSERT_TRUE(a2.contains("args")) << a2.dump();
+  const prior::Program program = prior::Program::Compile(a2, set.schema, set.action_schema, "a2");
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("appl_skill_args_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  policy::TrainOptions to;
+  to.out_dir = dir;
+  to.progress = false;
+  to.threads = 1;
+  ASSERT_TRUE(policy::Train(set, program, recipe, to).complete);
+
+  const json schema = json::parse(ReadFile(dir / "args.schema.json"));
+  EXPECT_EQ(schema.at("properties").at("object").at("enum"), json({"red", "blue"}));
+  EXPECT_NE(ReadFile(dir / "PRIOR.md").find("## Call arguments"), std::string::npos);
+  EXPECT_EQ(json::parse(ReadFile(dir / "run.json")).at("training_args"),
+            json::array({{{"object", "red"}}, {{"object", "red"}}, {{"object", "red"}}}));
+
+  const auto callable = exec::LoadPackagePolicy(dir, "red_to_pad.A2", 0);
+  EXPECT_EQ(callable->args_schema(), schema);
+  const auto env = data::ReplayToStep(reader.task(), reader.Read(0), seg["demos"][0]["ranges"][k]["core"][0].get<int>());
+  ExpectError([&] { callable->Bind({{"object", "drawer"}}, *env); }, {"argument 'object' = 'drawer' is not one of red, blue"});
+  std::vector<std::vector<double>> acts;
+  for (const char* object : {"red", "blue", "red"}) {
+    const auto c = callable->Bind({{"object", object}}, *env);
+    c->Reset(*env);
+    acts.push_back(c->Act(*env));
+  }
+  EXPECT_EQ(acts[0], acts[2]);  // the same binding and noise: the same action
+  EXPECT_NE(acts[0], acts[1]);  // blue stands elsewhere: other inputs, another action
   std::filesystem::remove_all(dir);
 }
 
