@@ -3,6 +3,7 @@
 // of inputs, gates, encoders, auxiliary heads and codecs) and Program.  Expressions and
 // frames are compiled in compile_expr.cc.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -251,8 +252,34 @@ void Compiler::Args(const nlohmann::json& j) {
         spec.default_number = a.contains("default") ? Num(a, "default", "argument", spec.min, spec.max)
                                                     : 0.5 * (spec.min + spec.max);
         fields.push_back({name, 1, FieldKind::kScalar, "", spec.unit, "argument " + name});
+      } else if (type == "instruction") {
+        Keys(a, "an instruction argument", {"type", "one_of", "default", "train_from", "about"}, {"type", "one_of"});
+        spec.type = ArgType::kInstruction;
+        const nlohmann::json& values = a["one_of"];
+        if (!values.is_array() || values.empty())
+          Fail("type", "one_of must be a non-empty array of the instructions the policy is trained on");
+        std::set<std::string> words;
+        for (const auto& v : values) {
+          if (!v.is_string()) Fail("type", "one_of holds " + Show(v, 40) + "; every value must be a text");
+          const std::vector<std::string> w = InstructionWords(v.get<std::string>());
+          if (w.empty()) Fail("syntax", "instruction " + Show(v, 60) + " has no word (letters or digits)");
+          words.insert(w.begin(), w.end());
+          spec.one_of.push_back(v.get<std::string>());
+        }
+        if (words.size() > kMaxInstructionWords)
+          Fail("range", "the instructions have " + std::to_string(words.size()) + " distinct words; at most " +
+                            std::to_string(kMaxInstructionWords));
+        spec.vocabulary.assign(words.begin(), words.end());
+        spec.default_object = a.contains("default") ? Str(a, "default", "argument") : spec.one_of[0];
+        if (a.contains("train_from")) {
+          spec.train_from = Str(a, "train_from", "argument");
+          if (spec.train_from != "instruction")
+            Fail("unknown-name", "train_from '" + spec.train_from + "' is not a role of an instruction (roles: instruction)");
+        }
+        fields.push_back({name, static_cast<int>(spec.vocabulary.size()), FieldKind::kScalar, "", "1",
+                          "argument " + name + ": the instruction's words over " + Join(spec.vocabulary, " ")});
       } else {
-        Fail("type", "argument type '" + type + "' is unknown (object, number)");
+        Fail("type", "argument type '" + type + "' is unknown (object, number, instruction)");
       }
       if (a.contains("about")) spec.about = Str(a, "about", "argument");
       for (const auto& f : fields) {
@@ -828,6 +855,21 @@ Program Program::Load(const std::filesystem::path& path, const ObservationSchema
   return Compile(j, obs, actions, path.filename().string());
 }
 
+std::vector<std::string> InstructionWords(const std::string& text) {
+  std::vector<std::string> out;
+  std::string w;
+  for (char c : text + " ") {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (std::isalnum(u) && u < 128) {
+      w += static_cast<char>(std::tolower(u));
+    } else if (!w.empty()) {
+      out.push_back(w);
+      w.clear();
+    }
+  }
+  return out;
+}
+
 const std::vector<ArgSpec>& Program::args() const { return impl_->args; }
 const std::vector<FieldSpec>& Program::arg_fields() const { return impl_->arg_fields; }
 
@@ -864,6 +906,24 @@ ArgBinding Program::Bind(const nlohmann::json& args) const {
         for (int i = 0; i < dim; ++i) b.source_[slot++] = off + i;
       }
       b.values_[a.name] = v;
+    } else if (a.type == ArgType::kInstruction) {
+      std::string text = a.default_object;
+      if (given) {
+        const nlohmann::json& x = args.at(a.name);
+        APPL_CHECK(x.is_string(), "argument '", a.name, "' = ", x.dump(), ": must be a text (an instruction)");
+        text = x.get<std::string>();
+      }
+      std::vector<double> counts(a.vocabulary.size(), 0.0);
+      double norm = 0;
+      for (const auto& w : InstructionWords(text)) {
+        const auto it = std::lower_bound(a.vocabulary.begin(), a.vocabulary.end(), w);
+        if (it != a.vocabulary.end() && *it == w) counts[it - a.vocabulary.begin()] += 1;
+      }
+      for (double c : counts) norm += c * c;
+      APPL_CHECK(norm > 0, "argument '", a.name, "' = '", text, "' shares no word with the instructions the policy was trained on (words: ",
+                 Join(a.vocabulary, ", "), ")");
+      for (size_t i = 0; i < counts.size(); ++i) b.value_[a.offset + i] = counts[i] / std::sqrt(norm);
+      b.values_[a.name] = text;
     } else {
       double x = a.default_number;
       if (given) {
@@ -884,11 +944,15 @@ ArgBinding Program::Bind(const nlohmann::json& args) const {
 nlohmann::json Program::TrainingArgs(const nlohmann::json& roles) const {
   nlohmann::json out = nlohmann::json::object();
   for (const ArgSpec& a : impl_->args) {
-    if (a.type != ArgType::kObject || a.train_from.empty() || !roles.is_object() || !roles.contains(a.train_from))
+    if (a.type == ArgType::kNumber || a.train_from.empty() || !roles.is_object() || !roles.contains(a.train_from))
       continue;
     const nlohmann::json& v = roles.at(a.train_from);
     if (!v.is_string()) continue;
     const std::string o = v.get<std::string>();
+    if (a.type == ArgType::kInstruction) {
+      out[a.name] = o;  // Bind checks that it shares words with the declared instructions
+      continue;
+    }
     APPL_CHECK(std::find(a.one_of.begin(), a.one_of.end(), o) != a.one_of.end(), "prior '", impl_->id,
                "': training binds argument '", a.name, "' to the segment's ", a.train_from, " object '", o,
                "', which is not one of ", Join(a.one_of, ", "));
@@ -907,6 +971,13 @@ nlohmann::json Program::ArgsSchema() const {
                                            (a.train_from.empty() ? std::string()
                                                                  : " (training bound it to the segment's " + a.train_from +
                                                                        " object)")}};
+    } else if (a.type == ArgType::kInstruction) {
+      props[a.name] = {{"type", "string"},
+                       {"minLength", 1},
+                       {"examples", a.one_of},
+                       {"default", a.default_object},
+                       {"description", (a.about.empty() ? std::string("what to do, in words") : a.about) +
+                                           " (words outside " + Join(a.vocabulary, ", ") + " are ignored)"}};
     } else {
       props[a.name] = {{"type", "number"},
                        {"minimum", a.min},

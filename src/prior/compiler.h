@@ -39,6 +39,7 @@ constexpr double kMaxCost = 2e5;
 constexpr size_t kMaxDiagnostics = 50;
 constexpr int kMaxHeight = 400;
 constexpr size_t kMaxNodes = 500000;
+constexpr size_t kMaxInstructionWords = 128;  ///< vocabulary of an instruction argument
 
 // Translation behaviour of a value when a group of world points moves by the same offset:
 // unchanged, moves with it (a point), or anything else.

@@ -252,6 +252,10 @@ std::string DescribeMarkdown(const Program& p, const Support& s, const std::vect
         md << "| " << a.name << " | object | " << Join(a.one_of, ", ") << " | " << a.default_object << " | "
            << Join(fields, ", ") << " | " << a.about
            << (a.train_from.empty() ? "" : " Training bound it to each segment's " + a.train_from + " object.") << " |\n";
+      } else if (a.type == ArgType::kInstruction) {
+        md << "| " << a.name << " | instruction | words of: " << Join(a.one_of, "; ") << " | " << a.default_object
+           << " | " << a.name << " (bag of " << a.vocabulary.size() << " words) | " << a.about
+           << (a.train_from.empty() ? "" : " Training bound it to each segment's instruction.") << " |\n";
       } else {
         md << "| " << a.name << " | number | [" << FormatDouble(a.min) << ", " << FormatDouble(a.max) << "] " << a.unit
            << " | " << FormatDouble(a.default_number) << " | " << a.name << " | " << a.about << " |\n";

@@ -97,12 +97,17 @@ struct Trajectory {
   Timeline timeline(int obs_dim) const { return Timeline{obs.data(), length, obs_dim, nullptr, &args}; }
 };
 
+/// The lower-case words (runs of letters and digits) of a text, in order.
+std::vector<std::string> InstructionWords(const std::string& text);
+
 /// A call argument a program declares under "args" (docs/prior-language.md, "Call
 /// arguments").  An object argument `a` whose values are scene objects v binds a field
 /// a_<s> to v_<s> for every suffix s the values share (a_pos reads red_pos when the call
 /// names red): it follows that object at every row.  A number argument `a` is a field `a`
-/// of one value, constant over the call.
-enum class ArgType { kObject, kNumber };
+/// of one value, constant over the call.  An instruction argument `a` is a field `a` that
+/// encodes a text as a bag of words over the vocabulary of the instructions it was declared
+/// with (counts, L2-normalized; words outside it are ignored), constant over the call.
+enum class ArgType { kObject, kNumber, kInstruction };
 
 struct ArgSpec {
   std::string name;
@@ -110,9 +115,11 @@ struct ArgSpec {
   std::string about;                  ///< what the caller chooses, one sentence
   std::vector<std::string> one_of;    ///< object: the objects it may name
   std::vector<std::string> suffixes;  ///< object: the field suffixes it binds (schema order)
-  std::string default_object;         ///< object: the value when a call leaves it out
-  /// object: the segment role whose object training binds ("grasped"); "" = the default.
+  std::string default_object;         ///< object, instruction: the value when a call leaves it out
+  /// The segment role training binds (object: "grasped", instruction: "instruction");
+  /// "" = the default.
   std::string train_from;
+  std::vector<std::string> vocabulary;  ///< instruction: the words of one_of, sorted
   double min = 0, max = 0, default_number = 0;  ///< number: allowed range and default
   std::string unit;                             ///< number
   int offset = 0;  ///< first argument slot (slot j reads observation offset task_dim + j)

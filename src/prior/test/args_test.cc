@@ -250,5 +250,32 @@ TEST(ArgsTest, ArgumentFieldsMoveWithTheirObjectUnderAugmentationAndInvariances)
   EXPECT_EQ(moved_of("blue"), std::vector<std::string>{});
 }
 
+TEST(ArgsTest, AnInstructionIsABagOfItsKnownWords) {
+  const json instr = {{"type", "instruction"},
+                      {"one_of", {"drawer open", "red to pad", "blue to drawer"}},
+                      {"train_from", "instruction"}};
+  const Program p = Compile(Program1({{"say", instr}}, {{{"name", "say"}, {"expr", "say"}}}));
+  ASSERT_EQ(p.args()[0].vocabulary, (std::vector<std::string>{"blue", "drawer", "open", "pad", "red", "to"}));
+  EXPECT_EQ(p.input_dim(), 6);
+  const std::vector<double> row = Row(kScene);
+  const ArgBinding b = p.Bind({{"say", "Put the BLUE block into the drawer!"}});  // 'the', 'block', 'into' unknown
+  const std::vector<double> v = Inputs(p, row, &b);
+  const double h = 1 / std::sqrt(2.0);
+  EXPECT_EQ(v, (std::vector<double>{h, h, 0, 0, 0, 0}));
+  EXPECT_EQ(Inputs(p, row, nullptr)[1], h);  // the default: the first instruction, "drawer open"
+  ExpectError([&] { p.Bind({{"say", "close the lid"}}); }, {"'close the lid' shares no word", "blue, drawer, open"});
+  ExpectError([&] { p.Bind({{"say", 7}}); }, {"must be a text"});
+  EXPECT_EQ(p.TrainingArgs({{"instruction", "red to pad"}}), json({{"say", "red to pad"}}));
+  const json schema = p.ArgsSchema().at("properties").at("say");
+  EXPECT_EQ(schema.at("type"), "string");
+  EXPECT_EQ(schema.at("examples").size(), 3u);
+  json bad = instr;
+  bad["one_of"] = {"drawer open", "!!"};
+  EXPECT_EQ(Diags(Program1({{"say", bad}}, {{{"name", "t"}, {"expr", "tcp_pos"}}})).at(0).rule, "syntax");
+  bad = instr;
+  bad["train_from"] = "grasped";
+  EXPECT_EQ(Diags(Program1({{"say", bad}}, {{{"name", "t"}, {"expr", "tcp_pos"}}})).at(0).rule, "unknown-name");
+}
+
 }  // namespace
 }  // namespace appl::prior
