@@ -208,6 +208,14 @@ TEST(CliTest, TrainPolicyInfoAndRollout) {
               "recipe.horizon = 10 is not divisible by 2^(levels-1) = 4");
   ExpectError(Cli("train --data " + h5.string() + " --out " + (Scratch() / "p3").string() + " --demos 3"),
               "holds 2 demonstrations");
+  ExpectError(Cli("train --data " + h5.string() + " --out " + (Scratch() / "p4").string() + " --standin"),
+              "--segmentation goes with --skill");
+  ExpectError(Cli("train --data " + h5.string() + " --out " + (Scratch() / "p4").string() +
+                  " --standin --skill grasp --segmentation s.json"),
+              "--skill and --standin exclude each other");
+  ExpectError(Cli("train --data " + h5.string() + " --out " + (Scratch() / "p4").string() +
+                  " --standin --prior p.json --segmentation s.json"),
+              "--standin brings its own prior program");
   ExpectError(Cli("rollout --policy " + dir.string() + " --task drawer-open"),
               "policy was trained on task 'pick-place-wall'");
   ExpectError(Cli("policy info " + (Scratch() / "nothing").string()), "is not a complete policy package");

@@ -56,7 +56,7 @@ AgentBackendUse Exp2BackendUse(bool llm) {
 
 int Report(const Args& args) {
   APPL_CHECK(args.Has("DIR"), "appl exp2 report: missing DIR (usage: appl exp2 report DIR)");
-  for (const char* f : {"library", "segmentation", "out", "methods", "case", "suite", "cases", "dp", "single-prior"})
+  for (const char* f : {"library", "segmentation", "out", "methods", "case", "suite", "cases", "dp", "single-prior", "standin"})
     APPL_CHECK(!args.Has(f), "appl exp2 report: --", f, " belongs to a run, not to a report (usage: appl exp2 report DIR)");
   const fs::path dir = args.Get("DIR");
   APPL_CHECK(fs::is_directory(dir), "appl exp2 report ", dir.string(), ": not a directory");
@@ -112,7 +112,8 @@ int Run(const Args& args) {
     std::string identity;
   };
   std::vector<Source> sources;
-  if (!libraries.empty() || args.Has("dp") || args.Has("single-prior")) policy::ConfigureTorch(ThreadsFlag(args));
+  if (!libraries.empty() || args.Has("dp") || args.Has("single-prior") || args.Has("standin"))
+    policy::ConfigureTorch(ThreadsFlag(args));
   if (!libraries.empty()) {
     for (const auto& dir : libraries) {
       const library::Library lib = library::LoadLibrary(dir);
@@ -141,10 +142,11 @@ int Run(const Args& args) {
       APPL_CHECK(sources[i].catalogue.task != sources[j].catalogue.task, "appl exp2: two libraries of ",
                  sources[i].catalogue.task, " (", sources[j].label, ", ", sources[i].label, ")");
 
-  // The full-task policies of dp and single-prior, by task (each package's manifest names its task).
+  // The packages of dp, single-prior and standin, by task (each package's manifest names its task).
   std::map<std::string, exec::PolicySet> full_task;
   std::map<std::string, std::map<std::string, std::string>> full_task_identity;
-  for (const char* method : {"dp", "single-prior"}) {
+  std::map<std::string, std::pair<std::string, json>> standin_interface;  // task -> PRIOR.md, SUPPORT.json
+  for (const char* method : {"dp", "single-prior", "standin"}) {
     const std::vector<std::string> dirs = args.GetAll(method);
     const bool wanted = std::find(o.methods.begin(), o.methods.end(), method) != o.methods.end();
     APPL_CHECK(dirs.empty() || wanted, "--", method, ": only when --methods includes ", method);
@@ -156,6 +158,9 @@ int Run(const Args& args) {
       APPL_CHECK(full_task[task].Find(method) == nullptr, "--", method, ": two policies of ", task);
       full_task[task].Add(exec::LoadPackagePolicy(dir, method, o.seed));
       full_task_identity[task][method] = Sha256Hex(manifest.dump()) + " seed " + std::to_string(o.seed);
+      if (std::string(method) == "standin")
+        standin_interface[task] = {ReadFile(fs::path(dir) / "PRIOR.md"),
+                                   ReadJsonFile("--standin", (fs::path(dir) / "SUPPORT.json").string())};
     }
   }
 
@@ -163,6 +168,10 @@ int Run(const Args& args) {
     const auto& task = tasks::panda::FindLongHorizonTask(src.catalogue.task);
     o.full_task = full_task.count(task.name()) ? &full_task.at(task.name()) : nullptr;
     o.full_task_identity = full_task_identity[task.name()];
+    if (standin_interface.count(task.name())) {
+      o.standin_description = standin_interface.at(task.name()).first;
+      o.standin_support = standin_interface.at(task.name()).second;
+    }
     const std::vector<std::string> ids = args.GetAll("case");
     const std::vector<tasks::panda::CaseSpec> cases = SelectCases(task, ids, ids.empty() ? suite : "", cases_file);
     APPL_CHECK(!cases.empty(), "appl exp2: no ", suite, " cases of ", task.name(), cases_file.empty() ? "" : " in ",
@@ -197,7 +206,9 @@ Command MakeExp2Command() {
       "agent on the full interface: give --llm-model and --llm-base-url, or --replay DIR to answer every request "
       "from an earlier run's transcripts offline), dp and single-prior (one policy trained on the complete "
       "demonstrations, B0 or one designed full-task prior, called from the start without a runtime agent until "
-      "the goal or the episode cap: give its package with --dp DIR or --single-prior DIR).  The last three are "
+      "the goal or the episode cap: give its package with --dp DIR or --single-prior DIR), and standin (the "
+      "embedded composer calling the language-conditioned multi-task stand-in for Agent+VLA, appl train "
+      "--standin, through each skill's instruction: --standin DIR).  The last four are "
       "not among the default methods.  Every (method, case) episode is "
       "cached under --out/<task>/episodes by the hash of its inputs (the library's catalogue.json, the view, the "
       "case, the seeds), so an interrupted run resumes and a rerun with more methods or cases runs only what is "
@@ -223,6 +234,8 @@ Command MakeExp2Command() {
               "no --skill); repeat for more tasks", "", false, true},
              {"single-prior", "DIR", "with method single-prior: the same, trained with one full-task prior", "", false,
               true},
+             {"standin", "DIR", "with method standin: the multi-task stand-in (appl train --standin); repeat for more "
+              "tasks", "", false, true},
              {"seed", "N", "the policies' sampling seed and the views' labels", "0", false},
              {"max-requests", "N", "runtime tool requests per episode", "128", false},
              {"threads", "N", "LibTorch threads", DefaultThreads(), false},

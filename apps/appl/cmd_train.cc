@@ -6,6 +6,8 @@
 #include "appl/core/strings.h"
 #include "appl/data/demos.h"
 #include "appl/core/atomic_file.h"
+#include "appl/library/segmentation.h"
+#include "appl/library/segmenter.h"
 #include "appl/library/skill_data.h"
 #include "appl/policy/trainer.h"
 #include "common.h"
@@ -17,10 +19,28 @@ int Run(const Args& args) {
   policy::Recipe recipe = policy::Recipe::Preset(args.Get("recipe"));
   for (const auto& o : args.GetAll("set")) recipe.Override(o);
   if (args.Has("updates")) recipe.Override("updates=" + args.Get("updates"));
-  APPL_CHECK(args.Has("segmentation") == args.Has("skill"),
-             "appl train: --segmentation and --skill go together (a skill's segment of the demonstrations)");
+  APPL_CHECK(!(args.Has("skill") && args.Has("standin")),
+             "appl train: --skill and --standin exclude each other (one skill's segments, or every skill's)");
+  APPL_CHECK(!(args.Has("prior") && args.Has("standin")),
+             "appl train: --standin brings its own prior program (the state history and the instruction); drop --prior");
+  APPL_CHECK(args.Has("segmentation") == (args.Has("skill") || args.Has("standin")),
+             "appl train: --segmentation goes with --skill (a skill's segments of the demonstrations) or --standin "
+             "(every skill's)");
   policy::TrainingSet set;
-  if (args.Has("skill")) {
+  std::optional<prior::Program> program;
+  if (args.Has("standin")) {
+    // The language-conditioned multi-task stand-in: every skill's segments, each bound to
+    // its skill's instruction (docs/exp2.md).
+    const nlohmann::json seg = library::ReadSegmentationFile(args.Get("segmentation"));
+    library::SkillDataOptions so;
+    so.context_rows = recipe.n_obs_steps - 1;
+    so.n_demos = args.Has("demos") ? static_cast<int>(args.GetInt("demos")) : -1;
+    const data::DemoReader reader(args.Get("data"));
+    library::RequireValidSegmentation(seg, library::ContextOfDemoFile(args.Get("data")), args.Get("segmentation"));
+    set = library::AllSkillsTrainingSet(reader, seg, so);
+    program = prior::Program::Compile(library::StandInProgram(set.task, seg, recipe.n_obs_steps), set.schema,
+                                      set.action_schema, "standin");
+  } else if (args.Has("skill")) {
     // The skill's segments, each led by the n_obs_steps - 1 rows a policy called there
     // remembers (docs/library.md).
     library::SkillDataOptions so;
@@ -36,8 +56,8 @@ int Run(const Args& args) {
     set = policy::LoadTrainingSet(args.Get("data"), n_demos);
   }
   // The prior program: a file, or B0 (the plain state history).
-  std::optional<prior::Program> program;
-  if (args.Has("prior")) {
+  if (program) {
+  } else if (args.Has("prior")) {
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(ReadFile(args.Get("prior")));
@@ -55,7 +75,8 @@ int Run(const Args& args) {
   opt.progress = !args.Has("quiet");
   opt.created_by = "appl train --data " + args.Get("data") + " --recipe " + recipe.name +
                    (args.Has("prior") ? " --prior " + args.Get("prior") : "") +
-                   (args.Has("skill") ? " --segmentation " + args.Get("segmentation") + " --skill " + args.Get("skill") : "");
+                   (args.Has("skill") ? " --segmentation " + args.Get("segmentation") + " --skill " + args.Get("skill") : "") +
+                   (args.Has("standin") ? " --segmentation " + args.Get("segmentation") + " --standin" : "");
   const policy::TrainSummary s = policy::Train(set, *program, recipe, opt);
   std::printf("trained %s: %d updates%s, final loss %s, %.1f s (%.1f updates/s)\n",
               opt.out_dir.string().c_str(), s.updates,
@@ -80,12 +101,15 @@ Command MakeTrainCommand() {
       "(the standardized observation history, native actions).  Writes a policy package to --out (see "
       "docs/formats.md).  With --segmentation and --skill, trains a skill policy on that skill's supervised "
       "ranges of every demonstration (a segmentation.json from appl library segment, checked against the file "
-      "first), each led by the n_obs_steps - 1 rows before it.  An "
+      "first), each led by the n_obs_steps - 1 rows before it.  With --segmentation and --standin, trains the "
+      "language-conditioned multi-task stand-in of Exp. 2 on every skill's segments: the state history and an "
+      "instruction argument (the skill's name in words, a bag of words; docs/exp2.md).  An "
       "interrupted run resumes from its latest checkpoint when started again with the same "
       "arguments, and ends with bitwise the same weights.";
   c.examples = {"appl train --data runs/demos/drawer-open.h5 --demos 5 --recipe quick --out runs/policies/drawer-q5",
                 "appl train --data runs/demos/drawer-open.h5 --demos 5 --prior priors/drawer-open/B1.json --out p/",
                 "appl train --data runs/demos/drawer-exchange.h5 --segmentation runs/library/drawer-exchange/segmentation.json --skill red_to_pad --out p/",
+                "appl train --data runs/demos/drawer-exchange.h5 --segmentation runs/library/drawer-exchange/segmentation.json --standin --recipe exp2-cpu --out p/",
                 "appl train --data d.h5 --recipe exp1 --set batch_size=64 --set network.down_dims=[32,64,128] --out p/"};
   c.flags = {{"data", "FILE", "demonstration file written by appl demos", "", true},
              {"out", "DIR", "policy package directory", "", true},
@@ -94,6 +118,7 @@ Command MakeTrainCommand() {
              {"demos", "N", "train on the first N demonstrations (default: all)", "", false},
              {"segmentation", "FILE", "with --skill: the segmentation.json of --data", "", false},
              {"skill", "NAME", "train on this skill's segments (needs --segmentation)", "", false},
+             {"standin", "", "train the multi-task stand-in on every skill's segments (needs --segmentation)", "", false},
              {"set", "KEY=VALUE", "override a recipe field, e.g. lr=3e-4 or network.down_dims=[32,64,128]", "", false, true},
              {"updates", "N", "shorthand for --set updates=N", "", false},
              {"threads", "N", "intra-op threads (auto: one per hardware thread)", DefaultThreads(), false},

@@ -26,17 +26,19 @@ namespace fs = std::filesystem;
 
 const std::vector<std::string>& Exp2MethodNames() {
   static const std::vector<std::string> names = {"appl",     "no-hl",           "no-interface", "no-prior",
-                                                 "no-verification", "appl-llm", "dp",           "single-prior"};
+                                                 "no-verification", "appl-llm", "dp",           "single-prior",
+                                                 "standin"};
   return names;
 }
 
 bool IsFullTaskMethod(const std::string& method) { return method == "dp" || method == "single-prior"; }
+bool NeedsPackage(const std::string& method) { return IsFullTaskMethod(method) || method == "standin"; }
 
 const std::vector<std::string>& Exp2DefaultMethods() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> out;
     for (const auto& m : Exp2MethodNames())
-      if (m != "appl-llm" && !IsFullTaskMethod(m)) out.push_back(m);
+      if (m != "appl-llm" && !NeedsPackage(m)) out.push_back(m);
     return out;
   }();
   return names;
@@ -137,7 +139,7 @@ std::string InputHash(const std::string& method, const std::string& catalogue_sh
                     {"seed", o.seed},
                     {"max_requests", o.max_requests},
                     {"version", kExp2MethodsVersion}};
-  if (IsFullTaskMethod(method)) key["full_task"] = o.full_task_identity.at(method);
+  if (NeedsPackage(method)) key["full_task"] = o.full_task_identity.at(method);
   if (method == "appl-llm") {  // what the agent's answers depend on (not the endpoint, nor a replay)
     key["llm"] = {{"model", LlmModel(o, c)},
                   {"temperature", o.llm.temperature},
@@ -276,14 +278,19 @@ Exp2TaskResult RunExp2Task(const tasks::panda::LongHorizonTask& task, const runt
   result.methods = options.methods;
   result.cases = cases;
   for (const auto& m : options.methods) {
-    if (!IsFullTaskMethod(m)) continue;
+    if (!NeedsPackage(m)) continue;
     APPL_CHECK(options.full_task != nullptr && options.full_task->Find(m) != nullptr &&
                    options.full_task_identity.count(m) > 0,
-               "Exp. 2: method ", m, " needs its full-task policy (trained on the complete demonstrations of ",
+               "Exp. 2: method ", m, " needs its package (",
+               m == "standin" ? "the multi-task stand-in trained on every skill's segments of "
+                              : "a policy trained on the complete demonstrations of ",
                task.name(), ")");
   }
   for (const auto& method : options.methods) {
-    const runtime::LibraryView view = runtime::MakeView(catalogue, policies, ViewOf(method), options.seed);
+    const runtime::LibraryView view =
+        method == "standin" ? runtime::MakeStandInView(catalogue, *options.full_task->Find(method),
+                                                       options.standin_description, options.standin_support)
+                            : runtime::MakeView(catalogue, policies, ViewOf(method), options.seed);
     const std::string view_sha = Sha256Hex(view.catalogue.ToJson().dump() + "\n" + result.catalogue_sha256);
     const fs::path dir = options.cache_dir.empty() ? fs::path() : options.cache_dir / method;
     if (!dir.empty()) fs::create_directories(dir);

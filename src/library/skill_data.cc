@@ -7,6 +7,7 @@
 #include "appl/core/strings.h"
 #include "appl/library/segmentation.h"
 #include "appl/library/segmenter.h"
+#include "appl/prior/program.h"
 
 namespace appl::library {
 
@@ -80,6 +81,54 @@ json SkillRoles(const json& segmentation, int k) {
   const json& spec = segmentation.at("skills").at(k);
   if (spec.contains("grasped") && spec.at("grasped").is_string()) roles["grasped"] = spec.at("grasped");
   return roles;
+}
+
+std::string InstructionOfSkill(const std::string& skill_name) {
+  std::string words = skill_name;
+  std::replace(words.begin(), words.end(), '_', ' ');
+  return words;
+}
+
+std::string SkillInstruction(const json& segmentation, int k) {
+  return InstructionOfSkill(segmentation.at("skills").at(k).at("name").get<std::string>());
+}
+
+policy::TrainingSet AllSkillsTrainingSet(const data::DemoReader& reader, const json& segmentation,
+                                         const SkillDataOptions& options) {
+  policy::TrainingSet all;
+  const json& skills = segmentation.at("skills");
+  for (int k = 0; k < static_cast<int>(skills.size()); ++k) {
+    policy::TrainingSet one = SkillTrainingSet(reader, segmentation, skills[k].at("name").get<std::string>(), options);
+    if (k == 0) {
+      all = one;
+      all.episodes.clear();
+      all.demo_indices.clear();
+      all.source = reader.info().path + " (every skill)";
+    }
+    for (size_t e = 0; e < one.episodes.size(); ++e) {
+      one.episodes[e].roles["instruction"] = SkillInstruction(segmentation, k);
+      all.episodes.push_back(std::move(one.episodes[e]));
+      all.demo_indices.push_back(one.demo_indices[e]);
+    }
+  }
+  policy::HashTrainingSet(all);
+  return all;
+}
+
+json StandInProgram(const std::string& task, const json& segmentation, int n_obs_steps) {
+  json p = prior::StateHistoryProgram(task, n_obs_steps);
+  json instructions = json::array();
+  for (int k = 0; k < static_cast<int>(segmentation.at("skills").size()); ++k)
+    instructions.push_back(SkillInstruction(segmentation, k));
+  p["id"] = task + ".standin";
+  p["summary"] = "language-conditioned multi-task stand-in: the state history and the instruction's words";
+  p["args"] = {{"instruction",
+                {{"type", "instruction"},
+                 {"one_of", instructions},
+                 {"train_from", "instruction"},
+                 {"about", "what to do, in words: one of the skills' instructions"}}}};
+  p["inputs"].push_back({{"name", "instruction"}, {"expr", "instruction"}});
+  return p;
 }
 
 policy::TrainingSet LoadSkillTrainingSet(const std::filesystem::path& demos,

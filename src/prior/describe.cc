@@ -245,7 +245,9 @@ std::string DescribeMarkdown(const Program& p, const Support& s, const std::vect
   if (!p.args().empty()) {
     md << "## Call arguments\n\nA call chooses these (`args.schema.json`); left out, each takes its default.\n\n"
           "| argument | kind | values | default | fields | about |\n|---|---|---|---|---|---|\n";
-    for (const auto& a : p.args()) {
+    for (const auto& arg : p.args()) {
+      ArgSpec a = arg;
+      if (!a.about.empty() && a.about.back() != '.') a.about += ".";
       std::vector<std::string> fields;
       if (a.type == ArgType::kObject) {
         for (const auto& sfx : a.suffixes) fields.push_back(a.name + "_" + sfx);

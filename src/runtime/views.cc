@@ -5,6 +5,7 @@
 #include "appl/core/error.h"
 #include "appl/core/rng.h"
 #include "appl/core/strings.h"
+#include "appl/library/skill_data.h"
 
 namespace appl::runtime {
 
@@ -33,6 +34,25 @@ class Alias : public exec::CallablePolicy {
  private:
   std::string name_;
   const exec::CallablePolicy& target_;
+};
+
+// A callable that runs `target` with fixed arguments and takes none itself.
+class Bound : public exec::CallablePolicy {
+ public:
+  Bound(std::string name, const exec::CallablePolicy& target, nlohmann::json args)
+      : name_(std::move(name)), target_(target), args_(std::move(args)) {}
+  const std::string& name() const override { return name_; }
+  const nlohmann::json& args_schema() const override { return schema_; }
+  std::unique_ptr<tasks::Controller> Bind(const nlohmann::json&, const tasks::Env& env) const override {
+    return target_.Bind(args_, env);
+  }
+  nlohmann::json Applicability(const tasks::Env& env) const override { return target_.Applicability(env); }
+
+ private:
+  std::string name_;
+  const exec::CallablePolicy& target_;
+  nlohmann::json args_;
+  nlohmann::json schema_ = {{"type", "object"}, {"properties", nlohmann::json::object()}, {"additionalProperties", false}};
 };
 
 // The plain state-history baseline: a library names it "<skill>.B0".
@@ -143,6 +163,26 @@ LibraryView MakeView(const Catalogue& full, const exec::PolicySet& policies, Int
       out.policies.Add(std::make_unique<Alias>(s.policies[i].name, *real));
       out.stands_for[s.policies[i].name] = targets[i];
     }
+  }
+  return out;
+}
+
+LibraryView MakeStandInView(const Catalogue& full, const exec::CallablePolicy& standin, const std::string& description,
+                            const nlohmann::json& support) {
+  LibraryView out;
+  out.view = InterfaceView::kFull;
+  out.catalogue = full;
+  for (CatalogueSkill& s : out.catalogue.skills) {
+    const std::string instruction = library::InstructionOfSkill(s.name);
+    CataloguePolicy p;
+    p.name = s.name + ".standin";
+    p.prior = "standin";
+    p.description = description;
+    p.support = support;
+    p.usage = "The multi-task stand-in asked to \"" + instruction + "\". It was not verified.";
+    s.policies = {p};
+    out.policies.Add(std::make_unique<Bound>(p.name, standin, nlohmann::json{{"instruction", instruction}}));
+    out.stands_for[p.name] = standin.name();
   }
   return out;
 }

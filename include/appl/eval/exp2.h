@@ -16,7 +16,10 @@
 //                    demonstrations), no runtime agent: called from the start for the
 //                    longest call again and again until the goal holds or the episode cap
 //   single-prior     the same with one prior designed for the whole task (SinglePrior)
-// The last two need their trained package (Exp2Options::full_task), so they are not
+//   standin          the embedded composer calling the language-conditioned multi-task
+//                    stand-in for Agent+VLA (one package trained on every skill's segments
+//                    with the skill's instruction; runtime/views.h MakeStandInView)
+// The last three need their trained package (Exp2Options::full_task), so they are not
 // among the default methods either.
 #pragma once
 
@@ -45,12 +48,16 @@ inline constexpr const char* kExp2ResultsFormat = "appl-exp2-results";
 inline constexpr int kExp2MethodsVersion = 1;
 
 /// "appl", "no-hl", "no-interface", "no-prior", "no-verification", "appl-llm", "dp",
-/// "single-prior".
+/// "single-prior", "standin".
 const std::vector<std::string>& Exp2MethodNames();
-/// The methods that need only the library: all but "appl-llm", "dp" and "single-prior".
+/// The methods that need only the library: all but "appl-llm", "dp", "single-prior" and
+/// "standin".
 const std::vector<std::string>& Exp2DefaultMethods();
 /// Whether `method` runs one full-task policy without a runtime agent (dp, single-prior).
 bool IsFullTaskMethod(const std::string& method);
+/// Whether `method` needs a package of its own in Exp2Options::full_task (dp,
+/// single-prior, standin).
+bool NeedsPackage(const std::string& method);
 /// Throws appl::Error naming the value and the known methods.
 void CheckExp2Method(const std::string& name);
 
@@ -103,8 +110,12 @@ struct Exp2Options {
   std::filesystem::path llm_replay;
   /// dp, single-prior: the full-task policy of each, by method name (a policy named like
   /// the method), and what it is for the cache key (e.g. its manifest's SHA-256 and seed).
+  /// standin: its package is full_task's "standin"; the view shows its PRIOR.md and
+  /// SUPPORT.json.
   const exec::PolicySet* full_task = nullptr;
   std::map<std::string, std::string> full_task_identity;
+  std::string standin_description;
+  nlohmann::json standin_support;
   ProgressBar* progress = nullptr;  ///< ticked once per (method, case)
 };
 

@@ -43,6 +43,23 @@ policy::TrainingSet LoadSkillTrainingSet(const std::filesystem::path& demos,
 /// with train_from bind from them in training and in verification).
 nlohmann::json SkillRoles(const nlohmann::json& segmentation, int k);
 
+/// The words a caller says to ask for a skill: its name with '_' as spaces
+/// ("red_to_pad" → "red to pad").
+std::string InstructionOfSkill(const std::string& skill_name);
+/// InstructionOfSkill of the segmentation's skill `k`.
+std::string SkillInstruction(const nlohmann::json& segmentation, int k);
+
+/// Every skill's segments in one set (skill by skill, in demonstrated order), each episode's
+/// roles holding its skill's instruction beside the grasped object: the training data of
+/// the language-conditioned multi-task stand-in.
+policy::TrainingSet AllSkillsTrainingSet(const data::DemoReader& reader, const nlohmann::json& segmentation,
+                                         const SkillDataOptions& options);
+
+/// The stand-in's prior program: the plain state history (B0) of `n_obs_steps` rows and
+/// the argument `instruction` (an instruction argument over every skill's instruction,
+/// bound in training to each segment's skill), native actions.
+nlohmann::json StandInProgram(const std::string& task, const nlohmann::json& segmentation, int n_obs_steps);
+
 /// Reads a segmentation.json (appl::Error naming the file for unreadable or invalid JSON;
 /// the rules are checked separately).
 nlohmann::json ReadSegmentationFile(const std::filesystem::path& path);

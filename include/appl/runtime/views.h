@@ -49,4 +49,13 @@ struct LibraryView {
 /// gives the same labels.  Throws appl::Error naming a policy `policies` lacks.
 LibraryView MakeView(const Catalogue& full, const exec::PolicySet& policies, InterfaceView view, uint64_t seed = 0);
 
+/// The language-conditioned multi-task stand-in for Agent+VLA (docs/exp2.md): `full`'s
+/// skills and cues, each skill with one policy "<skill>.standin" that calls `standin` (a
+/// package with an instruction argument, which must outlive the view) with
+/// {"instruction": library::InstructionOfSkill(skill)}, the words it was trained with.
+/// Each entry shows the stand-in's PRIOR.md (`description`) and support, no verification
+/// (none was run) and no arguments: the skill chosen is the instruction given.
+LibraryView MakeStandInView(const Catalogue& full, const exec::CallablePolicy& standin, const std::string& description,
+                            const nlohmann::json& support);
+
 }  // namespace appl::runtime

@@ -10,6 +10,8 @@
 #include "appl/core/atomic_file.h"
 #include "appl/core/error.h"
 #include "appl/eval/exp2.h"
+#include "appl/library/skill_data.h"
+#include "appl/runtime/views.h"
 #include "appl/runtime/planner_skills.h"
 #include "appl/tasks/registry.h"
 #include "appl/test_config.h"
@@ -149,8 +151,71 @@ TEST(Exp2Test, FullTaskMethodsRunOnePolicyWithoutAnAgentUntilTheGoalOrTheCap) {
   Exp2Options missing = o;
   missing.full_task = nullptr;
   APPL_EXPECT_THROWS_MESSAGE(RunExp2Task(task, lib.catalogue, lib.policies, "x", cases, missing), Error,
-                             "method dp needs its full-task policy");
+                             "method dp needs its package");
   fs::remove_all(dir);
+}
+
+// A stand-in double for the multi-task package: one callable with an instruction argument,
+// which pursues the criterion of the skill whose instruction it is given (with the
+// task's planner) and records every instruction.
+class InstructedPlanner : public exec::CallablePolicy {
+ public:
+  InstructedPlanner(const tasks::Task& task, const runtime::Catalogue& skills) : task_(task), skills_(skills) {}
+  const std::string& name() const override { return name_; }
+  const json& args_schema() const override { return schema_; }
+  std::unique_ptr<tasks::Controller> Bind(const json& args, const tasks::Env& env) const override {
+    const std::string said = args.at("instruction");
+    heard.push_back(said);
+    for (const auto& s : skills_.skills)
+      if (library::InstructionOfSkill(s.name) == said)
+        return runtime::MakeFixedGoalPlanner(task_, "x", runtime::PlannerGoalOf(task_, s))->Bind(json::object(), env);
+    throw Error("no skill is called '" + said + "'");
+  }
+  mutable std::vector<std::string> heard;
+
+ private:
+  const tasks::Task& task_;
+  const runtime::Catalogue& skills_;
+  std::string name_ = "standin";
+  json schema_ = {{"type", "object"},
+                  {"properties", {{"instruction", {{"type", "string"}}}}},
+                  {"required", {"instruction"}}};
+};
+
+TEST(Exp2Test, StandInMethodCallsOnePackageThroughEachSkillsInstruction) {
+  const auto& task = tasks::panda::FindLongHorizonTask("drawer-exchange");
+  const json seg = json::parse(ReadFile(std::string(APPL_SOURCE_DIR) + "/docs/results/exp2/drawer-exchange/segmentation.json"));
+  const runtime::PlannerSkills lib = runtime::MakePlannerSkills(task, runtime::CatalogueFromSegmentation(seg));
+  exec::PolicySet packages;
+  packages.Add(std::make_unique<InstructedPlanner>(task, lib.catalogue));
+  const auto* standin = static_cast<const InstructedPlanner*>(packages.Find("standin"));
+  Exp2Options o;
+  o.methods = {"standin"};
+  o.policies_identity = "planner-skills";
+  o.full_task = &packages;
+  o.full_task_identity = {{"standin", "instructed planner"}};
+  o.standin_description = "# the stand-in";
+  const Exp2TaskResult r = RunExp2Task(task, lib.catalogue, lib.policies, "planner skills", Cases({"task/red-to-pad"}), o);
+  const Exp2Outcome* out = r.Find("standin", "task/red-to-pad");
+  ASSERT_NE(out, nullptr);
+  EXPECT_TRUE(out->goal_reached) << out->finish_reason;
+  ASSERT_FALSE(out->called.empty());
+  for (const auto& name : out->called) EXPECT_NE(name.find(".standin"), std::string::npos) << name;
+  EXPECT_EQ(out->ran, std::vector<std::string>(out->called.size(), "standin"));
+  EXPECT_NE(std::find(standin->heard.begin(), standin->heard.end(), "red to pad"), standin->heard.end());
+  // The view: one policy per skill, taking no arguments, with the stand-in's description.
+  const runtime::LibraryView view = runtime::MakeStandInView(lib.catalogue, *standin, "# the stand-in", nullptr);
+  for (const auto& s : view.catalogue.skills) {
+    ASSERT_EQ(s.policies.size(), 1u);
+    EXPECT_EQ(s.policies[0].name, s.name + ".standin");
+    EXPECT_EQ(s.policies[0].description, "# the stand-in");
+    EXPECT_EQ(s.policies[0].runs, 0);
+    EXPECT_EQ(view.policies.Find(s.name + ".standin")->args_schema().at("properties"), json::object());
+  }
+  Exp2Options missing = o;
+  missing.full_task = nullptr;
+  APPL_EXPECT_THROWS_MESSAGE(RunExp2Task(task, lib.catalogue, lib.policies, "x", Cases({"task/red-to-pad"}), missing),
+                             Error, "method standin needs its package (the multi-task stand-in");
 }
 
 }  // namespace

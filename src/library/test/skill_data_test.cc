@@ -5,6 +5,7 @@
 // passes from every demonstrated entry state; a policy that holds still passes none).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 #include <unistd.h>
 
@@ -239,6 +240,37 @@ TEST(SkillArgsTest, APackageTrainedOnRedIsCallableOnBlueAndRefusesOthers) {
   EXPECT_EQ(acts[0], acts[2]);  // the same binding and noise: the same action
   EXPECT_NE(acts[0], acts[1]);  // blue stands elsewhere: other inputs, another action
   std::filesystem::remove_all(dir);
+}
+
+// The stand-in's data and program: every skill's segments, each bound to its skill's
+// instruction, and the state history with an instruction argument over those words.
+TEST(SkillArgsTest, TheStandInTrainsOnEverySkillWithItsInstruction) {
+  const data::DemoReader reader(Demos());
+  const json seg = Seg();
+  const policy::TrainingSet all = AllSkillsTrainingSet(reader, seg, {1, -1});
+  ASSERT_EQ(all.episodes.size(), 3u * kDemos);
+  EXPECT_NE(all.source.find("every skill"), std::string::npos);
+  const prior::Program p =
+      prior::Program::Compile(StandInProgram("drawer-exchange", seg, 2), all.schema, all.action_schema, "standin");
+  EXPECT_EQ(p.ArgsSchema().at("properties").at("instruction").at("examples"),
+            json({"drawer open", "red to pad", "blue to drawer"}));
+  for (size_t e = 0; e < all.episodes.size(); ++e) {
+    const int k = static_cast<int>(e) / kDemos;
+    const policy::TrainingSet one = SkillTrainingSet(reader, seg, seg["skills"][k]["name"], {1, -1});
+    EXPECT_EQ(all.episodes[e].obs, one.episodes[e % kDemos].obs) << e;
+    EXPECT_EQ(p.TrainingArgs(all.episodes[e].roles).at("instruction"), SkillInstruction(seg, k));
+  }
+  // The instruction reaches the input vector as its bag of words.
+  const std::vector<double> row(static_cast<size_t>(all.obs_dim), 0.0);
+  std::vector<double> phi(p.input_dim()), gate(p.input_dim());
+  const prior::ArgBinding red = p.Bind({{"instruction", "red to pad"}});
+  p.Inputs(prior::Timeline{row.data(), 1, all.obs_dim, nullptr, &red}, 0, phi.data(), gate.data());
+  const auto& words = p.args()[0].vocabulary;  // blue, drawer, open, pad, red, to
+  ASSERT_EQ(words.size(), 6u);
+  const double* bag = phi.data() + p.input_dim() - 6;
+  for (size_t i = 0; i < words.size(); ++i)
+    EXPECT_NEAR(bag[i], (words[i] == "red" || words[i] == "to" || words[i] == "pad") ? 1 / std::sqrt(3.0) : 0, 1e-12)
+        << words[i];
 }
 
 }  // namespace
