@@ -81,31 +81,27 @@ int Compiler::Build(const Expr& e) {
         let->second.busy = false;
         return id;
       }
+      // A field read: the task's observation fields, then the argument fields (whose
+      // slots follow the task's row).
+      const FieldSpec* f = nullptr;
+      int offset = 0;
       if (p_.obs.Has(e.name)) {
-        const FieldSpec& f = p_.obs.Field(e.name);
-        Node n;
-        n.op = Op::kField;
-        n.offset = p_.obs.OffsetOf(e.name);
-        switch (f.kind) {
-          case FieldKind::kPoint: n.type = {Base::kNum, 3, f.frame == "world" ? Geo::kPoint : Geo::kPlain}; break;
-          case FieldKind::kVector: n.type = {Base::kNum, 3, f.frame == "world" ? Geo::kVector : Geo::kPlain}; break;
-          case FieldKind::kQuat: n.type = {Base::kQuat, 4, Geo::kPlain}; break;
-          case FieldKind::kYaw: n.type = {Base::kYaw, 2, Geo::kPlain}; break;
-          case FieldKind::kScalar: n.type = {Base::kNum, f.dim, Geo::kPlain}; break;
-        }
-        return Add(std::move(n));
+        f = &p_.obs.Field(e.name);
+        offset = p_.obs.OffsetOf(e.name);
+      } else if (const int af = ArgField(e.name); af >= 0) {
+        f = &p_.arg_fields[af];
+        offset = p_.obs.dim() + p_.arg_field_offset[af];
       }
-      if (const int af = ArgField(e.name); af >= 0) {
-        const FieldSpec& f = p_.arg_fields[af];
+      if (f != nullptr) {
         Node n;
         n.op = Op::kField;
-        n.offset = p_.obs.dim() + p_.arg_field_offset[af];
-        switch (f.kind) {
-          case FieldKind::kPoint: n.type = {Base::kNum, 3, f.frame == "world" ? Geo::kPoint : Geo::kPlain}; break;
-          case FieldKind::kVector: n.type = {Base::kNum, 3, f.frame == "world" ? Geo::kVector : Geo::kPlain}; break;
+        n.offset = offset;
+        switch (f->kind) {
+          case FieldKind::kPoint: n.type = {Base::kNum, 3, f->frame == "world" ? Geo::kPoint : Geo::kPlain}; break;
+          case FieldKind::kVector: n.type = {Base::kNum, 3, f->frame == "world" ? Geo::kVector : Geo::kPlain}; break;
           case FieldKind::kQuat: n.type = {Base::kQuat, 4, Geo::kPlain}; break;
           case FieldKind::kYaw: n.type = {Base::kYaw, 2, Geo::kPlain}; break;
-          case FieldKind::kScalar: n.type = {Base::kNum, f.dim, Geo::kPlain}; break;
+          case FieldKind::kScalar: n.type = {Base::kNum, f->dim, Geo::kPlain}; break;
         }
         return Add(std::move(n));
       }

@@ -21,6 +21,7 @@
 #include "appl/policy/controller.h"
 #include "appl/policy/trainer.h"
 #include "appl/testing/hold_still.h"
+#include "appl/testing/tiny_recipe.h"
 #include "recorded.h"
 
 namespace appl::library {
@@ -199,14 +200,7 @@ TEST(SkillArgsTest, APackageTrainedOnRedIsCallableOnBlueAndRefusesOthers) {
   const json seg = Seg();
   const policy::TrainingSet set = SkillTrainingSet(reader, seg, "red_to_pad", {1, -1});
   ASSERT_EQ(set.episodes[0].roles, json({{"grasped", "red"}}));
-  policy::Recipe recipe = policy::Recipe::Preset("exp2-quick");
-  recipe.network.down_dims = {16, 32};
-  recipe.network.step_embed_dim = 16;
-  recipe.updates = 10;
-  recipe.batch_size = 8;
-  recipe.checkpoint_every = 10;
-  recipe.sampler = policy::SamplerKind::kDdim;
-  recipe.sampling_steps = 4;
+  const policy::Recipe recipe = appl::testing::TinyRecipe();
   const int k = SkillIndex(seg, "red_to_pad");
   const auto designed = DesignSkillPriors("drawer-exchange", seg["skills"][k], set, recipe);
   const json& a2 = designed.at(1).program;
