@@ -274,7 +274,7 @@ TEST(CliTest, Exp2RefusesBadFlagsWithoutWriting) {
   ExpectError(Cli("exp2" + tail), "give --library DIR (repeatable");
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,vla" + tail),
               "Exp. 2 method 'vla': unknown (known: appl, no-hl, no-interface, no-prior, no-verification, appl-llm, dp, "
-              "single-prior)");
+              "single-prior, standin)");
   // The LLM runtime agent's flags belong to appl-llm, which needs a model or a replay.
   ExpectError(Cli("exp2 --segmentation " + seg + " --llm-model m" + tail),
               "--llm-model: only when --methods includes appl-llm (the other methods ask no model)");
@@ -285,7 +285,12 @@ TEST(CliTest, Exp2RefusesBadFlagsWithoutWriting) {
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods appl,appl" + tail), "'appl' is given twice");
   ExpectError(Cli("exp2 --segmentation " + seg + " --dp " + Scratch().string() + tail),
               "--dp: only when --methods includes dp");
-  ExpectError(Cli("exp2 --segmentation " + seg + " --methods dp" + tail), "method dp needs its full-task policy");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods dp" + tail),
+              "method dp needs its package (a policy trained on the complete demonstrations");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --standin " + Scratch().string() + tail),
+              "--standin: only when --methods includes standin");
+  ExpectError(Cli("exp2 --segmentation " + seg + " --methods standin" + tail),
+              "method standin needs its package (the multi-task stand-in trained on every skill's segments");
   ExpectError(Cli("exp2 --segmentation " + seg + " --methods dp --dp " + (Scratch() / "nopkg").string() + tail),
               "nopkg/manifest.json");
   ExpectError(Cli("exp2 --segmentation " + seg + " --suite x" + tail), "--suite x: must be motion");

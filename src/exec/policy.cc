@@ -73,10 +73,11 @@ class PackagePolicy final : public CallablePolicy {
     policy::CheckCompatible(policy_, env.spec());
     return std::make_unique<policy::PolicyController>(policy_, seed_, policy_.program().Bind(args));
   }
-  json Applicability(const tasks::Env& env) const override {
+  json Applicability(const tasks::Env& env, const json& args) const override {
     policy::CheckCompatible(policy_, env.spec());
     const std::vector<double>& o = env.observation();
-    const prior::Timeline tl{o.data(), 1, static_cast<int>(o.size()), nullptr};
+    const prior::ArgBinding binding = policy_.program().Bind(args);
+    const prior::Timeline tl{o.data(), 1, static_cast<int>(o.size()), nullptr, &binding};
     return policy_.support().CheckAt(policy_.program(), tl, 0, /*entry=*/false).ToJson();
   }
 

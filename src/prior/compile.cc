@@ -271,6 +271,11 @@ void Compiler::Args(const nlohmann::json& j) {
                             std::to_string(kMaxInstructionWords));
         spec.vocabulary.assign(words.begin(), words.end());
         spec.default_object = a.contains("default") ? Str(a, "default", "argument") : spec.one_of[0];
+        bool known = false;
+        for (const auto& w : InstructionWords(spec.default_object)) known = known || words.count(w) > 0;
+        if (!known)
+          Fail("range", "default '" + spec.default_object + "' shares no word with the instructions (words: " +
+                            Join(spec.vocabulary, ", ") + ")");
         if (a.contains("train_from")) {
           spec.train_from = Str(a, "train_from", "argument");
           if (spec.train_from != "instruction")

@@ -25,7 +25,7 @@ const std::set<std::string>& FunctionNames() {
   static const std::set<std::string> names = {
       "dot", "cross", "norm", "dist", "abs", "sqrt", "sin", "cos", "tanh", "atan2", "min", "max",
       "clip", "P_xy", "rotate", "conj", "yaw", "angle", "step", "smooth", "select", "prev",
-      "latch", "future"};
+      "latch", "future", "call_steps"};
   return names;
 }
 
@@ -276,6 +276,12 @@ int Compiler::BuildCall(const Expr& e) {
     n.op = mode.name == "chunk" ? Op::kLatchChunk : Op::kLatchCall;
     n.kids = {a};
     n.type = N(a).type;
+    return Add(std::move(n));
+  }
+  if (f == "call_steps") {  // rows since row 0: how far the call (the segment in training) has come
+    nargs(0, 0);
+    n.op = Op::kCallSteps;
+    n.type = {Base::kNum, 1, Geo::kPlain};
     return Add(std::move(n));
   }
   if (f == "smooth") {

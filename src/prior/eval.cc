@@ -115,6 +115,9 @@ void Eval(Ctx& ctx, int id, int t) {
       Eval(ctx, n.kids[0], 0);
       std::copy_n(kid(0), d, out);
       return;
+    case Op::kCallSteps:
+      out[0] = static_cast<double>(Clamp(*ctx.tl, t));
+      return;
     case Op::kFuture:
       if (t + n.k > ctx.tl->length - 1) ctx.future_beyond_end = true;
       Eval(ctx, n.kids[0], t + n.k);

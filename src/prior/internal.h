@@ -28,7 +28,7 @@ enum class Op {
   kNeg, kNot, kAdd, kSub, kMul, kDiv, kLt, kLe, kGt, kGe, kEq, kNe, kAnd, kOr,
   kDot, kCross, kNorm, kDist, kAbs, kSqrt, kSin, kCos, kTanh, kAtan2, kMin, kMax, kClip,
   kPxy, kRotate, kConj, kYawOfQuat, kAngle, kStep, kSmooth, kSelect,
-  kPrev, kLatchChunk, kLatchCall, kFuture,
+  kPrev, kLatchChunk, kLatchCall, kFuture, kCallSteps,
   kFramePoint, kFrameVec, kFrameWorldPoint, kFrameWorldVec,
 };
 

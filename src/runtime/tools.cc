@@ -93,8 +93,9 @@ void RuntimeSession::Register() {
              [this](const json&) { return catalogue_.ToJson(); });
   tools_.Add({"read_contract",
               "Returns one policy's interface: its prior's description (d), the skill's handoff cues (h), its "
-              "training support (s), its verification (v), its usage note and its argument schema.",
-              Object({{"policy", String(200)}}, {"policy"})},
+              "training support (s), its verification (v), its usage note and its argument schema; "
+              "`applicability` checks the current state against the support for a call with `args` (default: {}).",
+              Object({{"policy", String(200)}, {"args", {{"type", "object"}}}}, {"policy"})},
              [this](const json& a) { return ReadContract(a); });
   tools_.Add({"observe", "Returns the episode now: steps, goal, whether it holds, metrics, predicates and (unless "
                          "observation is false) the observation by field.",
@@ -163,18 +164,18 @@ json RuntimeSession::ReadContract(const json& a) const {
                               ? json(catalogue_.skills[skill->order + 1].name)
                               : json()}}},
           {"s", policy->support},
-          {"applicability", Applicability(*policy)},
+          {"applicability", Applicability(*policy, a.value("args", json::object()))},
           {"v", {{"passed", policy->passed}, {"runs", policy->runs}, {"transient", policy->transient}}},
           {"usage", policy->usage},
           {"args_schema", policy->args_schema}};
 }
 
-json RuntimeSession::Applicability(const CataloguePolicy& policy) const {
+json RuntimeSession::Applicability(const CataloguePolicy& policy, const json& args) const {
   if (policy.support.is_null()) return nullptr;  // the catalogue shows no support (or there is none)
   const exec::CallablePolicy* callable = executor_.policies().Find(policy.name);
   if (callable == nullptr) return nullptr;
   try {
-    return callable->Applicability(executor_.env());
+    return callable->Applicability(executor_.env(), args);
   } catch (const std::exception& e) {
     return {{"error", e.what()}};
   }

@@ -29,7 +29,9 @@ class Alias : public exec::CallablePolicy {
   std::unique_ptr<tasks::Controller> Bind(const nlohmann::json& args, const tasks::Env& env) const override {
     return target_.Bind(args, env);
   }
-  nlohmann::json Applicability(const tasks::Env& env) const override { return target_.Applicability(env); }
+  nlohmann::json Applicability(const tasks::Env& env, const nlohmann::json& args) const override {
+    return target_.Applicability(env, args);
+  }
 
  private:
   std::string name_;
@@ -46,7 +48,9 @@ class Bound : public exec::CallablePolicy {
   std::unique_ptr<tasks::Controller> Bind(const nlohmann::json&, const tasks::Env& env) const override {
     return target_.Bind(args_, env);
   }
-  nlohmann::json Applicability(const tasks::Env& env) const override { return target_.Applicability(env); }
+  nlohmann::json Applicability(const tasks::Env& env, const nlohmann::json&) const override {
+    return target_.Applicability(env, args_);  // checked with the instruction this entry gives
+  }
 
  private:
   std::string name_;

@@ -37,10 +37,15 @@ class CallablePolicy {
   /// its measured training support over every training state (not the entry ranges: over
   /// a dozen near-identical first rows those admit only the rows themselves):
   /// prior::Applicability::ToJson.  null for a policy without a measured support (the planner).
-  virtual nlohmann::json Applicability(const tasks::Env& env) const {
+  /// `args` are a call's arguments (schema-valid; {} = the defaults): an object argument
+  /// moves what the check reads to the named object.
+  virtual nlohmann::json Applicability(const tasks::Env& env, const nlohmann::json& args) const {
     (void)env;
+    (void)args;
     return nullptr;
   }
+  /// The check for a call with the default arguments.
+  nlohmann::json Applicability(const tasks::Env& env) const { return Applicability(env, nlohmann::json::object()); }
 };
 
 /// The policies a composer may call, by name (names unique).

@@ -85,9 +85,11 @@ class RuntimeSession {
  private:
   void Register();
   nlohmann::json ReadContract(const nlohmann::json& args) const;
-  /// The policy's applicability check at the episode's current state (null when the
-  /// catalogue shows no support for it).
-  nlohmann::json Applicability(const CataloguePolicy& policy) const;
+  /// The policy's applicability check at the episode's current state for a call with
+  /// `args` (null when the catalogue shows no support for it; {"error"} for arguments the
+  /// policy refuses).
+  nlohmann::json Applicability(const CataloguePolicy& policy,
+                               const nlohmann::json& args = nlohmann::json::object()) const;
   nlohmann::json Observe(const nlohmann::json& args) const;
   nlohmann::json CallPolicy(const nlohmann::json& args);
   nlohmann::json Notebook(const nlohmann::json& args);

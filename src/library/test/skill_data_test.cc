@@ -233,6 +233,12 @@ TEST(SkillArgsTest, APackageTrainedOnRedIsCallableOnBlueAndRefusesOthers) {
   }
   EXPECT_EQ(acts[0], acts[2]);  // the same binding and noise: the same action
   EXPECT_NE(acts[0], acts[1]);  // blue stands elsewhere: other inputs, another action
+  // The applicability check reads the object the call names: at red's entry state, red
+  // (trained) lies nearer its training support than blue, which stands elsewhere.
+  const json on_red = callable->Applicability(*env, {{"object", "red"}});
+  const json on_blue = callable->Applicability(*env, {{"object", "blue"}});
+  EXPECT_EQ(on_red, callable->Applicability(*env));
+  EXPECT_LT(on_red.at("distance").get<double>(), on_blue.at("distance").get<double>()) << on_red.dump() << on_blue.dump();
   std::filesystem::remove_all(dir);
 }
 

@@ -273,6 +273,9 @@ TEST(ArgsTest, AnInstructionIsABagOfItsKnownWords) {
   bad["one_of"] = {"drawer open", "!!"};
   EXPECT_EQ(Diags(Program1({{"say", bad}}, {{{"name", "t"}, {"expr", "tcp_pos"}}})).at(0).rule, "syntax");
   bad = instr;
+  bad["default"] = "close the lid";
+  EXPECT_EQ(Diags(Program1({{"say", bad}}, {{{"name", "t"}, {"expr", "tcp_pos"}}})).at(0).rule, "range");
+  bad = instr;
   bad["train_from"] = "grasped";
   EXPECT_EQ(Diags(Program1({{"say", bad}}, {{{"name", "t"}, {"expr", "tcp_pos"}}})).at(0).rule, "unknown-name");
 }

@@ -198,6 +198,21 @@ TEST(ProgramTest, PrevLatchAndFutureFollowTheTimeline) {
   EXPECT_FALSE(p.AuxTarget(tr.tl(), 3, 0, &y)) << "t + 2 is past the end: masked";
 }
 
+TEST(ProgramTest, CallStepsCountsTheRowsSinceTheCallBegan) {
+  const Program p = Compile(Base({{{"name", "phase"}, {"expr", "call_steps()"}},
+                                  {{"name", "late"}, {"expr", "select(call_steps() > 2, 1, 0)"}}}));
+  EXPECT_EQ(p.inputs()[0].fields, std::vector<std::string>{});
+  Traj tr(5);
+  for (int t : {0, 1, 3, 4, 9}) {
+    const std::vector<double> phi = Inputs(p, tr.tl(), t);
+    EXPECT_EQ(phi[0], std::min(t, 4)) << t;  // clamped to the timeline like every read
+    EXPECT_EQ(phi[1], std::min(t, 4) > 2 ? 1 : 0) << t;
+  }
+  const auto d = Diags(Base({{{"name", "x"}, {"expr", "call_steps(1)"}}}));
+  ASSERT_FALSE(d.empty());
+  EXPECT_EQ(d[0].rule, "syntax");
+}
+
 TEST(ProgramTest, FutureIsRefusedOutsideAuxiliaryTargets) {
   auto d = Diags(Base({{{"name", "x"}, {"expr", "future(hand_pos, 3)"}}}));
   ASSERT_EQ(d.size(), 1u);

@@ -568,8 +568,10 @@ class FixedApplicability final : public exec::CallablePolicy {
   std::unique_ptr<tasks::Controller> Bind(const json& args, const tasks::Env& env) const override {
     return inner_->Bind(args, env);
   }
-  json Applicability(const tasks::Env&) const override {
-    return {{"inside", inside_}, {"worst_name", "tcp_to_handle[0]"}};
+  json Applicability(const tasks::Env&, const json& args) const override {
+    // A call naming another object flips the verdict (what read_contract's args ask).
+    const bool other = args.is_object() && args.contains("object");
+    return {{"inside", other ? !inside_ : inside_}, {"worst_name", "tcp_to_handle[0]"}};
   }
 
  private:
@@ -604,6 +606,13 @@ TEST(ComposerTest, PrefersAVerifiedPolicyWhoseApplicabilityCheckAdmitsTheState) 
   // read_contract reports the check; a catalogue that shows no support reports null.
   EXPECT_EQ(session.transcript()[2].tool, "read_contract");
   EXPECT_FALSE(session.transcript()[2].result.value.at("applicability").at("inside").get<bool>());
+  // read_contract's args reach the check; a non-object is refused by the tool's schema.
+  Episode again("drawer-exchange", "task/open-drawer", lib.policies);
+  RuntimeSession fresh(*again.executor, lib.catalogue);
+  const auto asked = fresh.Request("read_contract", {{"policy", "drawer_open.still"}, {"args", {{"object", "blue"}}}});
+  ASSERT_TRUE(asked.ok) << asked.ToJson().dump();
+  EXPECT_TRUE(asked.value.at("applicability").at("inside").get<bool>()) << asked.value.dump();
+  EXPECT_FALSE(fresh.Request("read_contract", {{"policy", "drawer_open.still"}, {"args", 3}}).ok);
 }
 
 TEST(SummarizeSessionTest, ReadsTheComposersCountsBackFromTheTranscript) {
