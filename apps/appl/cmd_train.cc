@@ -6,8 +6,6 @@
 #include "appl/core/strings.h"
 #include "appl/data/demos.h"
 #include "appl/core/atomic_file.h"
-#include "appl/library/segmentation.h"
-#include "appl/library/segmenter.h"
 #include "appl/library/skill_data.h"
 #include "appl/policy/trainer.h"
 #include "common.h"
@@ -31,13 +29,11 @@ int Run(const Args& args) {
   if (args.Has("standin")) {
     // The language-conditioned multi-task stand-in: every skill's segments, each bound to
     // its skill's instruction (docs/exp2.md).
-    const nlohmann::json seg = library::ReadSegmentationFile(args.Get("segmentation"));
+    const nlohmann::json seg = library::ReadCheckedSegmentation(args.Get("data"), args.Get("segmentation"));
     library::SkillDataOptions so;
     so.context_rows = recipe.n_obs_steps - 1;
     so.n_demos = args.Has("demos") ? static_cast<int>(args.GetInt("demos")) : -1;
-    const data::DemoReader reader(args.Get("data"));
-    library::RequireValidSegmentation(seg, library::ContextOfDemoFile(args.Get("data")), args.Get("segmentation"));
-    set = library::AllSkillsTrainingSet(reader, seg, so);
+    set = library::AllSkillsTrainingSet(data::DemoReader(args.Get("data")), seg, so);
     program = prior::Program::Compile(library::StandInProgram(set.task, seg, recipe.n_obs_steps), set.schema,
                                       set.action_schema, "standin");
   } else if (args.Has("skill")) {
@@ -55,9 +51,8 @@ int Run(const Args& args) {
     }
     set = policy::LoadTrainingSet(args.Get("data"), n_demos);
   }
-  // The prior program: a file, or B0 (the plain state history).
-  if (program) {
-  } else if (args.Has("prior")) {
+  // The prior program, unless --standin brought its own: a file, or B0 (the plain state history).
+  if (!program && args.Has("prior")) {
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(ReadFile(args.Get("prior")));
@@ -65,7 +60,7 @@ int Run(const Args& args) {
       throw Error("--prior '" + args.Get("prior") + "': not a readable JSON file: " + e.what());
     }
     program = prior::Program::Compile(j, set.schema, set.action_schema, args.Get("prior"));
-  } else {
+  } else if (!program) {
     program = policy::StateHistoryPrior(set, recipe.n_obs_steps);
   }
   policy::TrainOptions opt;

@@ -18,7 +18,6 @@
 #include "appl/library/skill_data.h"
 #include "appl/library/verify.h"
 #include "appl/policy/package.h"
-#include "appl/policy/policy.h"
 #include "appl/policy/trainer.h"
 
 namespace appl::library {
@@ -268,8 +267,7 @@ LibraryBuildSummary BuildLibrary(const LibraryBuildOptions& o) {
         std::optional<ProgressBar> bar;
         if (o.progress) vo.progress = &bar.emplace("verify " + name, static_cast<int64_t>(seg.at("demos").size()));
         // The arguments the policy was trained with (its program's bindings of the skill's roles).
-        const json call_args = policy::Policy::Load(dir).program().TrainingArgs(SkillRoles(seg, k));
-        v = VerifySkill(reader, seg, skill, *callable, call_args, vo);
+        v = VerifySkill(reader, seg, skill, *callable, program.TrainingArgs(SkillRoles(seg, k)), vo);
         if (bar) bar->Finish();
         v.package_sha256 = package_sha;
         WriteVerification(dir / "VERIFICATION.json", v);

@@ -134,10 +134,15 @@ json StandInProgram(const std::string& task, const json& segmentation, int n_obs
 policy::TrainingSet LoadSkillTrainingSet(const std::filesystem::path& demos,
                                          const std::filesystem::path& segmentation_path, const std::string& skill,
                                          const SkillDataOptions& options) {
-  const json seg = ReadSegmentationFile(segmentation_path);
-  RequireValidSegmentation(seg, ContextOfDemoFile(demos.string()), segmentation_path.string());
+  const json seg = ReadCheckedSegmentation(demos, segmentation_path);
   data::DemoReader reader(demos);
   return SkillTrainingSet(reader, seg, skill, options);
+}
+
+json ReadCheckedSegmentation(const std::filesystem::path& demos, const std::filesystem::path& segmentation_path) {
+  const json seg = ReadSegmentationFile(segmentation_path);
+  RequireValidSegmentation(seg, ContextOfDemoFile(demos.string()), segmentation_path.string());
+  return seg;
 }
 
 }  // namespace appl::library

@@ -178,6 +178,7 @@ void Compiler::Args(const nlohmann::json& j) {
       spec.name = name;
       spec.offset = p_.arg_slots;
       std::vector<FieldSpec> fields;
+      std::vector<std::vector<int>> sources;  // per field: see ArgFieldDef
       if (type == "object") {
         Keys(a, "an object argument", {"type", "one_of", "default", "train_from", "about"}, {"type", "one_of"});
         spec.type = ArgType::kObject;
@@ -237,6 +238,8 @@ void Compiler::Args(const nlohmann::json& j) {
           f.name = name + "_" + sfx;
           f.meaning = "argument " + name + ": the named object's " + sfx;
           fields.push_back(f);
+          sources.emplace_back();
+          for (const auto& v : spec.one_of) sources.back().push_back(p_.obs.OffsetOf(v + "_" + sfx));
         }
       } else if (type == "number") {
         Keys(a, "a number argument", {"type", "range", "default", "unit", "about"}, {"type", "range", "unit"});
@@ -287,11 +290,13 @@ void Compiler::Args(const nlohmann::json& j) {
         Fail("type", "argument type '" + type + "' is unknown (object, number, instruction)");
       }
       if (a.contains("about")) spec.about = Str(a, "about", "argument");
-      for (const auto& f : fields) {
+      sources.resize(fields.size());
+      for (size_t i = 0; i < fields.size(); ++i) {
+        const FieldSpec& f = fields[i];
         if (FieldOrArg(f.name))
           Fail("duplicate", "argument field '" + f.name + "' is already an observation field or argument");
         p_.arg_fields.push_back(f);
-        p_.arg_field_offset.push_back(p_.arg_slots);
+        p_.arg_field_defs.push_back({p_.arg_slots, sources[i]});
         p_.arg_slots += f.dim;
         spec.dim += f.dim;
       }

@@ -90,7 +90,7 @@ int Compiler::Build(const Expr& e) {
         offset = p_.obs.OffsetOf(e.name);
       } else if (const int af = ArgField(e.name); af >= 0) {
         f = &p_.arg_fields[af];
-        offset = p_.obs.dim() + p_.arg_field_offset[af];
+        offset = p_.obs.dim() + p_.arg_field_defs[af].slot;
       }
       if (f != nullptr) {
         Node n;
@@ -546,8 +546,7 @@ void Compiler::Deps(int id, std::set<std::string>& fields, std::set<std::string>
   if (n.op == Op::kField) {
     for (const auto& f : p_.obs.fields())
       if (p_.obs.OffsetOf(f.name) == n.offset) fields.insert(f.name);
-    for (size_t i = 0; i < p_.arg_fields.size(); ++i)
-      if (p_.obs.dim() + p_.arg_field_offset[i] == n.offset) fields.insert(p_.arg_fields[i].name);
+    if (const int af = ArgFieldAt(n.offset); af >= 0) fields.insert(p_.arg_fields[af].name);
   } else if (n.op == Op::kObs) {
     for (const auto& f : p_.obs.fields()) fields.insert(f.name);
   } else if (n.op == Op::kLatchCall || n.op == Op::kLatchChunk) {
@@ -582,21 +581,12 @@ Motion Compiler::Moves(int id, const std::set<int>& moved) const {
     case Op::kField: {
       if (n.offset < p_.obs.dim()) return moved.count(n.offset) ? M::kCovariant : M::kInvariant;
       // An argument field moves with the object the call names: for every object it may
-      // name alike, or the motion depends on the call.
-      for (size_t i = 0; i < p_.arg_fields.size(); ++i) {
-        if (p_.obs.dim() + p_.arg_field_offset[i] != n.offset) continue;
-        for (const ArgSpec& a : p_.args) {
-          if (a.type != ArgType::kObject) continue;
-          for (const auto& sfx : a.suffixes) {
-            if (a.name + "_" + sfx != p_.arg_fields[i].name) continue;
-            int count = 0;
-            for (const auto& v : a.one_of) count += moved.count(p_.obs.OffsetOf(v + "_" + sfx)) ? 1 : 0;
-            if (count == 0) return M::kInvariant;
-            return count == static_cast<int>(a.one_of.size()) ? M::kCovariant : M::kVariant;
-          }
-        }
-      }
-      return M::kInvariant;  // a number argument
+      // name alike, or the motion depends on the call.  Numbers and instructions have no
+      // sources and never move.
+      const std::vector<int>& sources = p_.arg_field_defs[ArgFieldAt(n.offset)].sources;
+      const auto count = std::count_if(sources.begin(), sources.end(), [&](int o) { return moved.count(o) > 0; });
+      if (count == 0) return M::kInvariant;
+      return count == static_cast<std::ptrdiff_t>(sources.size()) ? M::kCovariant : M::kVariant;
     }
     case Op::kObs: return moved.empty() ? M::kInvariant : M::kVariant;
     case Op::kPrev:

@@ -207,6 +207,12 @@ class Compiler {
       if (p_.arg_fields[i].name == name) return static_cast<int>(i);
     return -1;
   }
+  /// The argument field whose first row offset is `offset` (≥ the task's row), or -1.
+  int ArgFieldAt(int offset) const {
+    for (size_t i = 0; i < p_.arg_field_defs.size(); ++i)
+      if (p_.obs.dim() + p_.arg_field_defs[i].slot == offset) return static_cast<int>(i);
+    return -1;
+  }
   /// Whether `name` is taken by a field (the task's or an argument's) or an argument.
   bool FieldOrArg(const std::string& name) const {
     if (p_.obs.Has(name) || ArgField(name) >= 0) return true;

@@ -245,22 +245,21 @@ std::string DescribeMarkdown(const Program& p, const Support& s, const std::vect
   if (!p.args().empty()) {
     md << "## Call arguments\n\nA call chooses these (`args.schema.json`); left out, each takes its default.\n\n"
           "| argument | kind | values | default | fields | about |\n|---|---|---|---|---|---|\n";
-    for (const auto& arg : p.args()) {
-      ArgSpec a = arg;
-      if (!a.about.empty() && a.about.back() != '.') a.about += ".";
+    for (const auto& a : p.args()) {
+      const std::string about = a.about.empty() || a.about.back() == '.' ? a.about : a.about + ".";
       std::vector<std::string> fields;
       if (a.type == ArgType::kObject) {
         for (const auto& sfx : a.suffixes) fields.push_back(a.name + "_" + sfx);
         md << "| " << a.name << " | object | " << Join(a.one_of, ", ") << " | " << a.default_object << " | "
-           << Join(fields, ", ") << " | " << a.about
+           << Join(fields, ", ") << " | " << about
            << (a.train_from.empty() ? "" : " Training bound it to each segment's " + a.train_from + " object.") << " |\n";
       } else if (a.type == ArgType::kInstruction) {
         md << "| " << a.name << " | instruction | words of: " << Join(a.one_of, "; ") << " | " << a.default_object
-           << " | " << a.name << " (bag of " << a.vocabulary.size() << " words) | " << a.about
+           << " | " << a.name << " (bag of " << a.vocabulary.size() << " words) | " << about
            << (a.train_from.empty() ? "" : " Training bound it to each segment's instruction.") << " |\n";
       } else {
         md << "| " << a.name << " | number | [" << FormatDouble(a.min) << ", " << FormatDouble(a.max) << "] " << a.unit
-           << " | " << FormatDouble(a.default_number) << " | " << a.name << " | " << a.about << " |\n";
+           << " | " << FormatDouble(a.default_number) << " | " << a.name << " | " << about << " |\n";
       }
     }
     md << "\n";

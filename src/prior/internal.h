@@ -69,6 +69,14 @@ struct CodecDef {
   int base = -1;   ///< node id (residual)
 };
 
+/// Where argument field f lives: its first slot (it reads row offsets obs.dim() + slot
+/// ...), and for an object argument the task offset of the field it stands for on each
+/// object of one_of, in that order (empty for numbers and instructions).
+struct ArgFieldDef {
+  int slot = 0;
+  std::vector<int> sources;
+};
+
 struct Impl {
   nlohmann::json json;
   std::string id, task, summary;
@@ -92,12 +100,11 @@ struct Impl {
   int input_dim = 0;
   int lookback = 0;
   std::vector<std::string> fields_read;
-  /// Call arguments: their specs, their fields (argument slot offsets count from the end
-  /// of the task's row: field f reads offsets obs.dim() + arg_offset[f] ...) and the
-  /// binding of their defaults, used when a timeline carries none.
+  /// Call arguments: their specs, their fields with where each lives and may read (see
+  /// ArgFieldDef) and the binding of their defaults, used when a timeline carries none.
   std::vector<ArgSpec> args;
   std::vector<FieldSpec> arg_fields;
-  std::vector<int> arg_field_offset;
+  std::vector<ArgFieldDef> arg_field_defs;  ///< one per arg_fields entry
   int arg_slots = 0;
   ArgBinding default_args;
 };

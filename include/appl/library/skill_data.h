@@ -60,6 +60,11 @@ policy::TrainingSet AllSkillsTrainingSet(const data::DemoReader& reader, const n
 /// bound in training to each segment's skill), native actions.
 nlohmann::json StandInProgram(const std::string& task, const nlohmann::json& segmentation, int n_obs_steps);
 
+/// Reads `segmentation_path` and checks it against the demonstration file `demos`
+/// (RequireValidSegmentation): what LoadSkillTrainingSet trains from.
+nlohmann::json ReadCheckedSegmentation(const std::filesystem::path& demos,
+                                       const std::filesystem::path& segmentation_path);
+
 /// Reads a segmentation.json (appl::Error naming the file for unreadable or invalid JSON;
 /// the rules are checked separately).
 nlohmann::json ReadSegmentationFile(const std::filesystem::path& path);
